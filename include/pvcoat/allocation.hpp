@@ -1,0 +1,3 @@
+// pvcoat/allocation.hpp — the mixer with saturation priority.
+#pragma once
+#include "pvcoat/allocation/mixer.hpp"

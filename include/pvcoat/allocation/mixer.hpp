@@ -1,0 +1,133 @@
+// pvcoat/allocation/mixer.hpp — control allocation for the X quadrotor:
+// (T, tau_b) -> per-rotor forces -> rotor speeds, with saturation priority.
+//
+// Exact inverse of paper eq. (1)-(2) (model/rotor_wrench.hpp) when the demand
+// is feasible. When it is not, the axes are given up in the order PX4's
+// sequential desaturation uses (PX4-Autopilot, ControlAllocationSequential-
+// Desaturation): yaw first, then collective thrust, roll/pitch last:
+//   1. roll/pitch torque is scaled down (direction kept) only if its spread of
+//      rotor forces alone exceeds [F_min, F_max];
+//   2. collective thrust is moved the least amount that fits roll/pitch;
+//   3. yaw torque is scaled by the largest s in [0, 1] that keeps every rotor in
+//      limits (a 1-D interval intersection, exact, no iteration).
+// Frames: body x forward, y left, z up; rotor numbering of the paper's Fig. 3.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "pvcoat/core/finite.hpp"
+#include "pvcoat/core/scalar.hpp"
+#include "pvcoat/core/status.hpp"
+#include "pvcoat/core/types.hpp"
+#include "pvcoat/model/quadrotor_params.hpp"
+#include "pvcoat/model/rotor_wrench.hpp"
+
+namespace pvcoat::allocation {
+
+/// Which axes the mixer had to limit (bit flags).
+enum Saturation : std::uint8_t {
+  kSaturationNone = 0,
+  kSaturationYaw = 1u << 0,
+  kSaturationThrust = 1u << 1,
+  kSaturationRollPitch = 1u << 2,
+};
+
+template <typename Scalar>
+struct MixerOutput {
+  Vector4<Scalar> force_n = Vector4<Scalar>::Zero();        // per-rotor thrust (N)
+  Vector4<Scalar> omega_rad_s = Vector4<Scalar>::Zero();    // per-rotor speed (rad/s)
+  /// [T, tau_x, tau_y, tau_z] the rotor forces actually produce.
+  Vector4<Scalar> achieved_wrench = Vector4<Scalar>::Zero();
+  std::uint8_t saturation = kSaturationNone;
+};
+
+template <typename Scalar>
+class Mixer {
+ public:
+  Mixer() { configure(model::QuadrotorParams<Scalar>{}); }
+
+  /// Takes geometry, coefficients and speed limits from `p` (validated).
+  Status configure(const model::QuadrotorParams<Scalar>& p) {
+    const Status s = p.validate();
+    if (s != Status::kOk) return s;
+    A_ = model::allocation_matrix(p);
+    A_inv_ = model::allocation_matrix_inverse(p);
+    k_f_ = p.k_f;
+    omega_min_ = p.omega_min_rad_s;
+    omega_max_ = p.omega_max_rad_s;
+    f_min_ = p.min_rotor_thrust_n();
+    f_max_ = p.max_rotor_thrust_n();
+    return Status::kOk;
+  }
+
+  /// Allocates collective thrust `thrust_n` (N, along body z) and body torque
+  /// `torque_b` (N m). On a non-finite demand returns kNonFinite and leaves `out`.
+  Status mix(Scalar thrust_n, const Vector3<Scalar>& torque_b, MixerOutput<Scalar>& out) const {
+    if (!is_finite(thrust_n) || !all_finite(torque_b)) return Status::kNonFinite;
+    std::uint8_t sat = kSaturationNone;
+    const Scalar range = f_max_ - f_min_;
+
+    // 1. roll/pitch alone must fit in the force range.
+    Vector4<Scalar> d_rp = A_inv_.col(1) * torque_b(0) + A_inv_.col(2) * torque_b(1);
+    const Scalar spread = d_rp.maxCoeff() - d_rp.minCoeff();
+    if (spread > range) {
+      d_rp *= range / spread;
+      sat |= kSaturationRollPitch;
+    }
+    // 2. collective thrust: smallest shift delta with F_min <= base + delta <= F_max.
+    Vector4<Scalar> base = d_rp + A_inv_.col(0) * thrust_n;
+    const Scalar lo = f_min_ - base.minCoeff();
+    const Scalar hi = f_max_ - base.maxCoeff();
+    const Scalar delta = lo > Scalar(0) ? lo : (hi < Scalar(0) ? hi : Scalar(0));
+    if (delta != Scalar(0)) {
+      base.array() += delta;
+      sat |= kSaturationThrust;
+    }
+    // 3. yaw: largest s in [0, 1] keeping each rotor in limits.
+    const Vector4<Scalar> d_yaw = A_inv_.col(3) * torque_b(2);
+    Scalar s = Scalar(1);
+    for (int i = 0; i < 4; ++i) {
+      if (d_yaw(i) > Scalar(0)) {
+        s = std::fmin(s, (f_max_ - base(i)) / d_yaw(i));
+      } else if (d_yaw(i) < Scalar(0)) {
+        s = std::fmin(s, (f_min_ - base(i)) / d_yaw(i));
+      }
+    }
+    s = clamp(s, Scalar(0), Scalar(1));
+    if (s < Scalar(1)) sat |= kSaturationYaw;
+
+    Vector4<Scalar> force = base + s * d_yaw;
+    // Rounding in the steps above may leave a rotor a few ulp outside.
+    force = force.cwiseMax(f_min_).cwiseMin(f_max_);
+    out.force_n = force;
+    out.omega_rad_s = speeds_from_forces(force);
+    out.achieved_wrench = A_ * force;
+    out.saturation = sat;
+    return Status::kOk;
+  }
+
+  /// w_i = sqrt(F_i / k_f), clamped to [omega_min, omega_max] (F = k_f w^2,
+  /// paper Sec. IV). Forces below F_min map to omega_min.
+  Vector4<Scalar> speeds_from_forces(const Vector4<Scalar>& force_n) const {
+    const Vector4<Scalar> f = force_n.cwiseMax(f_min_).cwiseMin(f_max_);
+    return (f / k_f_).cwiseSqrt().cwiseMax(omega_min_).cwiseMin(omega_max_);
+  }
+
+  /// Forward map, paper eq. (1)-(2): rotor forces -> [T, tau_x, tau_y, tau_z].
+  Vector4<Scalar> wrench_from_forces(const Vector4<Scalar>& force_n) const { return A_ * force_n; }
+
+  Scalar min_force_n() const { return f_min_; }
+  Scalar max_force_n() const { return f_max_; }
+
+ private:
+  Matrix4<Scalar> A_ = Matrix4<Scalar>::Identity();
+  Matrix4<Scalar> A_inv_ = Matrix4<Scalar>::Identity();
+  Scalar k_f_ = Scalar(1);
+  Scalar omega_min_ = Scalar(0);
+  Scalar omega_max_ = Scalar(1);
+  Scalar f_min_ = Scalar(0);
+  Scalar f_max_ = Scalar(1);
+};
+
+}  // namespace pvcoat::allocation

@@ -1,0 +1,48 @@
+// pvcoat/core/scalar.hpp — per-scalar constants and tolerances.
+//
+// Components are templates on Scalar (float or double). Every tolerance that
+// depends on the precision lives here, so that a float build does not inherit
+// a threshold that only double can meet.
+#pragma once
+
+#include <cmath>
+#include <limits>
+#include <type_traits>
+
+namespace pvcoat {
+
+template <typename Scalar>
+struct ScalarTraits {
+  static_assert(std::is_floating_point<Scalar>::value,
+                "pvcoat components are templates on float or double");
+  /// Machine epsilon.
+  static constexpr Scalar kEpsilon = std::numeric_limits<Scalar>::epsilon();
+  /// Below this rotation angle (rad) SO(3) maps switch to their Taylor series;
+  /// chosen so the truncated series is exact to machine precision
+  /// (theta^4/120 < eps for the next term of sin(theta)/theta).
+  static constexpr Scalar kSmallAngle =
+      std::is_same<Scalar, float>::value ? Scalar(1e-2) : Scalar(1e-4);
+  /// Relative tolerance for "is this a unit quaternion / rotation" checks.
+  static constexpr Scalar kNormTolerance =
+      std::is_same<Scalar, float>::value ? Scalar(1e-4) : Scalar(1e-10);
+};
+
+/// Standard gravity used throughout (paper eq. (3): g = 9.81 m/s^2).
+template <typename Scalar>
+constexpr Scalar kGravity = Scalar(9.81);
+
+template <typename Scalar>
+constexpr Scalar kPi = Scalar(3.14159265358979323846264338327950288);
+
+/// Clamp without <algorithm> in hot paths; NaN in `x` propagates (callers check finiteness).
+template <typename Scalar>
+constexpr Scalar clamp(Scalar x, Scalar lo, Scalar hi) {
+  return x < lo ? lo : (x > hi ? hi : x);
+}
+
+template <typename Scalar>
+constexpr Scalar square(Scalar x) {
+  return x * x;
+}
+
+}  // namespace pvcoat

@@ -1,0 +1,113 @@
+// pvcoat/model/quadrotor_params.hpp — physical parameters of an X quadrotor.
+//
+// Frames: body x forward, y left, z up. Rotor numbering as the paper's
+// free-body figure (Fig. 3): 0 front-right, 1 back-right, 2 back-left,
+// 3 front-left, each on an arm of length `arm_length_m` at 45 deg to x_b.
+// Rotors 0 and 2 produce +z reaction torque (k_m w^2), 1 and 3 produce -z
+// (paper eq. (2), third row).
+#pragma once
+
+#include <cmath>
+
+#include <Eigen/Core>
+#include <Eigen/Eigenvalues>
+
+#include "pvcoat/core/scalar.hpp"
+#include "pvcoat/core/status.hpp"
+#include "pvcoat/core/types.hpp"
+
+namespace pvcoat::model {
+
+template <typename Scalar>
+struct QuadrotorParams {
+  /// Take-off mass incl. 150 ml of liquid (paper Sec. II-A): 1.56 kg.
+  Scalar mass_kg = Scalar(1.56);
+  /// Motor-to-centre arm: the paper's 34 cm motor-to-motor diagonal / 2.
+  Scalar arm_length_m = Scalar(0.17);
+  /// Propeller radius r (paper Sec. IV-A, eq. (5)): 0.10 m.
+  Scalar rotor_radius_m = Scalar(0.10);
+  /// Inertia about the centre of mass, body axes (kg m^2). Not given in the
+  /// paper; derived as a composite body (parallel-axis sums): four 60 g
+  /// motor+propeller point masses at 0.17 m, a 0.40 kg battery (0.15 x 0.04 x
+  /// 0.07 m box), 0.70 kg of electronics, camera and tank (0.15 x 0.15 x 0.10 m
+  /// box) and 0.10 kg of arms (rods of 0.34 m): Ixx = Iyy = 6.6e-3, Izz = 1.14e-2.
+  Matrix3<Scalar> inertia_kgm2 =
+      (Vector3<Scalar>(Scalar(6.6e-3), Scalar(6.6e-3), Scalar(1.14e-2))).asDiagonal();
+  /// Thrust coefficient F = k_f w^2 (N s^2/rad^2). From the static thrust
+  /// coefficient of an 8 x 4.5 in propeller, C_T ~= 0.10 (UIUC propeller data,
+  /// Brandt & Selig 2011): k_f = C_T rho_air D^4 / (4 pi^2) with D = 2 r = 0.2 m,
+  /// rho_air = 1.225 kg/m^3 -> 4.96e-6.
+  Scalar k_f = Scalar(4.96e-6);
+  /// Drag-torque coefficient tau = k_m w^2 (N m s^2/rad^2), from C_P ~= 0.040 of
+  /// the same propeller: k_m = C_P rho_air D^5 / (2 pi)^3 -> 6.3e-8
+  /// (k_m / k_f = 12.7 mm, typical of 8-10 in propellers).
+  Scalar k_m = Scalar(6.3e-8);
+  /// Maximum rotor speed (rad/s). The paper hovers at ~54 % of maximum thrust
+  /// (Sec. II-A): F_max = m g / (4 * 0.54) = 7.085 N per rotor, so
+  /// w_max = sqrt(F_max / k_f) = 1195 rad/s (11.4 krpm, plausible for an
+  /// 8 in propeller on 3S).
+  Scalar omega_max_rad_s = Scalar(1195.0);
+  /// Minimum (idle) rotor speed (rad/s); ESCs keep motors spinning in flight.
+  Scalar omega_min_rad_s = Scalar(0.0);
+  /// First-order motor speed lag time constant (s). Not in the paper; 8 in
+  /// propellers on 2212-class motors show 20-50 ms step responses (e.g.
+  /// Bangura & Mahony, "Thrust control for multirotor aerial vehicles", IEEE
+  /// T-RO 2017); 30 ms is the middle of that range.
+  Scalar motor_time_constant_s = Scalar(0.03);
+
+  /// Moment arm of each rotor about x_b and y_b: l / sqrt(2) (paper eq. (2)).
+  Scalar moment_arm_m() const { return arm_length_m / std::sqrt(Scalar(2)); }
+  Scalar max_rotor_thrust_n() const { return k_f * omega_max_rad_s * omega_max_rad_s; }
+  Scalar min_rotor_thrust_n() const { return k_f * omega_min_rad_s * omega_min_rad_s; }
+  /// Rotor speed that holds `mass_kg` in hover with all four rotors equal.
+  Scalar hover_omega_rad_s(Scalar mass) const {
+    return std::sqrt(mass * kGravity<Scalar> / (Scalar(4) * k_f));
+  }
+
+  /// Rotor position in the body frame (m), rotor numbering as above.
+  Vector3<Scalar> rotor_position_b(int i) const {
+    const Scalar a = moment_arm_m();
+    // front-right, back-right, back-left, front-left
+    const Scalar sx[4] = {Scalar(1), Scalar(-1), Scalar(-1), Scalar(1)};
+    const Scalar sy[4] = {Scalar(-1), Scalar(-1), Scalar(1), Scalar(1)};
+    return Vector3<Scalar>(sx[i] * a, sy[i] * a, Scalar(0));
+  }
+  /// +1 for rotors whose reaction torque is +z (0, 2), -1 for 1, 3 (paper eq. (2)).
+  static Scalar yaw_sign(int i) { return (i % 2 == 0) ? Scalar(1) : Scalar(-1); }
+
+  /// kOk when every parameter lies in its physical domain.
+  Status validate() const {
+    const bool finite = std::isfinite(mass_kg) && std::isfinite(arm_length_m) &&
+                        std::isfinite(rotor_radius_m) && inertia_kgm2.allFinite() &&
+                        std::isfinite(k_f) && std::isfinite(k_m) &&
+                        std::isfinite(omega_max_rad_s) && std::isfinite(omega_min_rad_s) &&
+                        std::isfinite(motor_time_constant_s);
+    if (!finite) return Status::kNonFinite;
+    if (!(mass_kg > 0) || !(arm_length_m > 0) || !(rotor_radius_m > 0) || !(k_f > 0) ||
+        !(k_m > 0) || !(omega_max_rad_s > omega_min_rad_s) || omega_min_rad_s < 0 ||
+        !(motor_time_constant_s >= 0)) {
+      return Status::kInvalidParameter;
+    }
+    // Inertia must be symmetric positive definite and obey the triangle
+    // inequality of principal moments (a physical rigid body).
+    const Matrix3<Scalar> J = inertia_kgm2;
+    if (!((J - J.transpose()).cwiseAbs().maxCoeff() <=
+          ScalarTraits<Scalar>::kNormTolerance * J.cwiseAbs().maxCoeff())) {
+      return Status::kInvalidParameter;
+    }
+    Eigen::SelfAdjointEigenSolver<Matrix3<Scalar>> es(J, Eigen::EigenvaluesOnly);
+    const Vector3<Scalar> ev = es.eigenvalues();
+    if (!(ev(0) > 0) || ev(0) + ev(1) < ev(2) * (Scalar(1) - ScalarTraits<Scalar>::kNormTolerance)) {
+      return Status::kInvalidParameter;
+    }
+    return Status::kOk;
+  }
+};
+
+/// The paper's vehicle (the defaults above), named for readability at call sites.
+template <typename Scalar>
+inline QuadrotorParams<Scalar> paper_vehicle() {
+  return QuadrotorParams<Scalar>{};
+}
+
+}  // namespace pvcoat::model

@@ -1,0 +1,11 @@
+// pvcoat/pvcoat.hpp — umbrella header: every pvcoat component.
+//
+// Conventions (stated once here, repeated in each header that uses them):
+// SI units; world frame z up, gravity (0, 0, -9.81); body x forward, y left,
+// z up; rotors 0 front-right, 1 back-right, 2 back-left, 3 front-left; Eigen
+// Hamilton quaternions with q_ab mapping frame-b vectors into frame a.
+#pragma once
+#include "pvcoat/allocation.hpp"
+#include "pvcoat/core.hpp"
+#include "pvcoat/model.hpp"
+#include "pvcoat/sim.hpp"

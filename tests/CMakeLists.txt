@@ -1,0 +1,31 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test executable for the whole library keeps CI's build short: every
+# test_*.cpp below is a translation unit of it. Add new files to this list.
+add_executable(pvcoat_tests
+  support/alloc_counter.cpp
+  test_core.cpp
+  test_model.cpp
+  test_mixer.cpp
+  test_sim.cpp
+)
+target_include_directories(pvcoat_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(pvcoat_tests PRIVATE pvcoat::pvcoat pvcoat_warnings GTest::gtest GTest::gtest_main)
+# Eigen asserts when it would allocate inside a NoAllocation scope (support/alloc_counter.hpp).
+target_compile_definitions(pvcoat_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+gtest_discover_tests(pvcoat_tests DISCOVERY_TIMEOUT 60)
+
+# The flight-stack build: the umbrella header with -fno-exceptions -fno-rtti,
+# once for float and once for double (two translation units, one program).
+add_library(pvcoat_noexcept_float OBJECT noexcept_build.cpp)
+target_compile_definitions(pvcoat_noexcept_float PRIVATE PVCOAT_NOEXCEPT_SCALAR=float)
+add_library(pvcoat_noexcept_double OBJECT noexcept_build.cpp)
+target_compile_definitions(pvcoat_noexcept_double PRIVATE PVCOAT_NOEXCEPT_SCALAR=double)
+add_executable(pvcoat_noexcept noexcept_main.cpp)
+foreach(t pvcoat_noexcept pvcoat_noexcept_float pvcoat_noexcept_double)
+  target_link_libraries(${t} PRIVATE pvcoat::pvcoat pvcoat_warnings)
+  target_compile_options(${t} PRIVATE -fno-exceptions -fno-rtti)
+endforeach()
+target_link_libraries(pvcoat_noexcept PRIVATE pvcoat_noexcept_float pvcoat_noexcept_double)
+add_test(NAME noexcept_build COMMAND pvcoat_noexcept)

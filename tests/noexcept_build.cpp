@@ -1,0 +1,47 @@
+// Compiled with -fno-exceptions -fno-rtti, once per scalar type, as a flight
+// stack would build pvcoat. It also runs a short closed loop so that the
+// program checks more than that the headers parse.
+#include "pvcoat/pvcoat.hpp"
+
+#ifndef PVCOAT_NOEXCEPT_SCALAR
+#error "define PVCOAT_NOEXCEPT_SCALAR"
+#endif
+
+// Explicit instantiation: every member of these templates must compile here.
+template class pvcoat::allocation::Mixer<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::model::Quadrotor<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::sim::Plant<PVCOAT_NOEXCEPT_SCALAR>;
+
+namespace {
+
+using S = PVCOAT_NOEXCEPT_SCALAR;
+
+/// Hovers the paper's vehicle for 1 s from its hover speeds through the mixer;
+/// returns the height drift (m), or a negative value on a failed status.
+S hover_drift_m() {
+  pvcoat::sim::Plant<S> plant;
+  pvcoat::allocation::Mixer<S> mixer;
+  const auto& p = plant.model().params();
+  pvcoat::allocation::MixerOutput<S> out;
+  if (mixer.mix(p.mass_kg * pvcoat::kGravity<S>, pvcoat::Vector3<S>::Zero(), out) !=
+      pvcoat::Status::kOk) {
+    return S(-1);
+  }
+  pvcoat::model::QuadrotorState<S> x;
+  x.rotor_speed_rad_s = out.omega_rad_s;
+  if (plant.reset(x) != pvcoat::Status::kOk) return S(-1);
+  for (int i = 0; i < 1000; ++i) {
+    if (plant.step(S(1e-3), out.omega_rad_s, p.mass_kg) != pvcoat::Status::kOk) return S(-1);
+  }
+  return std::abs(plant.state().p_w.z());
+}
+
+}  // namespace
+
+#define PVCOAT_CAT2(a, b) a##b
+#define PVCOAT_CAT(a, b) PVCOAT_CAT2(a, b)
+// An entry point with a per-scalar name, so both objects link into one program.
+float PVCOAT_CAT(noexcept_hover_drift_, PVCOAT_NOEXCEPT_SCALAR)();
+float PVCOAT_CAT(noexcept_hover_drift_, PVCOAT_NOEXCEPT_SCALAR)() {
+  return static_cast<float>(hover_drift_m());
+}
