@@ -5,7 +5,9 @@
 // z up; rotors 0 front-right, 1 back-right, 2 back-left, 3 front-left; Eigen
 // Hamilton quaternions with q_ab mapping frame-b vectors into frame a.
 #pragma once
+#include "pvcoat/aero.hpp"
 #include "pvcoat/allocation.hpp"
 #include "pvcoat/core.hpp"
 #include "pvcoat/model.hpp"
+#include "pvcoat/payload.hpp"
 #include "pvcoat/sim.hpp"
