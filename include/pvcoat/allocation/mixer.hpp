@@ -1,15 +1,24 @@
 // pvcoat/allocation/mixer.hpp — control allocation for the X quadrotor:
 // (T, tau_b) -> per-rotor forces -> rotor speeds, with saturation priority.
 //
-// Exact inverse of paper eq. (1)-(2) (model/rotor_wrench.hpp) when the demand
-// is feasible. When it is not, the axes are given up in the order PX4's
+// Exact inverse of paper eq. (1)-(2) (model/rotor_wrench.hpp) whenever the
+// demand is feasible. When it is not, axes are given up in the order PX4's
 // sequential desaturation uses (PX4-Autopilot, ControlAllocationSequential-
-// Desaturation): yaw first, then collective thrust, roll/pitch last:
+// Desaturation): yaw first, then collective thrust, roll/pitch last. The
+// priorities are solved lexicographically and exactly, without iteration:
 //   1. roll/pitch torque is scaled down (direction kept) only if its spread of
 //      rotor forces alone exceeds [F_min, F_max];
-//   2. collective thrust is moved the least amount that fits roll/pitch;
-//   3. yaw torque is scaled by the largest s in [0, 1] that keeps every rotor in
-//      limits (a 1-D interval intersection, exact, no iteration).
+//   2. collective thrust moves by the smallest |delta| for which SOME yaw
+//      fraction s in [0, 1] makes all four rotors feasible (yaw may help
+//      thrust, never the reverse);
+//   3. yaw gets the largest s in [0, 1] that the chosen thrust allows.
+// Steps 2-3 are a 2-D linear program with a closed form: the yaw pattern is
+// (+q, -q, +q, -q), so with u = s|q| the rotors split into the pair that yaw
+// raises (P) and the pair it lowers (N), and the constraints become
+//   delta + u in [F_min - min b_P, F_max - max b_P],
+//   delta - u in [F_min - min b_N, F_max - max b_N],  0 <= u <= |q|,
+// a box in (delta + u, delta - u) cut by a band; its extreme values of delta
+// are read off the corners (derivation in the README's mixer section).
 // Frames: body x forward, y left, z up; rotor numbering of the paper's Fig. 3.
 #pragma once
 
@@ -75,29 +84,31 @@ class Mixer {
       d_rp *= range / spread;
       sat |= kSaturationRollPitch;
     }
-    // 2. collective thrust: smallest shift delta with F_min <= base + delta <= F_max.
-    Vector4<Scalar> base = d_rp + A_inv_.col(0) * thrust_n;
-    const Scalar lo = f_min_ - base.minCoeff();
-    const Scalar hi = f_max_ - base.maxCoeff();
+    // 2.-3. thrust shift delta and yaw amount u over the rotor pairs P and N.
+    const Vector4<Scalar> base = d_rp + A_inv_.col(0) * thrust_n;
+    const Vector4<Scalar> d_yaw = A_inv_.col(3) * torque_b(2);  // (+q, -q, +q, -q)
+    const Scalar q = d_yaw(0);
+    const bool even_up = q >= Scalar(0);  // rotors 0, 2 are P when yaw raises them
+    const Scalar y = std::abs(q);
+    const Scalar bP_min = even_up ? std::fmin(base(0), base(2)) : std::fmin(base(1), base(3));
+    const Scalar bP_max = even_up ? std::fmax(base(0), base(2)) : std::fmax(base(1), base(3));
+    const Scalar bN_min = even_up ? std::fmin(base(1), base(3)) : std::fmin(base(0), base(2));
+    const Scalar bN_max = even_up ? std::fmax(base(1), base(3)) : std::fmax(base(0), base(2));
+    const Scalar pL = f_min_ - bP_min, pH = f_max_ - bP_max;  // sigma = delta + u
+    const Scalar nL = f_min_ - bN_min, nH = f_max_ - bN_max;  // d = delta - u
+    // Extreme sigma + d over the box cut by 0 <= sigma - d <= 2y (non-empty
+    // because step 1 keeps each pair's spread within the range).
+    const Scalar sum_min = std::fmax(pL, nL) + std::fmax(nL, pL - Scalar(2) * y);
+    const Scalar sum_max = std::fmin(pH, nH + Scalar(2) * y) + std::fmin(nH, pH);
+    const Scalar lo = sum_min / Scalar(2), hi = sum_max / Scalar(2);
     const Scalar delta = lo > Scalar(0) ? lo : (hi < Scalar(0) ? hi : Scalar(0));
-    if (delta != Scalar(0)) {
-      base.array() += delta;
-      sat |= kSaturationThrust;
-    }
-    // 3. yaw: largest s in [0, 1] keeping each rotor in limits.
-    const Vector4<Scalar> d_yaw = A_inv_.col(3) * torque_b(2);
-    Scalar s = Scalar(1);
-    for (int i = 0; i < 4; ++i) {
-      if (d_yaw(i) > Scalar(0)) {
-        s = std::fmin(s, (f_max_ - base(i)) / d_yaw(i));
-      } else if (d_yaw(i) < Scalar(0)) {
-        s = std::fmin(s, (f_min_ - base(i)) / d_yaw(i));
-      }
-    }
-    s = clamp(s, Scalar(0), Scalar(1));
-    if (s < Scalar(1)) sat |= kSaturationYaw;
+    if (delta != Scalar(0)) sat |= kSaturationThrust;
+    Scalar u = std::fmin(y, std::fmin(pH - delta, delta - nL));
+    u = clamp(u, Scalar(0), y);
+    if (u < y) sat |= kSaturationYaw;
+    const Scalar s = y > Scalar(0) ? u / y : Scalar(1);
 
-    Vector4<Scalar> force = base + s * d_yaw;
+    Vector4<Scalar> force = (base.array() + delta).matrix() + s * d_yaw;
     // Rounding in the steps above may leave a rotor a few ulp outside.
     force = force.cwiseMax(f_min_).cwiseMin(f_max_);
     out.force_n = force;
