@@ -37,7 +37,7 @@ TEST(Effects, SetMultipliesFactorsAndAddsForces) {
   b.wrench.torque_b = Eigen::Vector3d(0, 0, 0.1);
   const model::EffectSet<model::ConstantWrench<double>, model::ConstantWrench<double>> set(a, b);
   model::ExternalWrench<double> w;
-  set.add_to(model::QuadrotorState<double>{}, Eigen::Vector4d::Ones(), 0.0, w);
+  set.add_to(model::QuadrotorState<double>{}, Eigen::Vector4d(Eigen::Vector4d::Ones()), 0.0, w);
   EXPECT_TRUE(testing::near(w.rotor_thrust_factor, Eigen::Vector4d(1.1, 1.2, 0.9, 1.0), 1e-15));
   EXPECT_TRUE(testing::near(w.force_w, Eigen::Vector3d(1, 2, 0), 1e-15));
   EXPECT_TRUE(testing::near(w.torque_b, Eigen::Vector3d(0, 0, 0.1), 1e-15));
