@@ -29,3 +29,9 @@ foreach(t pvcoat_noexcept pvcoat_noexcept_float pvcoat_noexcept_double)
 endforeach()
 target_link_libraries(pvcoat_noexcept PRIVATE pvcoat_noexcept_float pvcoat_noexcept_double)
 add_test(NAME noexcept_build COMMAND pvcoat_noexcept)
+
+# Both ways a flight stack takes the dependency: find_package after install,
+# and add_subdirectory (where pvcoat's own tests must default OFF).
+add_test(NAME package_consumers COMMAND ${CMAKE_COMMAND}
+  -DBUILD=${PROJECT_BINARY_DIR} -DSOURCE=${PROJECT_SOURCE_DIR}
+  -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check.cmake)
