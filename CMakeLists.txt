@@ -3,6 +3,7 @@ project(pvcoat VERSION 0.1.0 LANGUAGES CXX
         DESCRIPTION "Header-only control and estimation for close-proximity coating quadcopters")
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+include(GNUInstallDirs)
 
 add_library(pvcoat INTERFACE)
 add_library(pvcoat::pvcoat ALIAS pvcoat)
@@ -17,7 +18,6 @@ option(PVCOAT_BUILD_BENCHMARKS "Build pvcoat's benchmarks" ${PROJECT_IS_TOP_LEVE
 option(PVCOAT_BUILD_EXAMPLES "Build pvcoat's examples" ${PROJECT_IS_TOP_LEVEL})
 
 # --- install + export: find_package(pvcoat CONFIG REQUIRED) ------------------
-include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 install(TARGETS pvcoat EXPORT pvcoatTargets)
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
