@@ -46,6 +46,11 @@ if(PVCOAT_BUILD_TESTS OR PVCOAT_BUILD_BENCHMARKS OR PVCOAT_BUILD_EXAMPLES)
   target_compile_options(pvcoat_warnings INTERFACE
     -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wsign-conversion
     -Wdouble-promotion -Wnon-virtual-dtor -Werror)
+  if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    # GoogleTest's TYPED_TEST_SUITE(name, types) expands to an empty variadic
+    # argument, which clang's -Wpedantic flags; the code is valid C++20.
+    target_compile_options(pvcoat_warnings INTERFACE -Wno-gnu-zero-variadic-macro-arguments)
+  endif()
 endif()
 
 if(PVCOAT_BUILD_TESTS)
