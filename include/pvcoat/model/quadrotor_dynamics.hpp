@@ -38,6 +38,9 @@ class Quadrotor {
     if (s != Status::kOk) return s;
     params_ = p;
     inertia_inv_ = p.inertia_kgm2.inverse();
+    moment_arm_m_ = p.moment_arm_m();
+    inv_motor_tau_ = p.motor_time_constant_s > Scalar(0) ? Scalar(1) / p.motor_time_constant_s
+                                                         : Scalar(0);
     return Status::kOk;
   }
   const QuadrotorParams<Scalar>& params() const { return params_; }
@@ -72,7 +75,7 @@ class Quadrotor {
 
     // Thrust and torques at the rotor positions: identical to eq. (1)-(2) for
     // unscaled rotors, and right when each rotor is scaled on its own.
-    const Scalar a = params_.moment_arm_m();
+    const Scalar a = moment_arm_m_;
     const Scalar T = F.sum();                                          // eq. (1)
     const Vector3<Scalar> tau_b =
         Vector3<Scalar>(a * (-F(0) - F(1) + F(2) + F(3)),              // eq. (2)
@@ -85,22 +88,22 @@ class Quadrotor {
 
     Packed d;
     d.template segment<3>(0) = x.v_w;
-    d.template segment<3>(3) =                                           // eq. (3)
-        g_w + (x.q_wb * Vector3<Scalar>(Scalar(0), Scalar(0), T) + ext.force_w) / mass_kg;
+    // R_wb e_z, the thrust direction, from the quaternion without forming R.
+    const Scalar qx = x.q_wb.x(), qy = x.q_wb.y(), qz = x.q_wb.z(), qw = x.q_wb.w();
+    const Vector3<Scalar> z_b_w(Scalar(2) * (qx * qz + qw * qy), Scalar(2) * (qy * qz - qw * qx),
+                                Scalar(1) - Scalar(2) * (qx * qx + qy * qy));
+    d.template segment<3>(3) = g_w + (T * z_b_w + ext.force_w) / mass_kg;  // eq. (3)
     d.template segment<4>(6) = so3::quat_derivative(x.q_wb, x.omega_b);
     d.template segment<3>(10) = inertia_inv_ * (tau_b - x.omega_b.cross(J * x.omega_b));  // eq. (4)
-    if (params_.motor_time_constant_s > Scalar(0)) {
-      d.template segment<4>(13) =
-          (omega_cmd - x.rotor_speed_rad_s) / params_.motor_time_constant_s;
-    } else {
-      d.template segment<4>(13).setZero();
-    }
+    d.template segment<4>(13) = (omega_cmd - x.rotor_speed_rad_s) * inv_motor_tau_;
     return d;
   }
 
  private:
   QuadrotorParams<Scalar> params_;
   Matrix3<Scalar> inertia_inv_ = Matrix3<Scalar>::Identity();
+  Scalar moment_arm_m_ = Scalar(0);
+  Scalar inv_motor_tau_ = Scalar(0);  // 0 when the motors are algebraic
 };
 
 }  // namespace pvcoat::model
