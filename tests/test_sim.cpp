@@ -1,5 +1,6 @@
 // Simulation core: multi-rate scheduling and effect composition.
 #include <cmath>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -56,6 +57,97 @@ TEST(Effects, ConstantWorldForceGivesAnalyticDrift) {
   const double t = plant.time_s();
   EXPECT_NEAR(plant.state().p_w.x(), 0.3 * t * t / (2 * p.mass_kg), 1e-10);
   EXPECT_NEAR(plant.state().p_w.z(), 0.0, 1e-9);
+}
+
+TEST(Random, DeterministicAndStatisticallySound) {
+  sim::Random a(123), b(123), c(124);
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(a.next_u64(), b.next_u64());
+  EXPECT_NE(a.next_u64(), c.next_u64());
+  // N = 200k normals: the sample mean has std 1/sqrt(N) = 2.2e-3, the sample
+  // variance std sqrt(2/N) = 3.2e-3; 5 sigma bounds.
+  sim::Random r(9);
+  const int n = 200000;
+  double sum = 0, sum2 = 0, usum = 0;
+  for (int i = 0; i < n; ++i) {
+    const double x = r.normal();
+    sum += x;
+    sum2 += x * x;
+    usum += r.uniform();
+  }
+  EXPECT_NEAR(sum / n, 0.0, 5 * 2.2e-3);
+  EXPECT_NEAR(sum2 / n, 1.0, 5 * 3.2e-3);
+  EXPECT_NEAR(usum / n, 0.5, 5 * std::sqrt(1.0 / 12 / n));  // uniform variance 1/12
+}
+
+TEST(Wind, GustsHaveTheirSigmaAndCorrelationTime) {
+  sim::WindParams<double> wp;
+  wp.gust_sigma_mps = 0.5;
+  wp.gust_tau_s = 1.0;
+  sim::Wind<double> wind(wp);
+  sim::Random rng(4);
+  const double dt = 0.01;
+  for (int i = 0; i < 1000; ++i) ASSERT_EQ(wind.advance(dt, rng), Status::kOk);  // reach stationarity
+  // Stationary Gauss-Markov: var = sigma^2, corr(lag) = exp(-lag / tau).
+  // 2000 s of data = 2000 correlation times per axis x 3 axes: the variance
+  // estimate has relative std ~ sqrt(2 * 2 tau / T / 3) = 2.6 %; 4 sigma -> 10 %.
+  const int n = 200000, lag = 100;
+  std::vector<double> g(n);
+  double var = 0, cov = 0;
+  for (int axis = 0; axis < 3; ++axis) {
+    for (int i = 0; i < n; ++i) {
+      ASSERT_EQ(wind.advance(dt, rng), Status::kOk);
+      g[static_cast<std::size_t>(i)] = wind.wind_w()(axis);
+    }
+    for (int i = 0; i + lag < n; ++i) {
+      var += g[static_cast<std::size_t>(i)] * g[static_cast<std::size_t>(i)];
+      cov += g[static_cast<std::size_t>(i)] * g[static_cast<std::size_t>(i + lag)];
+    }
+  }
+  EXPECT_NEAR(std::sqrt(var / (3.0 * (n - lag))), 0.5, 0.05 * 0.5);
+  EXPECT_NEAR(cov / var, std::exp(-1.0), 0.05);
+  EXPECT_EQ(wind.advance(0.0, rng), Status::kNonPositiveStep);
+}
+
+TEST(Wind, DragForceMatchesIndependentComputationAndTerminalVelocity) {
+  sim::WindParams<double> wp;
+  wp.mean_w = Eigen::Vector3d(2.0, -1.0, 0.0);
+  const sim::Wind<double> wind(wp);
+  // Level attitude, at rest: v_rel = -wind. Rotor drag 0.45 * wind in xy,
+  // body drag 1/2 rho CdA |w| w.
+  const Eigen::Vector3d w = wp.mean_w;
+  const Eigen::Vector3d expected = Eigen::Vector3d(0.45 * w.x(), 0.45 * w.y(), 0.0) +
+                                   0.5 * 1.225 * 0.045 * w.norm() * w;
+  EXPECT_TRUE(testing::near(wind.force_w(Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero()),
+                            expected, 1e-12));
+  // Moving with the air: no force.
+  EXPECT_LT(wind.force_w(Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX())), w).norm(),
+            1e-12);
+  // A level hover in constant wind drifts to the wind speed: after 20 s
+  // (time constant m / d = 3.5 s, e^-5.7) the vehicle moves with the air.
+  sim::Plant<double, sim::Wind<double>> plant(wind);
+  const auto& p = plant.model().params();
+  model::QuadrotorState<double> x;
+  x.rotor_speed_rad_s.setConstant(p.hover_omega_rad_s(p.mass_kg));
+  ASSERT_EQ(plant.reset(x), Status::kOk);
+  for (int i = 0; i < 20000; ++i) ASSERT_EQ(plant.step(1e-3, x.rotor_speed_rad_s, p.mass_kg), Status::kOk);
+  EXPECT_TRUE(testing::near(plant.state().v_w.head<2>(), w.head<2>(), 0.01 * w.norm()));
+}
+
+TEST(Mocap, NoiseHasItsSigma) {
+  const sim::Mocap<double> mocap;
+  sim::Random rng(2);
+  model::QuadrotorState<double> truth;
+  truth.p_w = Eigen::Vector3d(1, 2, 0.25);
+  double se = 0, sa = 0;
+  const int n = 20000;
+  for (int i = 0; i < n; ++i) {
+    const auto m = mocap.measure(truth, rng);
+    se += (m.p_w - truth.p_w).squaredNorm();
+    sa += so3::log(Eigen::Quaterniond(truth.q_wb.conjugate() * m.q_wb)).squaredNorm();
+  }
+  // per-axis std 1 mm and 2 mrad; 3 axes; 20k samples -> 1 % relative std
+  EXPECT_NEAR(std::sqrt(se / (3 * n)), 1e-3, 0.05e-3);
+  EXPECT_NEAR(std::sqrt(sa / (3 * n)), 2e-3, 0.1e-3);
 }
 
 }  // namespace

@@ -1,4 +1,7 @@
 // pvcoat/sim.hpp — the simulated world: plant, effects, multi-rate loop.
 #pragma once
+#include "pvcoat/sim/mocap.hpp"
 #include "pvcoat/sim/plant.hpp"
+#include "pvcoat/sim/random.hpp"
 #include "pvcoat/sim/rate_divider.hpp"
+#include "pvcoat/sim/wind.hpp"

@@ -1,0 +1,45 @@
+// pvcoat/sim/mocap.hpp — a motion-capture-like state source: the true pose and
+// velocity with small white noise, as the paper's E1-E3 used for feedback
+// (mocap at 200 Hz, millimetre-level accuracy, paper Sec. V-A).
+#pragma once
+
+#include "pvcoat/core/so3.hpp"
+#include "pvcoat/core/types.hpp"
+#include "pvcoat/model/quadrotor_state.hpp"
+#include "pvcoat/sim/random.hpp"
+
+namespace pvcoat::sim {
+
+template <typename Scalar>
+struct MocapParams {
+  Scalar position_sigma_m = Scalar(1e-3);       // "millimetre-level"
+  Scalar velocity_sigma_mps = Scalar(5e-3);     // differentiated positions, filtered
+  Scalar attitude_sigma_rad = Scalar(2e-3);     // ~0.1 deg
+  Scalar rate_sigma_rad_s = Scalar(5e-3);       // the flight controller's gyro
+};
+
+template <typename Scalar>
+class Mocap {
+ public:
+  explicit Mocap(const MocapParams<Scalar>& p = MocapParams<Scalar>{}) : p_(p) {}
+
+  /// A noisy copy of the true rigid-body state (rotor speeds copied as they are).
+  model::QuadrotorState<Scalar> measure(const model::QuadrotorState<Scalar>& truth,
+                                        Random& rng) const {
+    model::QuadrotorState<Scalar> m = truth;
+    m.p_w += noise3(rng, p_.position_sigma_m);
+    m.v_w += noise3(rng, p_.velocity_sigma_mps);
+    m.q_wb = so3::integrate_body_rate(truth.q_wb, noise3(rng, p_.attitude_sigma_rad), Scalar(1));
+    m.omega_b += noise3(rng, p_.rate_sigma_rad_s);
+    return m;
+  }
+
+ private:
+  static Vector3<Scalar> noise3(Random& rng, Scalar sigma) {
+    return Vector3<Scalar>(static_cast<Scalar>(rng.normal()), static_cast<Scalar>(rng.normal()),
+                           static_cast<Scalar>(rng.normal())) * sigma;
+  }
+  MocapParams<Scalar> p_;
+};
+
+}  // namespace pvcoat::sim
