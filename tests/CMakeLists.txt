@@ -5,6 +5,7 @@ include(GoogleTest)
 # test_*.cpp below is a translation unit of it. Add new files to this list.
 add_executable(pvcoat_tests
   support/alloc_counter.cpp
+  test_control.cpp
   test_core.cpp
   test_model.cpp
   test_mixer.cpp

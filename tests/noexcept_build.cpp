@@ -9,6 +9,10 @@
 
 // Explicit instantiation: every member of these templates must compile here.
 template class pvcoat::allocation::Mixer<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::control::AttitudeController<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::control::Cascade<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::control::PositionController<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::control::RateController<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::model::Quadrotor<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::sim::Plant<PVCOAT_NOEXCEPT_SCALAR>;
 

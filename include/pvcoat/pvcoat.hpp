@@ -7,6 +7,7 @@
 #pragma once
 #include "pvcoat/aero.hpp"
 #include "pvcoat/allocation.hpp"
+#include "pvcoat/control.hpp"
 #include "pvcoat/core.hpp"
 #include "pvcoat/model.hpp"
 #include "pvcoat/payload.hpp"

@@ -1,0 +1,360 @@
+// pvcoat/control/cascade.hpp — the paper's cascaded tracking controller
+// (Sec. III "Control", Fig. 4): position -> attitude -> rate -> mixer ->
+// thrust compensation -> rotor speeds, each stage at its own rate.
+//
+// Frames: world z up, body z up, q_wb body -> world; rotors numbered as
+// model/quadrotor_params.hpp.
+//
+// Policies (picked at compile time, each with a "none" type and switched at
+// run time for the paper's on/off experiments):
+//   CompensationPolicy — aero/thrust_compensation.hpp: rotor_force_ratio(p_w,
+//     q_wb, p_des_w, ratio&) -> Status; the mixer's rotor forces are multiplied
+//     by ratio_i = F_comp_i / F_i (paper eq. (6)) before w_i = sqrt(F_i / k_f).
+//     None: aero::NoCompensation.
+//   MassPolicy — payload/mass_policy.hpp: Scalar mass_kg() const, the mass the
+//     position loop uses (paper eq. (7)). None: payload::ConstantMass.
+// Switched off, a slot behaves exactly as its none type (ratio 1, nominal mass),
+// so the outputs are bit-identical to the cascade built with the none types.
+// A policy that fails (non-kOk status, non-finite or non-positive value) is
+// replaced for that step by its none behaviour; the step still succeeds and
+// `compensation_status` / `mass_status` in the output say so. Compensation
+// ratios are clamped to [min_force_ratio, max_force_ratio].
+//
+// Rates: step() is the rate loop (default 500 Hz); attitude and position run
+// every n-th call (integer ratios, default 500 / 100 Hz); the position loop
+// integrates over the time accumulated since its last run (the attitude law
+// is static). Between position updates the collective
+// thrust is refreshed at attitude rate by projecting the desired thrust vector
+// on the current body z (Mellinger & Kumar 2011, eq. (6)). A flight stack with
+// its own scheduler can call the stages directly (position(), attitude(),
+// rate(), mixer()) or use any one controller class alone.
+//
+// Bad input — a non-finite state or setpoint, a non-unit-ish quaternion or
+// dt <= 0 — returns the Status, leaves every stage's state (integrators,
+// filters, rate counters) unchanged and writes the last valid output to `out`:
+// the cascade HOLDS THE LAST VALID ROTOR-SPEED COMMAND. Before the first valid
+// step that command is level hover at the nominal mass. Nothing non-finite can
+// reach the motor speeds: every input is checked before it is used.
+// No heap allocation anywhere (fixed-size Eigen, no containers).
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "pvcoat/aero/thrust_compensation.hpp"
+#include "pvcoat/allocation/mixer.hpp"
+#include "pvcoat/control/attitude_controller.hpp"
+#include "pvcoat/control/position_controller.hpp"
+#include "pvcoat/control/rate_controller.hpp"
+#include "pvcoat/core/finite.hpp"
+#include "pvcoat/core/scalar.hpp"
+#include "pvcoat/core/status.hpp"
+#include "pvcoat/core/types.hpp"
+#include "pvcoat/model/quadrotor_params.hpp"
+#include "pvcoat/model/quadrotor_state.hpp"
+#include "pvcoat/payload/mass_policy.hpp"
+
+namespace pvcoat::control {
+
+template <typename Scalar>
+struct CascadeConfig {
+  PositionGains<Scalar> position_gains{};
+  /// Thrust limits; by default (unset flag) derived from the vehicle
+  /// (PositionLimits::for_vehicle) in configure().
+  PositionLimits<Scalar> position_limits{};
+  bool derive_thrust_limits_from_vehicle = true;
+  AttitudeGains<Scalar> attitude_gains{};
+  RateGains<Scalar> rate_gains{};
+  /// Loop rates (Hz): the rate loop is step()'s call rate; the others must
+  /// divide it (paper: high level on the companion computer, rate loop on the
+  /// flight controller).
+  Scalar position_rate_hz = Scalar(100);
+  Scalar attitude_rate_hz = Scalar(500);
+  Scalar rate_rate_hz = Scalar(500);
+  /// Range the compensation ratio is clamped to. 0.5 is far below the paper's
+  /// model at its clipping height (1 - 5.71 (0.1 / 1.08)^2 = 0.951, eq. (6)),
+  /// so it only catches a broken policy.
+  Scalar min_force_ratio = Scalar(0.5);
+  Scalar max_force_ratio = Scalar(1);
+};
+
+/// Which stages ran in a step (bit flags).
+enum CascadeStage : std::uint8_t {
+  kStageRate = 1u << 0,
+  kStageAttitude = 1u << 1,
+  kStagePosition = 1u << 2,
+};
+
+template <typename Scalar>
+struct CascadeOutput {
+  Vector4<Scalar> omega_rad_s = Vector4<Scalar>::Zero();       // rotor speed commands
+  Vector4<Scalar> force_n = Vector4<Scalar>::Zero();           // compensated rotor forces
+  Vector4<Scalar> force_mixer_n = Vector4<Scalar>::Zero();     // before compensation
+  Vector4<Scalar> force_ratio = Vector4<Scalar>::Ones();       // applied F_comp / F
+  Scalar thrust_n = Scalar(0);                                 // collective demand
+  Vector3<Scalar> torque_b = Vector3<Scalar>::Zero();          // torque demand
+  Vector3<Scalar> omega_des_b = Vector3<Scalar>::Zero();       // rate setpoint
+  Quaternion<Scalar> q_des_wb = Quaternion<Scalar>::Identity();
+  Scalar mass_kg = Scalar(0);                                  // mass the position loop used
+  std::uint8_t mixer_saturation = allocation::kSaturationNone;
+  std::uint8_t position_saturation = kPositionSaturationNone;
+  std::uint8_t stages = 0;                                     // CascadeStage bits
+  Status compensation_status = Status::kOk;
+  Status mass_status = Status::kOk;
+};
+
+template <typename Scalar, typename CompensationPolicy = aero::NoCompensation<Scalar>,
+          typename MassPolicy = payload::ConstantMass<Scalar>>
+class Cascade {
+  static_assert(aero::is_thrust_compensation_v<CompensationPolicy, Scalar>,
+                "CompensationPolicy must provide Status rotor_force_ratio(const Vector3<S>& p_w, "
+                "const Quaternion<S>& q_wb, const Vector3<S>& p_des_w, Vector4<S>& ratio) const");
+  static_assert(payload::is_mass_policy_v<MassPolicy, Scalar>,
+                "MassPolicy must provide Scalar mass_kg() const");
+
+ public:
+  using State = model::QuadrotorState<Scalar>;
+  using Setpoint = PositionSetpoint<Scalar>;
+  using Output = CascadeOutput<Scalar>;
+
+  /// The paper's vehicle with the default configuration.
+  Cascade() { configure(model::QuadrotorParams<Scalar>{}, CascadeConfig<Scalar>{}); }
+  Cascade(const CompensationPolicy& comp, const MassPolicy& mass) : comp_(comp), mass_(mass) {
+    configure(model::QuadrotorParams<Scalar>{}, CascadeConfig<Scalar>{});
+  }
+
+  /// Adopts vehicle parameters and configuration (all validated first; on
+  /// failure nothing changes). Resets every stage: hover at p.mass_kg, which is
+  /// also the nominal mass used while mass compensation is off.
+  Status configure(const model::QuadrotorParams<Scalar>& p, const CascadeConfig<Scalar>& c) {
+    Status s = p.validate();
+    if (s != Status::kOk) return s;
+    PositionLimits<Scalar> lim = c.position_limits;
+    if (c.derive_thrust_limits_from_vehicle) {
+      const PositionLimits<Scalar> v = PositionLimits<Scalar>::for_vehicle(p);
+      lim.min_thrust_n = v.min_thrust_n;
+      lim.max_thrust_n = v.max_thrust_n;
+    }
+    std::uint32_t att_div = 1, pos_div = 1;
+    s = divider(c.rate_rate_hz, c.attitude_rate_hz, att_div);
+    if (s != Status::kOk) return s;
+    s = divider(c.rate_rate_hz, c.position_rate_hz, pos_div);
+    if (s != Status::kOk) return s;
+    if (!is_finite(c.min_force_ratio) || !is_finite(c.max_force_ratio)) return Status::kNonFinite;
+    if (!(c.min_force_ratio > Scalar(0)) || !(c.max_force_ratio >= c.min_force_ratio)) {
+      return Status::kInvalidParameter;
+    }
+    // Validate everything on copies, then commit.
+    PositionController<Scalar> pos;
+    AttitudeController<Scalar> att;
+    RateController<Scalar> rate;
+    allocation::Mixer<Scalar> mixer;
+    if ((s = pos.configure(c.position_gains, lim)) != Status::kOk) return s;
+    if ((s = att.configure(c.attitude_gains)) != Status::kOk) return s;
+    if ((s = rate.configure(c.rate_gains)) != Status::kOk) return s;
+    if ((s = rate.set_inertia(p.inertia_kgm2)) != Status::kOk) return s;
+    if ((s = mixer.configure(p)) != Status::kOk) return s;
+    position_ = pos;
+    attitude_ = att;
+    rate_ = rate;
+    mixer_ = mixer;
+    config_ = c;
+    config_.position_limits = lim;
+    nominal_mass_kg_ = p.mass_kg;
+    attitude_divider_ = att_div;
+    position_divider_ = pos_div;
+    reset();
+    return Status::kOk;
+  }
+
+  /// Clears integrators, filters and rate counters; the held command becomes
+  /// level hover at the nominal mass.
+  void reset() {
+    position_.reset(nominal_mass_kg_);
+    attitude_.reset();
+    rate_.reset();
+    pos_cmd_ = position_.last_command();
+    omega_des_b_.setZero();
+    thrust_n_ = pos_cmd_.thrust_n;
+    torque_b_.setZero();
+    mixer_saturation_ = allocation::kSaturationNone;
+    tick_ = 0;
+    dt_since_position_ = Scalar(0);
+    allocation::MixerOutput<Scalar> m;
+    mixer_.mix(thrust_n_, torque_b_, m);  // finite by construction
+    last_ = Output{};
+    last_.omega_rad_s = m.omega_rad_s;
+    last_.force_n = m.force_n;
+    last_.force_mixer_n = m.force_n;
+    last_.thrust_n = thrust_n_;
+    last_.mass_kg = nominal_mass_kg_;
+  }
+
+  /// One rate-loop step: estimated state `x` (rotor_speed_rad_s is ignored),
+  /// setpoint `sp`, time since the previous call `dt_s`. See the header comment
+  /// for what happens on bad input.
+  Status step(const State& x, const Setpoint& sp, Scalar dt_s, Output& out) {
+    const Status st = check(x, sp, dt_s);
+    if (st != Status::kOk) {
+      out = last_;
+      return st;
+    }
+    Output o;
+    o.stages = kStageRate;
+    Quaternion<Scalar> q_wb = x.q_wb;
+    q_wb.normalize();
+    const Scalar dt_pos = dt_since_position_ + dt_s;
+    const bool run_att = tick_ % attitude_divider_ == 0;
+    const bool run_pos = tick_ % position_divider_ == 0;
+
+    o.mass_kg = last_.mass_kg;
+    o.mass_status = last_.mass_status;
+    if (run_pos) {
+      o.mass_kg = current_mass(o.mass_status);
+      // Inputs are checked above: the update cannot fail.
+      position_.update(x, sp, o.mass_kg, dt_pos, pos_cmd_);
+      dt_since_position_ = Scalar(0);
+      o.stages |= kStagePosition;
+    } else {
+      dt_since_position_ = dt_pos;
+    }
+    if (run_att) {
+      thrust_n_ = position_.collective_thrust_n(pos_cmd_.thrust_w, q_wb);
+      // Yaw-rate feed-forward is about world z: in body axes R_wb^T e_z psi'.
+      const Vector3<Scalar> ff_b =
+          q_wb.conjugate() * Vector3<Scalar>(Scalar(0), Scalar(0), pos_cmd_.yaw_rate_rad_s);
+      attitude_.update(q_wb, pos_cmd_.q_des_wb, ff_b, omega_des_b_);
+      o.stages |= kStageAttitude;
+    }
+    unsigned sat_axes = RateController<Scalar>::kAxisNone;
+    if (mixer_saturation_ & allocation::kSaturationRollPitch) {
+      sat_axes |= RateController<Scalar>::kAxisX | RateController<Scalar>::kAxisY;
+    }
+    if (mixer_saturation_ & allocation::kSaturationYaw) sat_axes |= RateController<Scalar>::kAxisZ;
+    rate_.update(x.omega_b, omega_des_b_, dt_s, torque_b_, sat_axes);
+
+    allocation::MixerOutput<Scalar> m;
+    mixer_.mix(thrust_n_, torque_b_, m);
+    mixer_saturation_ = m.saturation;
+
+    // Paper eq. (6): F_comp_i = ratio_i F_i, then w_i = sqrt(F_comp_i / k_f).
+    Vector4<Scalar> ratio = Vector4<Scalar>::Ones();
+    o.compensation_status = Status::kOk;
+    if (compensation_enabled_) {
+      Vector4<Scalar> r = Vector4<Scalar>::Ones();
+      const Status cs = comp_.rotor_force_ratio(x.p_w, q_wb, sp.p_w, r);
+      if (cs != Status::kOk) {
+        o.compensation_status = cs;
+      } else if (!all_finite(r)) {
+        o.compensation_status = Status::kNonFinite;
+      } else {
+        ratio = r.cwiseMax(config_.min_force_ratio).cwiseMin(config_.max_force_ratio);
+      }
+    }
+    o.force_mixer_n = m.force_n;
+    o.force_ratio = ratio;
+    o.force_n = m.force_n.cwiseProduct(ratio);
+    o.omega_rad_s = mixer_.speeds_from_forces(o.force_n);
+    o.thrust_n = thrust_n_;
+    o.torque_b = torque_b_;
+    o.omega_des_b = omega_des_b_;
+    o.q_des_wb = pos_cmd_.q_des_wb;
+    o.mixer_saturation = m.saturation;
+    o.position_saturation = pos_cmd_.saturation;
+    ++tick_;
+    last_ = o;
+    out = o;
+    return Status::kOk;
+  }
+
+  // --- runtime switches (the paper's on/off experiments) ---------------------
+  void set_compensation_enabled(bool on) { compensation_enabled_ = on; }
+  bool compensation_enabled() const { return compensation_enabled_; }
+  void set_mass_compensation_enabled(bool on) { mass_enabled_ = on; }
+  bool mass_compensation_enabled() const { return mass_enabled_; }
+  void set_integrator_enabled(bool on) { position_.set_integrator_enabled(on); }
+
+  // --- stages and policies ---------------------------------------------------
+  PositionController<Scalar>& position() { return position_; }
+  const PositionController<Scalar>& position() const { return position_; }
+  AttitudeController<Scalar>& attitude() { return attitude_; }
+  const AttitudeController<Scalar>& attitude() const { return attitude_; }
+  RateController<Scalar>& rate() { return rate_; }
+  const RateController<Scalar>& rate() const { return rate_; }
+  const allocation::Mixer<Scalar>& mixer() const { return mixer_; }
+  CompensationPolicy& compensation() { return comp_; }
+  const CompensationPolicy& compensation() const { return comp_; }
+  MassPolicy& mass_policy() { return mass_; }
+  const MassPolicy& mass_policy() const { return mass_; }
+
+  const CascadeConfig<Scalar>& config() const { return config_; }
+  Scalar nominal_mass_kg() const { return nominal_mass_kg_; }
+  const Output& last_output() const { return last_; }
+  std::uint32_t attitude_divider() const { return attitude_divider_; }
+  std::uint32_t position_divider() const { return position_divider_; }
+
+ private:
+  static Status divider(Scalar base_hz, Scalar hz, std::uint32_t& n) {
+    if (!is_finite(base_hz) || !is_finite(hz)) return Status::kNonFinite;
+    if (!(base_hz > Scalar(0)) || !(hz > Scalar(0)) || hz > base_hz) return Status::kInvalidParameter;
+    const Scalar ratio = base_hz / hz;
+    const Scalar r = std::round(ratio);
+    if (std::abs(ratio - r) > Scalar(1e-4) * r || r > Scalar(1e6)) return Status::kInvalidParameter;
+    n = static_cast<std::uint32_t>(r);
+    return Status::kOk;
+  }
+
+  static Status check(const State& x, const Setpoint& sp, Scalar dt_s) {
+    if (!is_finite(dt_s) || !(dt_s > Scalar(0))) return Status::kNonPositiveStep;
+    if (!all_finite(x.p_w) || !all_finite(x.v_w) || !all_finite(x.q_wb) || !all_finite(x.omega_b) ||
+        !all_finite(sp.p_w) || !all_finite(sp.v_w) || !all_finite(sp.a_w) ||
+        !is_finite(sp.yaw_rad) || !is_finite(sp.yaw_rate_rad_s)) {
+      return Status::kNonFinite;
+    }
+    const Scalar n2 = x.q_wb.squaredNorm();
+    if (!(n2 >= Scalar(0.25) && n2 <= Scalar(4))) return Status::kInvalidParameter;
+    return Status::kOk;
+  }
+
+  /// The mass for this position update: the policy's estimate when mass
+  /// compensation is on and the estimate is usable, the nominal mass otherwise.
+  Scalar current_mass(Status& status) const {
+    status = Status::kOk;
+    if (!mass_enabled_) return nominal_mass_kg_;
+    const Scalar m = mass_.mass_kg();
+    if (!is_finite(m)) {
+      status = Status::kNonFinite;
+      return nominal_mass_kg_;
+    }
+    if (!(m > Scalar(0))) {
+      status = Status::kInvalidParameter;
+      return nominal_mass_kg_;
+    }
+    return m;
+  }
+
+  CompensationPolicy comp_{};
+  MassPolicy mass_{};
+  bool compensation_enabled_ = true;
+  bool mass_enabled_ = true;
+
+  PositionController<Scalar> position_{};
+  AttitudeController<Scalar> attitude_{};
+  RateController<Scalar> rate_{};
+  allocation::Mixer<Scalar> mixer_{};
+  CascadeConfig<Scalar> config_{};
+  Scalar nominal_mass_kg_ = Scalar(1.56);
+  std::uint32_t attitude_divider_ = 1;
+  std::uint32_t position_divider_ = 5;
+
+  PositionCommand<Scalar> pos_cmd_{};
+  Vector3<Scalar> omega_des_b_ = Vector3<Scalar>::Zero();
+  Scalar thrust_n_ = Scalar(0);
+  Vector3<Scalar> torque_b_ = Vector3<Scalar>::Zero();
+  std::uint8_t mixer_saturation_ = allocation::kSaturationNone;
+  std::uint64_t tick_ = 0;
+  Scalar dt_since_position_ = Scalar(0);
+  Output last_{};
+};
+
+}  // namespace pvcoat::control

@@ -1,0 +1,301 @@
+// pvcoat/control/position_controller.hpp — the outer loop of the cascade:
+// position PID with velocity and acceleration feed-forward -> desired thrust
+// vector, collective thrust and desired attitude (thrust direction + yaw).
+//
+// Frames: world z up, gravity (0, 0, -9.81); body z up; q_wb body -> world
+// (Eigen Hamilton). Paper Sec. III "Control": "position control generates
+// attitude and thrust commands from waypoints".
+//
+// Law (paper eq. (3) solved for the thrust that produces a commanded
+// acceleration; Mellinger & Kumar, "Minimum snap trajectory generation and
+// control for quadrotors", ICRA 2011, eq. (5)-(6)):
+//   a_cmd = a_ff + Kp (p_ref - p) + Kd (v_ref - v) + Ki int(p_ref - p) dt
+//   f_w   = m (a_cmd + g e_z)                       desired thrust vector (N)
+//   z_des = f_w / |f_w|,  q_des = q_z(yaw) (x) q_arc(e_z -> R_z(yaw)^T z_des)
+// where m is the mass estimate (the mass policy's mass_kg(), paper eq. (7)).
+//
+// Limits, altitude first (the coating task lives 25 cm above a surface): the
+// vertical component is clamped to [T_min, T_max]; the horizontal component is
+// then scaled (direction kept) so that the tilt stays below max_tilt and
+// |f_w| <= T_max. Anti-windup: the integrator is clamped per axis, and on a
+// limited axis it may only shrink (conditional integration).
+//
+// Default gains (vehicle of the paper: 1.56 kg, motor lag 30 ms, PX4 fork):
+//   z : Kp 4 s^-2, Kd 4 s^-1   -> s^2 + 4 s + 4: wn = 2 rad/s, zeta = 1.0
+//       (critically damped: no overshoot towards a surface 25 cm below);
+//       wn is 16x below the thrust path's bandwidth 1/tau_motor = 33 rad/s.
+//       It equals PX4's default MPC_Z_P (1) x MPC_Z_VEL_P_ACC (4) that the
+//       paper's PX4 fork starts from; the paper's E3 figure (150 g lost ->
+//       32.7 cm) implies Kp = (0.15 g / 1.41) / 0.327 ~= 3 s^-2, the same order.
+//   xy: Kp 2.25 s^-2, Kd 2.4 s^-1 -> wn = 1.5 rad/s, zeta = 0.8; horizontal
+//       force goes through the attitude loop (crossover 6 rad/s), 4x separation.
+//   Ki: 0.4 (xy), 1.0 (z) s^-3: the integrator zero Ki/Kp sits at 0.18 and
+//       0.25 rad/s, an order below wn (slow battery-voltage drift, paper Sec. III);
+//       Routh: Kd Kp > Ki holds with a margin > 10.
+//   Integrator limit 1 (xy) / 1.5 (z) m/s^2: covers the 150 g payload (0.9 m/s^2)
+//       and ~6 % ground-effect thrust (0.6 m/s^2).
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <type_traits>
+
+#include "pvcoat/core/finite.hpp"
+#include "pvcoat/core/scalar.hpp"
+#include "pvcoat/core/status.hpp"
+#include "pvcoat/core/types.hpp"
+#include "pvcoat/model/quadrotor_params.hpp"
+#include "pvcoat/model/quadrotor_state.hpp"
+#include "pvcoat/payload/mass_policy.hpp"
+
+namespace pvcoat::control {
+
+/// Reference for the position loop (world frame). yaw_rad is the heading of
+/// the yaw-then-tilt decomposition used by attitude_from_thrust_direction().
+template <typename Scalar>
+struct PositionSetpoint {
+  Vector3<Scalar> p_w = Vector3<Scalar>::Zero();   // m
+  Vector3<Scalar> v_w = Vector3<Scalar>::Zero();   // m/s, feed-forward
+  Vector3<Scalar> a_w = Vector3<Scalar>::Zero();   // m/s^2, feed-forward
+  Scalar yaw_rad = Scalar(0);
+  Scalar yaw_rate_rad_s = Scalar(0);               // feed-forward about world z
+};
+
+template <typename Scalar>
+struct PositionGains {
+  Vector3<Scalar> kp = Vector3<Scalar>(Scalar(2.25), Scalar(2.25), Scalar(4.0));   // s^-2
+  Vector3<Scalar> kd = Vector3<Scalar>(Scalar(2.4), Scalar(2.4), Scalar(4.0));     // s^-1
+  Vector3<Scalar> ki = Vector3<Scalar>(Scalar(0.4), Scalar(0.4), Scalar(1.0));     // s^-3
+  /// Bound of the integrator's acceleration contribution per axis (m/s^2).
+  Vector3<Scalar> integral_limit_m_s2 = Vector3<Scalar>(Scalar(1.0), Scalar(1.0), Scalar(1.5));
+  /// The paper's E1-E3 run with it off (paper Sec. V-B); normal flight uses it.
+  bool integrator_enabled = true;
+
+  Status validate() const {
+    if (!all_finite(kp) || !all_finite(kd) || !all_finite(ki) || !all_finite(integral_limit_m_s2)) {
+      return Status::kNonFinite;
+    }
+    if ((kp.array() < Scalar(0)).any() || (kd.array() < Scalar(0)).any() ||
+        (ki.array() < Scalar(0)).any() || (integral_limit_m_s2.array() < Scalar(0)).any()) {
+      return Status::kInvalidParameter;
+    }
+    return Status::kOk;
+  }
+};
+
+template <typename Scalar>
+struct PositionLimits {
+  /// Largest angle between the thrust vector and world z (rad): 35 deg.
+  Scalar max_tilt_rad = Scalar(0.6108652381980153);
+  /// Collective thrust range (N). Defaults for the paper's vehicle: 10 % of
+  /// hover below, and 85 % of the 4 x 7.085 N rotor maximum above, which keeps
+  /// 15 % of every rotor's range for attitude torque.
+  Scalar min_thrust_n = Scalar(1.5);
+  Scalar max_thrust_n = Scalar(24.0);
+
+  /// Limits for vehicle `p`: the same fractions as the defaults.
+  static PositionLimits for_vehicle(const model::QuadrotorParams<Scalar>& p) {
+    PositionLimits l;
+    l.min_thrust_n = Scalar(0.1) * p.mass_kg * kGravity<Scalar>;
+    l.max_thrust_n = Scalar(0.85) * Scalar(4) * p.max_rotor_thrust_n();
+    return l;
+  }
+  Status validate() const {
+    if (!is_finite(max_tilt_rad) || !is_finite(min_thrust_n) || !is_finite(max_thrust_n)) {
+      return Status::kNonFinite;
+    }
+    if (!(max_tilt_rad > Scalar(0)) || !(max_tilt_rad < kPi<Scalar> / Scalar(2)) ||
+        !(min_thrust_n > Scalar(0)) || !(max_thrust_n > min_thrust_n)) {
+      return Status::kInvalidParameter;
+    }
+    return Status::kOk;
+  }
+};
+
+/// Which limits shaped the last command (bit flags).
+enum PositionSaturation : std::uint8_t {
+  kPositionSaturationNone = 0,
+  kPositionSaturationThrustLow = 1u << 0,
+  kPositionSaturationThrustHigh = 1u << 1,
+  kPositionSaturationHorizontal = 1u << 2,  // tilt or total-thrust limit cut f_xy
+};
+
+/// What the position loop asks of the attitude loop.
+template <typename Scalar>
+struct PositionCommand {
+  Vector3<Scalar> thrust_w = Vector3<Scalar>::Zero();      // desired thrust vector (N)
+  Scalar thrust_n = Scalar(0);                             // |thrust_w| (N)
+  Quaternion<Scalar> q_des_wb = Quaternion<Scalar>::Identity();
+  Scalar yaw_rate_rad_s = Scalar(0);                       // feed-forward, world z
+  Vector3<Scalar> a_cmd_w = Vector3<Scalar>::Zero();       // commanded acceleration
+  std::uint8_t saturation = kPositionSaturationNone;
+};
+
+/// Attitude whose body z is `z_w` (unit, z_w.z() > -1) and whose heading is
+/// `yaw_rad`: q = q_z(yaw) (x) q_arc, with q_arc the shortest arc from e_z to
+/// R_z(yaw)^T z_w (a rotation about a horizontal axis of the heading frame).
+/// Non-singular for every thrust direction except straight down.
+template <typename Scalar>
+inline Quaternion<Scalar> attitude_from_thrust_direction(const Vector3<Scalar>& z_w,
+                                                         Scalar yaw_rad) {
+  const Scalar c = std::cos(yaw_rad / Scalar(2));
+  const Scalar s = std::sin(yaw_rad / Scalar(2));
+  const Quaternion<Scalar> q_yaw(c, Scalar(0), Scalar(0), s);
+  const Scalar cy = std::cos(yaw_rad), sy = std::sin(yaw_rad);
+  // z_h = R_z(-yaw) z_w
+  const Scalar hx = cy * z_w.x() + sy * z_w.y();
+  const Scalar hy = -sy * z_w.x() + cy * z_w.y();
+  const Scalar hz = z_w.z();
+  // Shortest arc e_z -> h: (1 + e_z.h, e_z x h) normalised (half-way quaternion).
+  Quaternion<Scalar> q_arc(Scalar(1) + hz, -hy, hx, Scalar(0));
+  const Scalar n = q_arc.norm();
+  if (n < Scalar(1e-6)) {
+    q_arc = Quaternion<Scalar>(Scalar(0), Scalar(1), Scalar(0), Scalar(0));  // upside down: roll pi
+  } else {
+    q_arc.coeffs() /= n;
+  }
+  return q_yaw * q_arc;
+}
+
+template <typename Scalar>
+class PositionController {
+ public:
+  using State = model::QuadrotorState<Scalar>;
+
+  PositionController() { reset(model::QuadrotorParams<Scalar>{}.mass_kg); }
+
+  /// Adopts gains and limits (validated; unchanged on failure).
+  Status configure(const PositionGains<Scalar>& g, const PositionLimits<Scalar>& l) {
+    Status s = g.validate();
+    if (s != Status::kOk) return s;
+    s = l.validate();
+    if (s != Status::kOk) return s;
+    gains_ = g;
+    limits_ = l;
+    tan_max_tilt_ = std::tan(l.max_tilt_rad);
+    return Status::kOk;
+  }
+
+  /// Clears the integrator and sets the held command to level hover with
+  /// mass `hover_mass_kg` (the command returned until a valid update).
+  void reset(Scalar hover_mass_kg) {
+    integral_.setZero();
+    last_ = PositionCommand<Scalar>{};
+    const Scalar m = (is_finite(hover_mass_kg) && hover_mass_kg > Scalar(0))
+                         ? hover_mass_kg : model::QuadrotorParams<Scalar>{}.mass_kg;
+    last_.thrust_w = Vector3<Scalar>(Scalar(0), Scalar(0), m * kGravity<Scalar>);
+    last_.thrust_n = last_.thrust_w.z();
+  }
+
+  void set_integrator_enabled(bool on) { gains_.integrator_enabled = on; }
+  bool integrator_enabled() const { return gains_.integrator_enabled; }
+
+  /// One update with mass `mass_kg` over `dt_s`. On bad input (non-finite
+  /// state/setpoint/mass, mass <= 0, dt <= 0) returns the Status, leaves the
+  /// integrator unchanged and writes the last valid command (initially level
+  /// hover) to `out`.
+  Status update(const State& x, const PositionSetpoint<Scalar>& sp, Scalar mass_kg, Scalar dt_s,
+                PositionCommand<Scalar>& out) {
+    const Status st = check(x, sp, mass_kg, dt_s);
+    if (st != Status::kOk) {
+      out = last_;
+      return st;
+    }
+    const Vector3<Scalar> e_p = sp.p_w - x.p_w;
+    const Vector3<Scalar> e_v = sp.v_w - x.v_w;
+    Vector3<Scalar> i_new = integral_;
+    if (gains_.integrator_enabled) {
+      i_new = (integral_ + gains_.ki.cwiseProduct(e_p) * dt_s)
+                  .cwiseMax(-gains_.integral_limit_m_s2)
+                  .cwiseMin(gains_.integral_limit_m_s2);
+    }
+    PositionCommand<Scalar> cmd;
+    cmd.a_cmd_w = sp.a_w + gains_.kp.cwiseProduct(e_p) + gains_.kd.cwiseProduct(e_v);
+    if (gains_.integrator_enabled) cmd.a_cmd_w += i_new;
+
+    // Desired thrust vector, paper eq. (3): m s'' = -m g e_z + f.
+    Vector3<Scalar> f = mass_kg * (cmd.a_cmd_w + Vector3<Scalar>(Scalar(0), Scalar(0), kGravity<Scalar>));
+    std::uint8_t sat = kPositionSaturationNone;
+    if (f.z() < limits_.min_thrust_n) {
+      f.z() = limits_.min_thrust_n;
+      sat |= kPositionSaturationThrustLow;
+    } else if (f.z() > limits_.max_thrust_n) {
+      f.z() = limits_.max_thrust_n;
+      sat |= kPositionSaturationThrustHigh;
+    }
+    // Horizontal budget: tilt cone and the total-thrust sphere.
+    const Scalar xy2 = f.x() * f.x() + f.y() * f.y();
+    const Scalar xy_tilt = f.z() * tan_max_tilt_;
+    const Scalar xy_thrust2 = limits_.max_thrust_n * limits_.max_thrust_n - f.z() * f.z();
+    const Scalar xy_max2 = std::fmin(xy_tilt * xy_tilt, std::fmax(xy_thrust2, Scalar(0)));
+    if (xy2 > xy_max2) {
+      const Scalar k = std::sqrt(xy_max2 / xy2);
+      f.x() *= k;
+      f.y() *= k;
+      sat |= kPositionSaturationHorizontal;
+    }
+    cmd.thrust_w = f;
+    cmd.thrust_n = f.norm();
+    cmd.q_des_wb = attitude_from_thrust_direction(Vector3<Scalar>(f / cmd.thrust_n), sp.yaw_rad);
+    cmd.yaw_rate_rad_s = sp.yaw_rate_rad_s;
+    cmd.saturation = sat;
+
+    // Conditional integration: on a limited axis the integrator may only shrink.
+    if (gains_.integrator_enabled) {
+      const bool lim[3] = {(sat & kPositionSaturationHorizontal) != 0,
+                           (sat & kPositionSaturationHorizontal) != 0,
+                           (sat & (kPositionSaturationThrustLow | kPositionSaturationThrustHigh)) != 0};
+      for (int k = 0; k < 3; ++k) {
+        if (!lim[k] || std::abs(i_new(k)) < std::abs(integral_(k))) integral_(k) = i_new(k);
+      }
+    }
+    last_ = cmd;
+    out = cmd;
+    return Status::kOk;
+  }
+
+  /// The same with the mass read from a MassPolicy (payload/mass_policy.hpp).
+  template <typename MassPolicy,
+            typename = std::enable_if_t<!std::is_arithmetic<MassPolicy>::value>>
+  Status update(const State& x, const PositionSetpoint<Scalar>& sp, const MassPolicy& mass,
+                Scalar dt_s, PositionCommand<Scalar>& out) {
+    static_assert(payload::is_mass_policy_v<MassPolicy, Scalar>,
+                  "MassPolicy must provide Scalar mass_kg() const");
+    return update(x, sp, mass.mass_kg(), dt_s, out);
+  }
+
+  /// Collective thrust for the current attitude: the desired thrust vector
+  /// projected on body z (Mellinger & Kumar 2011, eq. (6): u1 = f_des . z_B),
+  /// clamped to the thrust limits. Lets an attitude-rate stage refresh T
+  /// between position updates.
+  Scalar collective_thrust_n(const Vector3<Scalar>& thrust_w, const Quaternion<Scalar>& q_wb) const {
+    const Vector3<Scalar> z_b_w = q_wb * Vector3<Scalar>::UnitZ();
+    return clamp(thrust_w.dot(z_b_w), limits_.min_thrust_n, limits_.max_thrust_n);
+  }
+
+  const Vector3<Scalar>& integral_m_s2() const { return integral_; }
+  const PositionCommand<Scalar>& last_command() const { return last_; }
+  const PositionGains<Scalar>& gains() const { return gains_; }
+  const PositionLimits<Scalar>& limits() const { return limits_; }
+
+ private:
+  static Status check(const State& x, const PositionSetpoint<Scalar>& sp, Scalar mass_kg,
+                      Scalar dt_s) {
+    if (!is_finite(dt_s) || !(dt_s > Scalar(0))) return Status::kNonPositiveStep;
+    if (!all_finite(x.p_w) || !all_finite(x.v_w) || !all_finite(sp.p_w) || !all_finite(sp.v_w) ||
+        !all_finite(sp.a_w) || !is_finite(sp.yaw_rad) || !is_finite(sp.yaw_rate_rad_s) ||
+        !is_finite(mass_kg)) {
+      return Status::kNonFinite;
+    }
+    if (!(mass_kg > Scalar(0))) return Status::kInvalidParameter;
+    return Status::kOk;
+  }
+
+  PositionGains<Scalar> gains_{};
+  PositionLimits<Scalar> limits_{};
+  Scalar tan_max_tilt_ = std::tan(PositionLimits<Scalar>{}.max_tilt_rad);
+  Vector3<Scalar> integral_ = Vector3<Scalar>::Zero();
+  PositionCommand<Scalar> last_{};
+};
+
+}  // namespace pvcoat::control

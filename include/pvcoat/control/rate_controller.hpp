@@ -1,0 +1,163 @@
+// pvcoat/control/rate_controller.hpp — the inner loop: desired body rates ->
+// body torques, PID with the derivative on the measurement, the inertia J and
+// the gyroscopic term of paper eq. (4).
+//
+// Frames: body x forward, y left, z up; rates rad/s, torques N m.
+// Law (paper eq. (4), J w' + w x J w = tau, solved for tau with a commanded
+// angular acceleration; gains are in acceleration units so they do not depend
+// on the vehicle's inertia):
+//   alpha = Kp (w_des - w) + Ki int(w_des - w) dt - Kd d/dt(w)_filtered
+//   tau   = J alpha + w x J w
+// The derivative acts on the measured rate only (no kick on a setpoint step)
+// and goes through a first-order low-pass (exact discretisation
+// y += (1 - exp(-2 pi f_c dt)) (u - y)).
+//
+// Default gains (paper's vehicle: J = diag(6.6e-3, 6.6e-3, 1.14e-2) kg m^2,
+// rotor-speed lag tau_m = 30 ms, which the linearised thrust F = k_f w^2
+// inherits). With the plant w' = alpha / (tau_m s + 1) the P+D loop is
+//   tau_m s^2 + (1 + Kd) s + Kp = 0.
+// Roll/pitch Kp = 25 s^-1, Kd = 0.25: wn = sqrt(Kp / tau_m) = 28.9 rad/s,
+// zeta = (1 + Kd) / (2 sqrt(Kp tau_m)) = 0.72 (4 % overshoot, 10-90 % rise
+// ~75 ms for the continuous loop; the 500 Hz sampling adds ~1-2 ms of delay).
+// Without D the same damping would allow only Kp ~ 16. Yaw Kp = 12 s^-1, no D:
+// zeta = 0.83, wn = 20 rad/s (small yaw authority, see attitude_controller.hpp).
+// Ki = 25 (roll/pitch) and 10 (yaw) s^-2 put the PI zero at 1 and 0.8 rad/s,
+// ~25x below wn (PX4's default I/P ratio is ~1.3 rad/s): it removes steady
+// torque disturbances (per-rotor ground effect over a tilted panel, CoM
+// offsets) at the price of a slow ~4 % tail on a pure rate step; inside the
+// attitude loop it adds no overshoot. Routh: (1 + Kd) Kp > tau_m Ki by 40x.
+// Integrator limit 20 rad/s^2 (0.13 N m, ~1.1 N of rotor-force difference)
+// roll/pitch, 5 rad/s^2 yaw.
+// Derivative filter 40 Hz: 6x above the loop's wn, well below the 250 Hz Nyquist.
+#pragma once
+
+#include <cmath>
+
+#include "pvcoat/core/finite.hpp"
+#include "pvcoat/core/scalar.hpp"
+#include "pvcoat/core/status.hpp"
+#include "pvcoat/core/types.hpp"
+
+namespace pvcoat::control {
+
+template <typename Scalar>
+struct RateGains {
+  Vector3<Scalar> kp = Vector3<Scalar>(Scalar(25), Scalar(25), Scalar(12));     // s^-1
+  Vector3<Scalar> ki = Vector3<Scalar>(Scalar(25), Scalar(25), Scalar(10));   // s^-2
+  Vector3<Scalar> kd = Vector3<Scalar>(Scalar(0.25), Scalar(0.25), Scalar(0));  // 1
+  /// Bound of the integrator's contribution (rad/s^2).
+  Vector3<Scalar> integral_limit_rad_s2 = Vector3<Scalar>(Scalar(20), Scalar(20), Scalar(5));
+  Scalar derivative_cutoff_hz = Scalar(40);
+
+  Status validate() const {
+    if (!all_finite(kp) || !all_finite(ki) || !all_finite(kd) ||
+        !all_finite(integral_limit_rad_s2) || !is_finite(derivative_cutoff_hz)) {
+      return Status::kNonFinite;
+    }
+    if ((kp.array() < Scalar(0)).any() || (ki.array() < Scalar(0)).any() ||
+        (kd.array() < Scalar(0)).any() || (integral_limit_rad_s2.array() < Scalar(0)).any() ||
+        !(derivative_cutoff_hz > Scalar(0))) {
+      return Status::kInvalidParameter;
+    }
+    return Status::kOk;
+  }
+};
+
+template <typename Scalar>
+class RateController {
+ public:
+  /// Axis mask for `update`: the mixer could not deliver this axis last step,
+  /// so its integrator may only shrink (anti-windup against actuator limits).
+  enum Axis : unsigned { kAxisNone = 0, kAxisX = 1u, kAxisY = 2u, kAxisZ = 4u };
+
+  RateController() { set_inertia(Vector3<Scalar>(Scalar(6.6e-3), Scalar(6.6e-3), Scalar(1.14e-2)).asDiagonal()); }
+
+  Status configure(const RateGains<Scalar>& g) {
+    const Status s = g.validate();
+    if (s != Status::kOk) return s;
+    gains_ = g;
+    filter_dt_s_ = Scalar(0);  // recompute the filter coefficient
+    return Status::kOk;
+  }
+  /// Inertia about the centre of mass, body axes (kg m^2). Must be finite,
+  /// symmetric and positive definite on the diagonal; unchanged on failure.
+  Status set_inertia(const Matrix3<Scalar>& J) {
+    if (!all_finite(J)) return Status::kNonFinite;
+    if (!(J.diagonal().array() > Scalar(0)).all() ||
+        !((J - J.transpose()).cwiseAbs().maxCoeff() <= ScalarTraits<Scalar>::kNormTolerance *
+                                                           J.cwiseAbs().maxCoeff())) {
+      return Status::kInvalidParameter;
+    }
+    J_ = J;
+    return Status::kOk;
+  }
+
+  /// Clears integrator and derivative memory; the held torque becomes zero.
+  void reset() {
+    integral_.setZero();
+    d_filtered_.setZero();
+    omega_prev_.setZero();
+    has_prev_ = false;
+    last_.setZero();
+  }
+
+  /// Torque for measured rates `omega_b` and desired rates `omega_des_b` over
+  /// `dt_s`. `saturated_axes` (Axis bits) marks axes the allocator limited.
+  /// On bad input (non-finite, dt <= 0) returns the Status, leaves the state
+  /// unchanged and writes the last valid torque (initially zero) to `torque_b`.
+  Status update(const Vector3<Scalar>& omega_b, const Vector3<Scalar>& omega_des_b, Scalar dt_s,
+                Vector3<Scalar>& torque_b, unsigned saturated_axes = kAxisNone) {
+    if (!is_finite(dt_s) || !(dt_s > Scalar(0))) {
+      torque_b = last_;
+      return Status::kNonPositiveStep;
+    }
+    if (!all_finite(omega_b) || !all_finite(omega_des_b)) {
+      torque_b = last_;
+      return Status::kNonFinite;
+    }
+    const Vector3<Scalar> e = omega_des_b - omega_b;
+    // Derivative of the measurement, low-passed.
+    if (has_prev_) {
+      if (dt_s != filter_dt_s_) {  // exp() only when the step changes
+        filter_dt_s_ = dt_s;
+        filter_k_ = Scalar(1) - std::exp(Scalar(-2) * kPi<Scalar> * gains_.derivative_cutoff_hz * dt_s);
+      }
+      d_filtered_ += filter_k_ * ((omega_b - omega_prev_) / dt_s - d_filtered_);
+    }
+    omega_prev_ = omega_b;
+    has_prev_ = true;
+
+    const Vector3<Scalar> i_new = (integral_ + gains_.ki.cwiseProduct(e) * dt_s)
+                                      .cwiseMax(-gains_.integral_limit_rad_s2)
+                                      .cwiseMin(gains_.integral_limit_rad_s2);
+    for (int k = 0; k < 3; ++k) {
+      const bool limited = (saturated_axes & (1u << static_cast<unsigned>(k))) != 0;
+      if (!limited || std::abs(i_new(k)) < std::abs(integral_(k))) integral_(k) = i_new(k);
+    }
+    const Vector3<Scalar> alpha =
+        gains_.kp.cwiseProduct(e) + integral_ - gains_.kd.cwiseProduct(d_filtered_);
+    // Paper eq. (4): tau = J w' + w x J w.
+    const Vector3<Scalar> Jw = J_ * omega_b;
+    last_ = J_ * alpha + omega_b.cross(Jw);
+    torque_b = last_;
+    return Status::kOk;
+  }
+
+  const RateGains<Scalar>& gains() const { return gains_; }
+  const Matrix3<Scalar>& inertia() const { return J_; }
+  const Vector3<Scalar>& integral_rad_s2() const { return integral_; }
+  const Vector3<Scalar>& last_command() const { return last_; }
+
+ private:
+  RateGains<Scalar> gains_{};
+  Matrix3<Scalar> J_ = Matrix3<Scalar>::Identity();
+  Vector3<Scalar> integral_ = Vector3<Scalar>::Zero();
+  Vector3<Scalar> d_filtered_ = Vector3<Scalar>::Zero();
+  Vector3<Scalar> omega_prev_ = Vector3<Scalar>::Zero();
+  bool has_prev_ = false;
+  Scalar filter_dt_s_ = Scalar(0);
+  Scalar filter_k_ = Scalar(0);
+  Vector3<Scalar> last_ = Vector3<Scalar>::Zero();
+};
+
+}  // namespace pvcoat::control
