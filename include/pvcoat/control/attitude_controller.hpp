@@ -36,6 +36,9 @@
 
 namespace pvcoat::control {
 
+template <typename Scalar, typename CompensationPolicy, typename MassPolicy>
+class Cascade;
+
 template <typename Scalar>
 struct AttitudeGains {
   Scalar k_roll_pitch = Scalar(6.0);       // s^-1
@@ -113,6 +116,20 @@ class AttitudeController {
     }
     Quaternion<Scalar> q_e = q_wb.conjugate() * q_des_wb;
     q_e.coeffs() /= std::sqrt(n2 * nd2);
+    update_checked(q_e, omega_ff_b);
+    omega_des_b = last_;
+    return Status::kOk;
+  }
+
+  const AttitudeGains<Scalar>& gains() const { return gains_; }
+  const Vector3<Scalar>& last_command() const { return last_; }
+
+ private:
+  template <typename, typename, typename>
+  friend class Cascade;
+
+  /// The law for a unit error quaternion q_e = q_wb^-1 q_des_wb (inputs checked).
+  void update_checked(const Quaternion<Scalar>& q_e, const Vector3<Scalar>& omega_ff_b) {
     const TiltYawSplit<Scalar> e = split_tilt_yaw(q_e);
 
     Vector3<Scalar> w;
@@ -130,14 +147,8 @@ class AttitudeController {
     }
     w.z() = clamp(w.z(), -gains_.max_yaw_rate_rad_s, gains_.max_yaw_rate_rad_s);
     last_ = w;
-    omega_des_b = w;
-    return Status::kOk;
   }
 
-  const AttitudeGains<Scalar>& gains() const { return gains_; }
-  const Vector3<Scalar>& last_command() const { return last_; }
-
- private:
   AttitudeGains<Scalar> gains_{};
   Vector3<Scalar> last_ = Vector3<Scalar>::Zero();
 };

@@ -105,6 +105,9 @@ struct CascadeOutput {
 
 template <typename Scalar, typename CompensationPolicy = aero::NoCompensation<Scalar>,
           typename MassPolicy = payload::ConstantMass<Scalar>>
+class Cascade;
+
+template <typename Scalar, typename CompensationPolicy, typename MassPolicy>
 class Cascade {
   static_assert(aero::is_thrust_compensation_v<CompensationPolicy, Scalar>,
                 "CompensationPolicy must provide Status rotor_force_ratio(const Vector3<S>& p_w, "
@@ -211,8 +214,9 @@ class Cascade {
     o.mass_status = last_.mass_status;
     if (run_pos) {
       o.mass_kg = current_mass(o.mass_status);
-      // Inputs are checked above: the update cannot fail.
-      position_.update(x, sp, o.mass_kg, dt_pos, pos_cmd_);
+      // Inputs and mass are checked above: the stages skip their own checks.
+      position_.update_checked(x, sp, o.mass_kg, dt_pos);
+      pos_cmd_ = position_.last_command();
       dt_since_position_ = Scalar(0);
       o.stages |= kStagePosition;
     } else {
@@ -223,7 +227,10 @@ class Cascade {
       // Yaw-rate feed-forward is about world z: in body axes R_wb^T e_z psi'.
       const Vector3<Scalar> ff_b =
           q_wb.conjugate() * Vector3<Scalar>(Scalar(0), Scalar(0), pos_cmd_.yaw_rate_rad_s);
-      attitude_.update(q_wb, pos_cmd_.q_des_wb, ff_b, omega_des_b_);
+      Quaternion<Scalar> q_e = q_wb.conjugate() * pos_cmd_.q_des_wb;
+      q_e.normalize();
+      attitude_.update_checked(q_e, ff_b);
+      omega_des_b_ = attitude_.last_command();
       o.stages |= kStageAttitude;
     }
     unsigned sat_axes = RateController<Scalar>::kAxisNone;
@@ -231,7 +238,8 @@ class Cascade {
       sat_axes |= RateController<Scalar>::kAxisX | RateController<Scalar>::kAxisY;
     }
     if (mixer_saturation_ & allocation::kSaturationYaw) sat_axes |= RateController<Scalar>::kAxisZ;
-    rate_.update(x.omega_b, omega_des_b_, dt_s, torque_b_, sat_axes);
+    rate_.update_checked(x.omega_b, omega_des_b_, dt_s, sat_axes);
+    torque_b_ = rate_.last_command();
 
     allocation::MixerOutput<Scalar> m;
     mixer_.mix(thrust_n_, torque_b_, m);
@@ -306,11 +314,14 @@ class Cascade {
 
   static Status check(const State& x, const Setpoint& sp, Scalar dt_s) {
     if (!is_finite(dt_s) || !(dt_s > Scalar(0))) return Status::kNonPositiveStep;
-    if (!all_finite(x.p_w) || !all_finite(x.v_w) || !all_finite(x.q_wb) || !all_finite(x.omega_b) ||
-        !all_finite(sp.p_w) || !all_finite(sp.v_w) || !all_finite(sp.a_w) ||
-        !is_finite(sp.yaw_rad) || !is_finite(sp.yaw_rate_rad_s)) {
-      return Status::kNonFinite;
-    }
+    // One pass over all 27 inputs: v * 0 is 0 for finite v and NaN for NaN or
+    // +-Inf (IEEE 754), so the sum is 0 exactly when every input is finite.
+    const Scalar z = (x.p_w * Scalar(0)).sum() + (x.v_w * Scalar(0)).sum() +
+                     (x.q_wb.coeffs() * Scalar(0)).sum() + (x.omega_b * Scalar(0)).sum() +
+                     (sp.p_w * Scalar(0)).sum() + (sp.v_w * Scalar(0)).sum() +
+                     (sp.a_w * Scalar(0)).sum() + sp.yaw_rad * Scalar(0) +
+                     sp.yaw_rate_rad_s * Scalar(0);
+    if (!(z == Scalar(0))) return Status::kNonFinite;
     const Scalar n2 = x.q_wb.squaredNorm();
     if (!(n2 >= Scalar(0.25) && n2 <= Scalar(4))) return Status::kInvalidParameter;
     return Status::kOk;

@@ -50,6 +50,9 @@
 
 namespace pvcoat::control {
 
+template <typename Scalar, typename CompensationPolicy, typename MassPolicy>
+class Cascade;
+
 /// Reference for the position loop (world frame). yaw_rad is the heading of
 /// the yaw-then-tilt decomposition used by attitude_from_thrust_direction().
 template <typename Scalar>
@@ -136,12 +139,12 @@ struct PositionCommand {
 /// R_z(yaw)^T z_w (a rotation about a horizontal axis of the heading frame).
 /// Non-singular for every thrust direction except straight down.
 template <typename Scalar>
-inline Quaternion<Scalar> attitude_from_thrust_direction(const Vector3<Scalar>& z_w,
-                                                         Scalar yaw_rad) {
-  const Scalar c = std::cos(yaw_rad / Scalar(2));
-  const Scalar s = std::sin(yaw_rad / Scalar(2));
+inline Quaternion<Scalar> attitude_from_thrust_direction_half(const Vector3<Scalar>& z_w,
+                                                              Scalar cos_half_yaw,
+                                                              Scalar sin_half_yaw) {
+  const Scalar c = cos_half_yaw, s = sin_half_yaw;
   const Quaternion<Scalar> q_yaw(c, Scalar(0), Scalar(0), s);
-  const Scalar cy = std::cos(yaw_rad), sy = std::sin(yaw_rad);
+  const Scalar cy = c * c - s * s, sy = Scalar(2) * s * c;  // double-angle
   // z_h = R_z(-yaw) z_w
   const Scalar hx = cy * z_w.x() + sy * z_w.y();
   const Scalar hy = -sy * z_w.x() + cy * z_w.y();
@@ -155,6 +158,17 @@ inline Quaternion<Scalar> attitude_from_thrust_direction(const Vector3<Scalar>& 
     q_arc.coeffs() /= n;
   }
   return q_yaw * q_arc;
+}
+
+/// Attitude whose body z is `z_w` (unit, z_w.z() > -1) and whose heading is
+/// `yaw_rad`: q = q_z(yaw) (x) q_arc, with q_arc the shortest arc from e_z to
+/// R_z(yaw)^T z_w (a rotation about a horizontal axis of the heading frame).
+/// Non-singular for every thrust direction except straight down.
+template <typename Scalar>
+inline Quaternion<Scalar> attitude_from_thrust_direction(const Vector3<Scalar>& z_w,
+                                                         Scalar yaw_rad) {
+  return attitude_from_thrust_direction_half(z_w, std::cos(yaw_rad / Scalar(2)),
+                                             std::sin(yaw_rad / Scalar(2)));
 }
 
 template <typename Scalar>
@@ -201,6 +215,42 @@ class PositionController {
       out = last_;
       return st;
     }
+    update_checked(x, sp, mass_kg, dt_s);
+    out = last_;
+    return Status::kOk;
+  }
+
+  /// The same with the mass read from a MassPolicy (payload/mass_policy.hpp).
+  template <typename MassPolicy,
+            typename = std::enable_if_t<!std::is_arithmetic<MassPolicy>::value>>
+  Status update(const State& x, const PositionSetpoint<Scalar>& sp, const MassPolicy& mass,
+                Scalar dt_s, PositionCommand<Scalar>& out) {
+    static_assert(payload::is_mass_policy_v<MassPolicy, Scalar>,
+                  "MassPolicy must provide Scalar mass_kg() const");
+    return update(x, sp, mass.mass_kg(), dt_s, out);
+  }
+
+  /// Collective thrust for the current attitude: the desired thrust vector
+  /// projected on body z (Mellinger & Kumar 2011, eq. (6): u1 = f_des . z_B),
+  /// clamped to the thrust limits. Lets an attitude-rate stage refresh T
+  /// between position updates.
+  Scalar collective_thrust_n(const Vector3<Scalar>& thrust_w, const Quaternion<Scalar>& q_wb) const {
+    const Vector3<Scalar> z_b_w = q_wb * Vector3<Scalar>::UnitZ();
+    return clamp(thrust_w.dot(z_b_w), limits_.min_thrust_n, limits_.max_thrust_n);
+  }
+
+  const Vector3<Scalar>& integral_m_s2() const { return integral_; }
+  const PositionCommand<Scalar>& last_command() const { return last_; }
+  const PositionGains<Scalar>& gains() const { return gains_; }
+  const PositionLimits<Scalar>& limits() const { return limits_; }
+
+ private:
+  template <typename, typename, typename>
+  friend class Cascade;
+
+  /// update() after its checks passed (the cascade checks once for all stages).
+  void update_checked(const State& x, const PositionSetpoint<Scalar>& sp, Scalar mass_kg,
+                      Scalar dt_s) {
     const Vector3<Scalar> e_p = sp.p_w - x.p_w;
     const Vector3<Scalar> e_v = sp.v_w - x.v_w;
     Vector3<Scalar> i_new = integral_;
@@ -236,7 +286,13 @@ class PositionController {
     }
     cmd.thrust_w = f;
     cmd.thrust_n = f.norm();
-    cmd.q_des_wb = attitude_from_thrust_direction(Vector3<Scalar>(f / cmd.thrust_n), sp.yaw_rad);
+    if (!(sp.yaw_rad == cached_yaw_rad_)) {  // trig only when the heading changes
+      cached_yaw_rad_ = sp.yaw_rad;
+      cos_half_yaw_ = std::cos(sp.yaw_rad / Scalar(2));
+      sin_half_yaw_ = std::sin(sp.yaw_rad / Scalar(2));
+    }
+    cmd.q_des_wb = attitude_from_thrust_direction_half(Vector3<Scalar>(f / cmd.thrust_n),
+                                                       cos_half_yaw_, sin_half_yaw_);
     cmd.yaw_rate_rad_s = sp.yaw_rate_rad_s;
     cmd.saturation = sat;
 
@@ -250,35 +306,8 @@ class PositionController {
       }
     }
     last_ = cmd;
-    out = cmd;
-    return Status::kOk;
   }
 
-  /// The same with the mass read from a MassPolicy (payload/mass_policy.hpp).
-  template <typename MassPolicy,
-            typename = std::enable_if_t<!std::is_arithmetic<MassPolicy>::value>>
-  Status update(const State& x, const PositionSetpoint<Scalar>& sp, const MassPolicy& mass,
-                Scalar dt_s, PositionCommand<Scalar>& out) {
-    static_assert(payload::is_mass_policy_v<MassPolicy, Scalar>,
-                  "MassPolicy must provide Scalar mass_kg() const");
-    return update(x, sp, mass.mass_kg(), dt_s, out);
-  }
-
-  /// Collective thrust for the current attitude: the desired thrust vector
-  /// projected on body z (Mellinger & Kumar 2011, eq. (6): u1 = f_des . z_B),
-  /// clamped to the thrust limits. Lets an attitude-rate stage refresh T
-  /// between position updates.
-  Scalar collective_thrust_n(const Vector3<Scalar>& thrust_w, const Quaternion<Scalar>& q_wb) const {
-    const Vector3<Scalar> z_b_w = q_wb * Vector3<Scalar>::UnitZ();
-    return clamp(thrust_w.dot(z_b_w), limits_.min_thrust_n, limits_.max_thrust_n);
-  }
-
-  const Vector3<Scalar>& integral_m_s2() const { return integral_; }
-  const PositionCommand<Scalar>& last_command() const { return last_; }
-  const PositionGains<Scalar>& gains() const { return gains_; }
-  const PositionLimits<Scalar>& limits() const { return limits_; }
-
- private:
   static Status check(const State& x, const PositionSetpoint<Scalar>& sp, Scalar mass_kg,
                       Scalar dt_s) {
     if (!is_finite(dt_s) || !(dt_s > Scalar(0))) return Status::kNonPositiveStep;
@@ -296,6 +325,9 @@ class PositionController {
   Scalar tan_max_tilt_ = std::tan(PositionLimits<Scalar>{}.max_tilt_rad);
   Vector3<Scalar> integral_ = Vector3<Scalar>::Zero();
   PositionCommand<Scalar> last_{};
+  Scalar cached_yaw_rad_ = Scalar(0);
+  Scalar cos_half_yaw_ = Scalar(1);
+  Scalar sin_half_yaw_ = Scalar(0);
 };
 
 }  // namespace pvcoat::control

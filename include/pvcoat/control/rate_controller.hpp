@@ -40,6 +40,9 @@
 
 namespace pvcoat::control {
 
+template <typename Scalar, typename CompensationPolicy, typename MassPolicy>
+class Cascade;
+
 template <typename Scalar>
 struct RateGains {
   Vector3<Scalar> kp = Vector3<Scalar>(Scalar(25), Scalar(25), Scalar(12));     // s^-1
@@ -115,6 +118,23 @@ class RateController {
       torque_b = last_;
       return Status::kNonFinite;
     }
+    update_checked(omega_b, omega_des_b, dt_s, saturated_axes);
+    torque_b = last_;
+    return Status::kOk;
+  }
+
+  const RateGains<Scalar>& gains() const { return gains_; }
+  const Matrix3<Scalar>& inertia() const { return J_; }
+  const Vector3<Scalar>& integral_rad_s2() const { return integral_; }
+  const Vector3<Scalar>& last_command() const { return last_; }
+
+ private:
+  template <typename, typename, typename>
+  friend class Cascade;
+
+  /// update() after its checks passed.
+  void update_checked(const Vector3<Scalar>& omega_b, const Vector3<Scalar>& omega_des_b,
+                      Scalar dt_s, unsigned saturated_axes) {
     const Vector3<Scalar> e = omega_des_b - omega_b;
     // Derivative of the measurement, low-passed.
     if (has_prev_) {
@@ -139,16 +159,8 @@ class RateController {
     // Paper eq. (4): tau = J w' + w x J w.
     const Vector3<Scalar> Jw = J_ * omega_b;
     last_ = J_ * alpha + omega_b.cross(Jw);
-    torque_b = last_;
-    return Status::kOk;
   }
 
-  const RateGains<Scalar>& gains() const { return gains_; }
-  const Matrix3<Scalar>& inertia() const { return J_; }
-  const Vector3<Scalar>& integral_rad_s2() const { return integral_; }
-  const Vector3<Scalar>& last_command() const { return last_; }
-
- private:
   RateGains<Scalar> gains_{};
   Matrix3<Scalar> J_ = Matrix3<Scalar>::Identity();
   Vector3<Scalar> integral_ = Vector3<Scalar>::Zero();
