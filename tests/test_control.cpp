@@ -27,7 +27,7 @@ using testing::near;
 template <typename S>
 class ControlTest : public ::testing::Test {};
 using Scalars = ::testing::Types<float, double>;
-TYPED_TEST_SUITE(ControlTest, Scalars);
+TYPED_TEST_SUITE(ControlTest, Scalars, );
 
 // Rounding tolerance for algebraic checks: a few hundred ulp of O(10) values.
 template <typename S>
@@ -380,7 +380,7 @@ void expect_matches_design(const StepFigures& plant, const StepFigures& lin, con
 
 template <typename S>
 class StepTest : public ::testing::Test {};
-TYPED_TEST_SUITE(StepTest, Scalars);
+TYPED_TEST_SUITE(StepTest, Scalars, );
 
 TYPED_TEST(StepTest, RateLoopStepAtFullAndDryMass) {
   using S = TypeParam;

@@ -15,7 +15,7 @@ using testing::near;
 template <typename S>
 class So3Test : public ::testing::Test {};
 using Scalars = ::testing::Types<float, double>;
-TYPED_TEST_SUITE(So3Test, Scalars);
+TYPED_TEST_SUITE(So3Test, Scalars, );
 
 // Per-scalar tolerances: a few hundred ulp of the operations involved.
 template <typename S>
