@@ -541,7 +541,7 @@ double hover_offset_m(Cascade<S, Comp, Mass>& cascade, double plant_mass, double
   sp.p_w = p_ref;
   Vector3<S> p_end = Vector3<S>::Zero();
   run_closed_loop<S>(
-      plant, p.mass_kg, 10.0,
+      plant, p.mass_kg, 7.0,
       [&](const model::QuadrotorState<S>& x) {
         control::CascadeOutput<S> o;
         EXPECT_EQ(cascade.step(x, sp, S(kControlDivider * kPhysicsDt), o), Status::kOk);
@@ -566,8 +566,8 @@ TYPED_TEST(StepTest, HoverInGroundEffectSettlesWhereTheForceBalancePredicts) {
     Cascade<S> c;
     ASSERT_EQ(c.configure(vehicle<S>(1.56), cfg), Status::kOk);
     const double dz = hover_offset_m(c, 1.56, k);
-    // Residual of the critically damped transient after 10 s: (1 + 20) e^-20 < 1e-7;
-    // 1 mm covers float rounding of the 0.14 m offset.
+    // Residual of the critically damped transient after 7 s: (1 + 14) e^-14 < 2e-5
+    // of 0.14 m; 1 mm covers float rounding and the 100 Hz position sampling.
     EXPECT_NEAR(dz, g * (1 - 1 / k) / kp_z, 1e-3);
     std::printf("[figures] %s GE k=%.4f offset %.2f cm (force balance %.2f cm)\n",
                 std::is_same<S, float>::value ? "float " : "double", k, 100 * dz,
@@ -592,6 +592,39 @@ TYPED_TEST(StepTest, HoverInGroundEffectSettlesWhereTheForceBalancePredicts) {
     c.reset();
     EXPECT_NEAR(hover_offset_m(c, 1.41, 1.0), 0.0, 1e-3);
   }
+}
+
+TYPED_TEST(StepTest, PositionIntegratorRemovesTheGroundEffectOffset) {
+  using S = TypeParam;
+  // Integrator on: the offset goes to zero and the integrator holds the force
+  // balance, k m (g + I_z) = m g  =>  I_z = g (1/k - 1). The slowest closed-loop
+  // pole of s^3 + 4 s^2 + 4 s + 1 is -0.38 s^-1: after 30 s, e^-11 of the
+  // 14 cm initial offset is left.
+  const double k = 1.0 / (1.0 - 5.71 * std::pow(0.1 / (4 * 0.25), 2));
+  Cascade<S> c;
+  ASSERT_EQ(c.configure(vehicle<S>(1.56), control::CascadeConfig<S>{}), Status::kOk);
+  ASSERT_TRUE(c.position().integrator_enabled());
+  using Effect = model::ConstantWrench<S>;
+  Effect ge;
+  ge.wrench.rotor_thrust_factor.setConstant(S(k));
+  sim::Plant<S, Effect> plant(ge);
+  const auto p = vehicle<S>(1.56);
+  ASSERT_EQ(plant.configure(p), Status::kOk);
+  const Vector3<S> p_ref(S(0), S(0), S(0.25));
+  ASSERT_EQ(plant.reset(hover_state<S>(p, p_ref)), Status::kOk);
+  PositionSetpoint<S> sp;
+  sp.p_w = p_ref;
+  double z_end = 0;
+  run_closed_loop<S>(
+      plant, p.mass_kg, 30.0,
+      [&](const model::QuadrotorState<S>& x) {
+        control::CascadeOutput<S> o;
+        EXPECT_EQ(c.step(x, sp, S(kControlDivider * kPhysicsDt), o), Status::kOk);
+        return o.omega_rad_s;
+      },
+      [&](double, const model::QuadrotorState<S>& x) { z_end = double(x.p_w.z()); });
+  EXPECT_NEAR(z_end, 0.25, 1e-3);
+  EXPECT_NEAR(double(c.position().integral_m_s2().z()), 9.81 * (1 / k - 1), 1e-3);
 }
 
 // -----------------------------------------------------------------------------

@@ -22,9 +22,12 @@
 // Default gains (paper's vehicle): k_rp = 6 s^-1 puts the attitude crossover at
 // 6 rad/s, a factor ~5 below the rate loop's natural frequency (29 rad/s, see
 // rate_controller.hpp); the rate loop's phase there is -17 deg, so the loop has
-// ~73 deg phase margin (PX4's default MC_ROLL_P is 6.5). k_yaw = 3 s^-1: yaw has
+// ~73 deg phase margin (PX4's default MC_ROLL_P is 6.5). With the rate loop
+// the closed attitude loop 0.03 s^3 + 1.25 s^2 + 25 s + 150 has its dominant
+// pole at -9.5 s^-1: a 10 deg roll step rises (10-90 %) in ~0.21 s without
+// overshoot (tests/test_control.cpp). k_yaw = 3 s^-1: yaw has
 // ~10x less torque authority (k_m/k_f = 12.7 mm vs 120 mm moment arm) and does
-// not matter for the coating height.
+// not matter for the coating height (30 deg yaw step: ~0.49 s rise).
 #pragma once
 
 #include <cmath>

@@ -29,9 +29,11 @@
 //       32.7 cm) implies Kp = (0.15 g / 1.41) / 0.327 ~= 3 s^-2, the same order.
 //   xy: Kp 2.25 s^-2, Kd 2.4 s^-1 -> wn = 1.5 rad/s, zeta = 0.8; horizontal
 //       force goes through the attitude loop (crossover 6 rad/s), 4x separation.
+//   Step responses (10-90 % rise, overshoot; tests/test_control.cpp, plant at
+//   1 kHz): z 0.2 m 1.65 s, 0 %; x 0.5 m 1.35 s, 0.4 %, at 1.56 and 1.41 kg.
 //   Ki: 0.4 (xy), 1.0 (z) s^-3: the integrator zero Ki/Kp sits at 0.18 and
 //       0.25 rad/s, an order below wn (slow battery-voltage drift, paper Sec. III);
-//       Routh: Kd Kp > Ki holds with a margin > 10.
+//       Routh: Kd Kp > Ki holds with a margin > 10; z poles -0.38, -1, -2.62 s^-1.
 //   Integrator limit 1 (xy) / 1.5 (z) m/s^2: covers the 150 g payload (0.9 m/s^2)
 //       and ~6 % ground-effect thrust (0.6 m/s^2).
 #pragma once

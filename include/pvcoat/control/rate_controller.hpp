@@ -26,6 +26,8 @@
 // torque disturbances (per-rotor ground effect over a tilted panel, CoM
 // offsets) at the price of a slow ~4 % tail on a pure rate step; inside the
 // attitude loop it adds no overshoot. Routh: (1 + Kd) Kp > tau_m Ki by 40x.
+// Measured on the plant (tests/test_control.cpp, 1 rad/s step): rise 69 ms,
+// overshoot 8.8 % (PI zero), the same as the continuous design model.
 // Integrator limit 20 rad/s^2 (0.13 N m, ~1.1 N of rotor-force difference)
 // roll/pitch, 5 rad/s^2 yaw.
 // Derivative filter 40 Hz: 6x above the loop's wn, well below the 250 Hz Nyquist.
