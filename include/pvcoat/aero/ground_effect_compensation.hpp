@@ -1,0 +1,192 @@
+// pvcoat/aero/ground_effect_compensation.hpp — per-rotor ground-effect
+// compensation, paper eq. (6), as a plain function and as the cascade's
+// ThrustCompensation policy over a geometry Surface.
+//
+//   F_comp_i / F_i = 1 - alpha_i rho (r / (4 max(h_i, h_des_i)))^2     paper eq. (6)
+// alpha_i: overlap fraction of rotor i with the surface below (geometry/),
+// h_i: vertical height of rotor i above it from the estimated pose, h_des_i:
+// the same for the rotor's desired position (setpoint position with the
+// current attitude). The clipping max(h_i, h_des_i) is the paper's: below its
+// desired height a rotor keeps the compensation it would have there, so a
+// height error near the surface cannot cut thrust further (paper Sec. IV-A).
+//
+// Guarantees (documented bound): the ratio is finite and in [ratio_floor, 1]
+// whatever the inputs, with
+//   ratio_floor = max(min_ratio, 1 - rho (r / (4 min_height_m))^2)
+// because the clipped height is also kept >= min_height_m (default r: eq. (5)
+// is a far-field image model and is not used below h/r = 1) and the result is
+// clamped at min_ratio (default 0.5: never remove more than half a rotor's
+// thrust). Non-finite alpha or heights give 1 (no compensation) in the plain
+// function; the policy rejects a non-finite pose with a Status instead.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstddef>
+
+#include "pvcoat/aero/ground_effect.hpp"
+#include "pvcoat/aero/thrust_compensation.hpp"
+#include "pvcoat/core/finite.hpp"
+#include "pvcoat/core/scalar.hpp"
+#include "pvcoat/core/status.hpp"
+#include "pvcoat/core/types.hpp"
+#include "pvcoat/geometry/panel_array.hpp"
+#include "pvcoat/geometry/surface.hpp"
+#include "pvcoat/model/quadrotor_params.hpp"
+
+namespace pvcoat::aero {
+
+template <typename Scalar>
+struct GroundEffectCompensationParams {
+  GroundEffectParams<Scalar> model{};
+  /// Lowest height used in eq. (6) (m); default r = 0.10 m (h/r = 1).
+  Scalar min_height_m = Scalar(0.10);
+  /// Lowest ratio ever returned, in (0, 1].
+  Scalar min_ratio = Scalar(0.5);
+
+  Status validate() const {
+    const Status s = model.validate();
+    if (s != Status::kOk) return s;
+    if (!is_finite(min_height_m) || !is_finite(min_ratio)) return Status::kNonFinite;
+    if (!(min_height_m > Scalar(0)) || !(min_ratio > Scalar(0)) || !(min_ratio <= Scalar(1))) {
+      return Status::kInvalidParameter;
+    }
+    return Status::kOk;
+  }
+  /// The documented lower bound of every ratio.
+  Scalar ratio_floor() const {
+    const Scalar at_floor =
+        cheeseman_bennett_ratio(min_height_m, model.rotor_radius_m, model.rho);
+    return at_floor > min_ratio ? at_floor : min_ratio;
+  }
+};
+
+namespace detail {
+/// 1 - rho r^2 / 16 * w with w = sum alpha_k / h_eff_k^2, clamped to [floor, 1].
+template <typename Scalar>
+inline Scalar ratio_from_weight(Scalar w, const GroundEffectCompensationParams<Scalar>& p) {
+  const Scalar r = p.model.rotor_radius_m;
+  const Scalar ratio = Scalar(1) - p.model.rho * r * r / Scalar(16) * w;
+  return clamp(ratio, p.ratio_floor(), Scalar(1));
+}
+/// The clipped height of eq. (6), kept >= min_height_m.
+template <typename Scalar>
+inline Scalar clipped_height(Scalar h_m, Scalar h_des_m, Scalar min_height_m) {
+  const Scalar h = h_m > h_des_m ? h_m : h_des_m;
+  return h > min_height_m ? h : min_height_m;
+}
+}  // namespace detail
+
+/// Paper eq. (6) for one rotor, total: always finite, in [p.ratio_floor(), 1].
+/// alpha is clamped to [0, 1]; NaN in alpha, h or h_des gives 1. `p` must be
+/// valid (p.validate() == kOk); with invalid params the result is 1.
+template <typename Scalar>
+inline Scalar ground_effect_compensation_ratio(Scalar alpha, Scalar h_m, Scalar h_des_m,
+                                               const GroundEffectCompensationParams<Scalar>& p) {
+  if (p.validate() != Status::kOk) return Scalar(1);
+  if (std::isnan(alpha) || std::isnan(h_m) || std::isnan(h_des_m)) return Scalar(1);
+  const Scalar a = clamp(alpha, Scalar(0), Scalar(1));
+  if (!(a > Scalar(0))) return Scalar(1);
+  const Scalar h = detail::clipped_height(h_m, h_des_m, p.min_height_m);  // +inf -> ratio 1
+  return detail::ratio_from_weight(a / (h * h), p);
+}
+
+/// ThrustCompensation policy (aero/thrust_compensation.hpp) over a Surface
+/// (geometry/surface.hpp: Panel, PanelArray, NoSurface).
+///
+/// Per rotor i and panel k: h_ik from the estimated rotor position p_w + R_wb r_i,
+/// h_des_ik from p_des_w + R_wb r_i (current attitude), alpha_ik from the
+/// estimated position; panels the rotor is not above are skipped. Several panels
+/// combine as in geometry/panel_array.hpp, after the per-panel clipping:
+///   ratio_i = 1 - rho r^2/16 * sum_k alpha_ik / max(h_ik, h_des_ik, h_min)^2,
+/// (the sum of alpha_ik capped at 1 by scaling), clamped to [ratio_floor, 1].
+template <typename Surface>
+class GroundEffectCompensation {
+  static_assert(geometry::is_surface_v<Surface>,
+                "Surface must provide Scalar, panel_count() and panel(k) (geometry/surface.hpp)");
+
+ public:
+  using Scalar = typename Surface::Scalar;
+  using Params = GroundEffectCompensationParams<Scalar>;
+
+  GroundEffectCompensation() { set_vehicle(model::paper_vehicle<Scalar>()); }
+  explicit GroundEffectCompensation(const Surface& surface) : surface_(surface) {
+    set_vehicle(model::paper_vehicle<Scalar>());
+  }
+
+  /// Adopts compensation parameters (validated; unchanged on failure).
+  Status configure(const Params& p) {
+    const Status s = p.validate();
+    if (s != Status::kOk) return s;
+    params_ = p;
+    return Status::kOk;
+  }
+  /// Takes the rotor positions from the vehicle (validated; unchanged on failure).
+  Status set_vehicle(const model::QuadrotorParams<Scalar>& vehicle) {
+    const Status s = vehicle.validate();
+    if (s != Status::kOk) return s;
+    for (int i = 0; i < 4; ++i) rotor_b_[static_cast<std::size_t>(i)] = vehicle.rotor_position_b(i);
+    return Status::kOk;
+  }
+  const Params& params() const { return params_; }
+
+  /// Runtime switch (the paper's on/off experiments): disabled -> all ratios 1.
+  void set_enabled(bool on) { enabled_ = on; }
+  bool enabled() const { return enabled_; }
+
+  Surface& surface() { return surface_; }
+  const Surface& surface() const { return surface_; }
+
+  /// The policy call. kNonFinite for NaN/Inf inputs, kInvalidParameter for a
+  /// quaternion whose norm is off 1 by more than 1e-3; `ratio` untouched then.
+  Status rotor_force_ratio(const Vector3<Scalar>& p_w, const Quaternion<Scalar>& q_wb,
+                           const Vector3<Scalar>& p_des_w, Vector4<Scalar>& ratio) const {
+    if (!all_finite(p_w) || !all_finite(q_wb) || !all_finite(p_des_w)) return Status::kNonFinite;
+    if (!(std::abs(q_wb.norm() - Scalar(1)) <= Scalar(1e-3))) return Status::kInvalidParameter;
+    if (!enabled_) {
+      ratio.setOnes();
+      return Status::kOk;
+    }
+    const Matrix3<Scalar> R_wb = q_wb.normalized().toRotationMatrix();
+    const Scalar r = params_.model.rotor_radius_m;
+    const int n = surface_.panel_count();
+    Vector4<Scalar> out;
+    for (int i = 0; i < 4; ++i) {
+      const Vector3<Scalar> arm_w = R_wb * rotor_b_[static_cast<std::size_t>(i)];
+      const Vector3<Scalar> p_i = p_w + arm_w;
+      const Vector3<Scalar> p_des_i = p_des_w + arm_w;
+      Scalar sum_alpha = Scalar(0), weight = Scalar(0);
+      for (int k = 0; k < n; ++k) {
+        const geometry::Panel<Scalar>& pk = surface_.panel(k);
+        const Scalar h = pk.height_above_m(p_i);
+        if (!(h > Scalar(0))) continue;  // under the plane: no compensation
+        const Scalar a = pk.overlap_fraction(p_i, r);
+        if (!(a > Scalar(0))) continue;
+        const Scalar he = detail::clipped_height(h, pk.height_above_m(p_des_i), params_.min_height_m);
+        sum_alpha += a;
+        weight += a / (he * he);
+      }
+      if (sum_alpha > Scalar(1)) weight /= sum_alpha;
+      out(i) = detail::ratio_from_weight(weight, params_);
+    }
+    ratio = out;
+    return Status::kOk;
+  }
+
+ private:
+  Surface surface_{};
+  Params params_{};
+  std::array<Vector3<Scalar>, 4> rotor_b_{};
+  bool enabled_ = true;
+};
+
+static_assert(is_thrust_compensation_v<GroundEffectCompensation<geometry::PanelArray<double, 4>>,
+                                       double>,
+              "GroundEffectCompensation must satisfy the ThrustCompensation concept");
+static_assert(is_thrust_compensation_v<GroundEffectCompensation<geometry::PanelArray<float, 4>>,
+                                       float>,
+              "GroundEffectCompensation must satisfy the ThrustCompensation concept");
+static_assert(is_thrust_compensation_v<GroundEffectCompensation<geometry::Panel<double>>, double>,
+              "GroundEffectCompensation must satisfy the ThrustCompensation concept");
+
+}  // namespace pvcoat::aero
