@@ -5,10 +5,13 @@ include(GoogleTest)
 # test_*.cpp below is a translation unit of it. Add new files to this list.
 add_executable(pvcoat_tests
   support/alloc_counter.cpp
+  test_aero.cpp
   test_core.cpp
+  test_geometry.cpp
   test_model.cpp
   test_mixer.cpp
   test_sim.cpp
+  test_sim_ground_effect.cpp
 )
 target_include_directories(pvcoat_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pvcoat_tests PRIVATE pvcoat::pvcoat pvcoat_warnings GTest::gtest GTest::gtest_main)

@@ -84,7 +84,19 @@ class ConvexPolygon {
     for (int i = 0; i < m; ++i) {
       twice_area += cross2<Scalar>(v[idx(i)] - v[0], v[idx((i + 1) % m)] - v[0]);
     }
-    if (!(std::abs(twice_area) > tol * extent)) return Status::kDegenerate;
+    if (!(std::abs(twice_area) > tol * extent)) {
+      // No area: either all points on one line (degenerate) or lobes of a
+      // self-intersecting loop cancelling (a bow-tie): rejected as not convex.
+      int far = 0;
+      for (int i = 1; i < m; ++i) {
+        if ((v[idx(i)] - v[0]).squaredNorm() > (v[idx(far)] - v[0]).squaredNorm()) far = i;
+      }
+      const Point dir = (v[idx(far)] - v[0]).normalized();
+      for (int i = 1; i < m; ++i) {
+        if (std::abs(cross2<Scalar>(dir, v[idx(i)] - v[0])) > tol) return Status::kOutOfRange;
+      }
+      return Status::kDegenerate;
+    }
     if (twice_area < Scalar(0)) {
       for (int i = 0, j = m - 1; i < j; ++i, --j) std::swap(v[idx(i)], v[idx(j)]);
     }

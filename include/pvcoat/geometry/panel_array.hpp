@@ -53,7 +53,7 @@ class PanelArray {
   }
   /// Replaces panel k (perception refines an estimate).
   Status set(int k, const Panel<Scalar>& p) {
-    if (k < 0 || k >= count_) return Status::kOutOfRange;
+    if (k < 0 || k >= count_ || k >= Capacity) return Status::kOutOfRange;
     if (!p.valid()) return Status::kNotInitialized;
     panels_[static_cast<std::size_t>(k)] = p;
     return Status::kOk;
