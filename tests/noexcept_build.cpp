@@ -9,8 +9,17 @@
 
 // Explicit instantiation: every member of these templates must compile here.
 template class pvcoat::allocation::Mixer<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::aero::GroundEffectCompensation<
+    pvcoat::geometry::PanelArray<PVCOAT_NOEXCEPT_SCALAR, 4>>;
+template class pvcoat::geometry::ConvexPolygon<PVCOAT_NOEXCEPT_SCALAR, 8>;
+template class pvcoat::geometry::Panel<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::geometry::PanelArray<PVCOAT_NOEXCEPT_SCALAR, 4>;
 template class pvcoat::model::Quadrotor<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::sim::Plant<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::sim::MultirotorGroundEffect<
+    pvcoat::geometry::PanelArray<PVCOAT_NOEXCEPT_SCALAR, 4>>;
+template class pvcoat::sim::Plant<PVCOAT_NOEXCEPT_SCALAR,
+    pvcoat::sim::MultirotorGroundEffect<pvcoat::geometry::PanelArray<PVCOAT_NOEXCEPT_SCALAR, 4>>>;
 
 namespace {
 
