@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <sstream>
 #include <vector>
 
 #include "pvcoat/geometry.hpp"
@@ -287,9 +288,16 @@ TEST(DiscPolygonOverlap, MatchesIndependentIntegrationOnRandomPairs) {
     const int nv = 3 + static_cast<int>(rng.next() % 8);
     const int kind = k % 7;
     const double aspect = kind == 6 ? 1e-3 : rng.uniform(0.2, 1.0);  // kind 6: slivers
-    std::vector<V2> raw = random_convex(rng, nv, aspect);
+    std::vector<V2> raw = random_convex(rng, nv, aspect);  // CCW
+    if (k % 3 == 0) {
+      // Duplicate and collinear vertices: a repeated vertex and an edge midpoint.
+      raw.insert(raw.begin() + 1, raw[0]);
+      raw.insert(raw.begin() + 3, 0.5 * (raw[2] + raw[3 % raw.size()]));
+    }
+    std::vector<V2> given = raw;
+    if (k % 4 == 1) std::reverse(given.begin(), given.end());  // clockwise input
     Poly p;
-    if (p.assign(raw.data(), static_cast<int>(raw.size())) != Status::kOk) continue;
+    if (p.assign(given.data(), static_cast<int>(given.size())) != Status::kOk) continue;
     const std::vector<V2> v = vertices_of(p);
     const std::size_t m = v.size();
     V2 c = V2::Zero();
@@ -331,12 +339,14 @@ TEST(DiscPolygonOverlap, MatchesIndependentIntegrationOnRandomPairs) {
     const double disc = kPiD * r * r;
     // 1) Slicing quadrature: analytic pieces -> agreement at 1e-10 of the disc
     //    area (observed ~1e-14; the margin covers near-tangent pieces).
-    const double ref = slice_area(v, c, r);
+    // The references integrate the raw loop (duplicates, midpoints and all),
+    // so the cleaning is checked too.
+    const double ref = slice_area(raw, c, r);
     worst_slice = std::max(worst_slice, std::abs(exact - ref) / disc);
     EXPECT_NEAR(exact, ref, 1e-10 * disc) << "case " << k << " kind " << kind;
     // 2) Rigorous grid bracket (64 x 64 cells), with 1e-12 for rounding.
     double lo, hi;
-    grid_bracket(v, c, r, 64, lo, hi);
+    grid_bracket(raw, c, r, 64, lo, hi);
     EXPECT_GE(exact, lo - 1e-12 * disc) << "case " << k;
     EXPECT_LE(exact, hi + 1e-12 * disc) << "case " << k;
     EXPECT_GE(exact, 0.0);
@@ -344,7 +354,9 @@ TEST(DiscPolygonOverlap, MatchesIndependentIntegrationOnRandomPairs) {
     ++cases;
   }
   EXPECT_GE(cases, 1000);
-  RecordProperty("worst_relative_error_vs_slicing", std::to_string(worst_slice));
+  std::ostringstream os;
+  os << std::scientific << worst_slice;
+  RecordProperty("worst_relative_error_vs_slicing", os.str());
 }
 
 TEST(DiscPolygonOverlap, SymmetryAndInvariance) {
@@ -480,7 +492,9 @@ TEST(DiscPolygonOverlap, FloatAgreesWithDouble) {
     // rounding of a few atan2/sqrt terms (~1e-6): 2e-5 is a safe bound.
     EXPECT_NEAR(af, ad, 2e-5) << "case " << k;
   }
-  RecordProperty("worst_float_double_alpha_diff", std::to_string(worst));
+  std::ostringstream os;
+  os << std::scientific << worst;
+  RecordProperty("worst_float_double_alpha_diff", os.str());
 }
 
 TEST(DiscPolygonOverlap, DoesNotAllocate) {
