@@ -52,6 +52,24 @@ void BM_AeroOverlapOneRotor(benchmark::State& state) {
   }
 }
 
+// The general (corner) path: the panel corner lies inside every disc.
+template <typename S>
+void BM_AeroOverlapOneRotorCorner(benchmark::State& state) {
+  pvcoat::geometry::Panel<S> panel;
+  (void)panel.from_corners(panel_corners<S>(0));
+  std::array<Vector3<S>, 16> p;
+  for (std::size_t k = 0; k < 16; ++k) {
+    const S a = S(2 * 3.14159265358979 / 16.0) * S(k);
+    p[k] = Vector3<S>(S(1.1) + S(0.05) * std::cos(a), S(0.05) * std::sin(a), S(0.25));
+  }
+  std::size_t i = 0;
+  for (auto _ : state) {
+    S alpha = panel.overlap_fraction(p[i], S(0.1));
+    benchmark::DoNotOptimize(alpha);
+    i = (i + 1) & 15u;
+  }
+}
+
 template <typename S, int N>
 void BM_AeroCompensation4Rotors(benchmark::State& state) {
   pvcoat::geometry::PanelArray<S, N> arr;
@@ -88,6 +106,8 @@ void BM_AeroCompensation4RotorsOnePanel(benchmark::State& state) {
 
 BENCHMARK_TEMPLATE(BM_AeroOverlapOneRotor, double);
 BENCHMARK_TEMPLATE(BM_AeroOverlapOneRotor, float);
+BENCHMARK_TEMPLATE(BM_AeroOverlapOneRotorCorner, double);
+BENCHMARK_TEMPLATE(BM_AeroOverlapOneRotorCorner, float);
 BENCHMARK_TEMPLATE(BM_AeroCompensation4RotorsOnePanel, double);
 BENCHMARK_TEMPLATE(BM_AeroCompensation4RotorsOnePanel, float);
 BENCHMARK_TEMPLATE(BM_AeroCompensation4Rotors, double, 1);
