@@ -350,7 +350,8 @@ TEST(DiscPolygonOverlap, MatchesIndependentIntegrationOnRandomPairs) {
     EXPECT_GE(exact, lo - 1e-12 * disc) << "case " << k;
     EXPECT_LE(exact, hi + 1e-12 * disc) << "case " << k;
     EXPECT_GE(exact, 0.0);
-    EXPECT_LE(exact, std::min(disc, p.area()) * (1 + 1e-12));
+    // Rounding of a sum of terms bounded by the disc area: 1e-13 of it.
+    EXPECT_LE(exact, std::min(disc, p.area()) + 1e-13 * disc);
     ++cases;
   }
   EXPECT_GE(cases, 1000);
