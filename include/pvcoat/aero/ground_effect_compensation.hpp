@@ -16,8 +16,9 @@
 // because the clipped height is also kept >= min_height_m (default r: eq. (5)
 // is a far-field image model and is not used below h/r = 1) and the result is
 // clamped at min_ratio (default 0.5: never remove more than half a rotor's
-// thrust). Non-finite alpha or heights give 1 (no compensation) in the plain
-// function; the policy rejects a non-finite pose with a Status instead.
+// thrust). In the plain function NaN in alpha or a height gives 1 (no
+// compensation), alpha is clamped to [0, 1] and infinite heights end at the
+// bounds; the policy rejects a non-finite pose with a Status instead.
 #pragma once
 
 #include <array>
