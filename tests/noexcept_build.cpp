@@ -13,8 +13,17 @@ template class pvcoat::control::AttitudeController<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::control::Cascade<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::control::PositionController<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::control::RateController<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::aero::GroundEffectCompensation<
+    pvcoat::geometry::PanelArray<PVCOAT_NOEXCEPT_SCALAR, 4>>;
+template class pvcoat::geometry::ConvexPolygon<PVCOAT_NOEXCEPT_SCALAR, 8>;
+template class pvcoat::geometry::Panel<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::geometry::PanelArray<PVCOAT_NOEXCEPT_SCALAR, 4>;
 template class pvcoat::model::Quadrotor<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::sim::Plant<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::sim::MultirotorGroundEffect<
+    pvcoat::geometry::PanelArray<PVCOAT_NOEXCEPT_SCALAR, 4>>;
+template class pvcoat::sim::Plant<PVCOAT_NOEXCEPT_SCALAR,
+    pvcoat::sim::MultirotorGroundEffect<pvcoat::geometry::PanelArray<PVCOAT_NOEXCEPT_SCALAR, 4>>>;
 
 namespace {
 
