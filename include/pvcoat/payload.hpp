@@ -1,3 +1,10 @@
 // pvcoat/payload.hpp — tank, nozzle flow, mass-depletion estimators.
 #pragma once
+#include "pvcoat/payload/blowdown_fit.hpp"
+#include "pvcoat/payload/blowdown_mass_estimator.hpp"
+#include "pvcoat/payload/blowdown_model.hpp"
+#include "pvcoat/payload/constant_flow_mass_estimator.hpp"
 #include "pvcoat/payload/mass_policy.hpp"
+#include "pvcoat/payload/tank_spec.hpp"
+#include "pvcoat/payload/thrust_corrected_mass_estimator.hpp"
+#include "pvcoat/payload/valve_timer.hpp"

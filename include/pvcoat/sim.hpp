@@ -2,3 +2,4 @@
 #pragma once
 #include "pvcoat/sim/plant.hpp"
 #include "pvcoat/sim/rate_divider.hpp"
+#include "pvcoat/sim/tank_plant.hpp"

@@ -1,0 +1,97 @@
+// pvcoat/payload/constant_flow_mass_estimator.hpp — the paper's mass model:
+//   m = m_0 - rho_fluid f Delta t_open                     paper eq. (7)
+// with f measured once on the bench at the initial pressure and Delta t_open
+// the cumulative valve open time (ValveTimer: exact event integration, valve
+// latency). The estimate is clamped at the dry mass: the tank cannot give more
+// liquid than it holds.
+//
+// Satisfies the MassPolicy concept (payload/mass_policy.hpp).
+#pragma once
+
+#include <cmath>
+
+#include "pvcoat/core/status.hpp"
+#include "pvcoat/payload/mass_policy.hpp"
+#include "pvcoat/payload/tank_spec.hpp"
+#include "pvcoat/payload/valve_timer.hpp"
+
+namespace pvcoat::payload {
+
+/// Flow of the default nozzle (BlowdownParams) at the paper's 240 kPa:
+/// Cd A sqrt(2 dP / rho) = 1.75e-7 m^2 * 21.9 m/s.
+template <typename Scalar>
+constexpr Scalar kDefaultFlowRateM3PerS = Scalar(3.84e-6);
+
+template <typename Scalar>
+class ConstantFlowMassEstimator {
+ public:
+  ConstantFlowMassEstimator() { configure(TankSpec<Scalar>{}, kDefaultFlowRateM3PerS<Scalar>); }
+
+  /// Adopts the tank, the bench-measured flow f (m^3/s, >= 0) and the valve
+  /// latency, and restarts full at time t0_s. Unchanged on failure.
+  Status configure(const TankSpec<Scalar>& tank, Scalar flow_rate_m3_s,
+                   const ValveLatency<Scalar>& latency = {}, Scalar t0_s = Scalar(0)) {
+    Status s = tank.validate();
+    if (s != Status::kOk) return s;
+    if (!std::isfinite(flow_rate_m3_s) || !std::isfinite(t0_s)) return Status::kNonFinite;
+    if (!(flow_rate_m3_s >= Scalar(0))) return Status::kInvalidParameter;
+    ValveTimer<Scalar> timer;
+    s = timer.configure(latency, t0_s);
+    if (s != Status::kOk) return s;
+    tank_ = tank;
+    flow_m3_s_ = flow_rate_m3_s;
+    timer_ = timer;
+    t_s_ = t0_s;
+    open_s_ = Scalar(0);
+    return Status::kOk;
+  }
+
+  /// Valve command (true = open) at t_s >= the last input time.
+  Status command_valve(Scalar t_s, bool open) {
+    if (!std::isfinite(t_s)) return Status::kNonFinite;
+    if (t_s < t_s_) return Status::kOutOfOrder;
+    const Status s = timer_.command(t_s, open);
+    if (s == Status::kOk) t_s_ = t_s;
+    return s;
+  }
+
+  /// Brings the estimate to time t_s >= the last input time.
+  Status update(Scalar t_s) {
+    if (!std::isfinite(t_s)) return Status::kNonFinite;
+    if (t_s < t_s_) return Status::kOutOfOrder;
+    Scalar open_s;
+    const Status s = timer_.open_time_s(t_s, open_s);
+    if (s != Status::kOk) return s;
+    open_s_ = open_s;
+    t_s_ = t_s;
+    return Status::kOk;
+  }
+
+  /// Paper eq. (7), clamped at the dry mass.
+  Scalar mass_kg() const { return tank_.dry_mass_kg + tank_.fluid_density_kg_m3 * remaining_liquid_m3(); }
+  Scalar remaining_liquid_m3() const {
+    const Scalar v = tank_.initial_liquid_m3 - flow_m3_s_ * open_s_;
+    return v > Scalar(0) ? v : Scalar(0);
+  }
+  bool empty() const { return !(tank_.initial_liquid_m3 - flow_m3_s_ * open_s_ > Scalar(0)); }
+  /// Delta t of eq. (7) at the last update.
+  Scalar open_time_s() const { return open_s_; }
+  Scalar time_s() const { return t_s_; }
+  Scalar flow_rate_m3_s() const { return flow_m3_s_; }
+  const TankSpec<Scalar>& tank() const { return tank_; }
+  const ValveTimer<Scalar>& valve() const { return timer_; }
+
+ private:
+  TankSpec<Scalar> tank_{};
+  Scalar flow_m3_s_ = Scalar(0);
+  ValveTimer<Scalar> timer_{};
+  Scalar t_s_ = Scalar(0);
+  Scalar open_s_ = Scalar(0);
+};
+
+static_assert(is_mass_policy_v<ConstantFlowMassEstimator<float>, float>,
+              "ConstantFlowMassEstimator must provide S mass_kg() const");
+static_assert(is_mass_policy_v<ConstantFlowMassEstimator<double>, double>,
+              "ConstantFlowMassEstimator must provide S mass_kg() const");
+
+}  // namespace pvcoat::payload

@@ -1,0 +1,355 @@
+// pvcoat/payload/thrust_corrected_mass_estimator.hpp — the blowdown model's
+// mass prediction corrected in flight by what the vehicle feels: an extended
+// Kalman filter that fuses the predicted outflow with commanded collective
+// thrust, the ground-effect ratio the compensator believes, attitude and the
+// measured vertical acceleration.
+//
+// State x = [m (kg), k_flow, s_thrust, c_ge]:
+//   m       total mass;
+//   k_flow  true / modelled flow (a clogged nozzle or a wrong bench value);
+//   s_thrust true / commanded thrust out of ground effect (k_f error, battery
+//           sag, residual accelerometer bias: all look alike);
+//   c_ge    relative error of the ground-effect model: the true thrust factor
+//           is 1 + (1 + c_ge)(gamma - 1) for the believed factor gamma (the
+//           model's gamma - 1 is proportional to its fitted coefficient,
+//           paper eq. (5)-(6), so a wrong coefficient scales gamma - 1).
+// Prediction (valve open for tau of the interval, blowdown model time-scaled
+// by k_flow because the flow scales every instant alike):
+//   m+ = m_dry + rho V_l(Phi(V_l(m), k_flow tau))         (BlowdownModel, B3)
+//   dm+/dm = Q(V_l+)/Q(V_l)  (flow-map derivative of an autonomous ODE),
+//   dm+/dk = -rho Q(V_l+) tau.
+// Measurement: the vertical row of paper eq. (3) with the jet reaction (B4)
+// along body z (nozzle pointing down):
+//   a_z + g = R33 (s T_lag (1 + (1 + c)(gamma - 1)) + 2 k Cd A dP) / m
+// where T_lag is the commanded thrust through the motor lag the flight stack
+// believes (first-order, exact zero-order-hold discretisation).
+//
+// Why a manoeuvre or ground effect does not read as a mass change:
+//  - the measured acceleration is in the model: a climb needs more thrust and
+//    produces the acceleration that explains it (Newton), so the innovation
+//    stays zero; the thrust lag keeps the two aligned in time;
+//  - the believed ground-effect ratio is in the model, and its error has its
+//    own state c_ge, which is what explains a thrust change that follows
+//    gamma - 1 (entering or leaving ground effect, a step in height);
+//  - the mass and flow scale receive process noise only while liquid flows:
+//    with the valve closed the mass cannot move except through what the
+//    filter already was unsure of, and while it flows it can move only in the
+//    shape of the modelled outflow (via k_flow);
+//  - innovations beyond `gate_sigma` standard deviations (thrust transients
+//    the lag model misses, touch-downs, gusts) are rejected, and measurements
+//    at tilts beyond acos(min_tilt_cos) are skipped.
+// Ideas (not code) from PX4's mc_hover_thrust_estimator (a 1-state Kalman
+// filter on hover thrust fed with vertical acceleration, with innovation
+// gating); pvcoat estimates mass instead, because the mass's dynamics are
+// known (the outflow model) and that is what separates it from thrust errors.
+//
+// Satisfies the MassPolicy concept (payload/mass_policy.hpp).
+#pragma once
+
+#include <cmath>
+
+#include "pvcoat/core/scalar.hpp"
+#include "pvcoat/core/status.hpp"
+#include "pvcoat/core/types.hpp"
+#include "pvcoat/payload/blowdown_model.hpp"
+#include "pvcoat/payload/mass_policy.hpp"
+#include "pvcoat/payload/tank_spec.hpp"
+#include "pvcoat/payload/valve_timer.hpp"
+
+namespace pvcoat::payload {
+
+template <typename Scalar>
+struct ThrustCorrectionParams {
+  /// Initial 1-sigmas.
+  Scalar mass_sd_kg = Scalar(0.002);     // take-off mass weighed on a 1 g scale
+  Scalar flow_scale_sd = Scalar(0.35);   // +-30 % flow errors must be inside 1 sigma
+  Scalar thrust_scale_sd = Scalar(0.05); // k_f known to a few percent
+  Scalar ge_error_sd = Scalar(0.3);      // ground-effect coefficient known to ~30 %
+  /// Random-walk densities (per sqrt(s)); mass and flow only while liquid flows.
+  Scalar mass_rate_sd = Scalar(2e-4);        // kg/sqrt(s): drips, sloshing
+  Scalar flow_scale_rate_sd = Scalar(0.02);  // 1/sqrt(s): a nozzle clogging in flight
+  Scalar thrust_scale_rate_sd = Scalar(2e-4);// 1/sqrt(s): battery sag
+  /// 1-sigma of one vertical acceleration sample incl. vibration (m/s^2).
+  Scalar accel_sd_m_s2 = Scalar(0.3);
+  /// Motor time constant the flight stack believes (s); 0: no lag.
+  Scalar thrust_lag_s = Scalar(0.03);
+  /// Innovation gate (standard deviations).
+  Scalar gate_sigma = Scalar(3);
+  /// Skip measurements when R33 (cos of tilt) is below this.
+  Scalar min_tilt_cos = Scalar(0.7);
+  /// A gap between measurements longer than this restarts the thrust lag filter.
+  Scalar max_gap_s = Scalar(0.1);
+
+  Status validate() const {
+    const Scalar v[] = {mass_sd_kg, flow_scale_sd, thrust_scale_sd, ge_error_sd, mass_rate_sd,
+                        flow_scale_rate_sd, thrust_scale_rate_sd, accel_sd_m_s2, thrust_lag_s,
+                        gate_sigma, min_tilt_cos, max_gap_s};
+    for (Scalar x : v) {
+      if (!std::isfinite(x)) return Status::kNonFinite;
+      if (x < Scalar(0)) return Status::kInvalidParameter;
+    }
+    if (!(accel_sd_m_s2 > Scalar(0)) || !(gate_sigma > Scalar(0)) || !(max_gap_s > Scalar(0)) ||
+        min_tilt_cos > Scalar(1)) {
+      return Status::kInvalidParameter;
+    }
+    return Status::kOk;
+  }
+};
+
+/// One measurement of what the vehicle feels.
+template <typename Scalar>
+struct ThrustMeasurement {
+  /// Collective thrust commanded to the rotors (N), after any compensation.
+  Scalar thrust_cmd_n = Scalar(0);
+  /// Actual / commanded thrust the ground-effect compensator believes
+  /// (thrust-weighted mean of its per-rotor factors; 1 out of ground effect).
+  Scalar ge_ratio = Scalar(1);
+  /// Attitude, body -> world.
+  Quaternion<Scalar> q_wb = Quaternion<Scalar>::Identity();
+  /// Measured vertical acceleration of the vehicle, world z up (m/s^2).
+  Scalar accel_z_w_m_s2 = Scalar(0);
+};
+
+template <typename Scalar>
+class ThrustCorrectedMassEstimator {
+ public:
+  using Vec = Vector4<Scalar>;
+  using Mat = Matrix4<Scalar>;
+  enum Index { kMass = 0, kFlow = 1, kThrust = 2, kGe = 3 };
+
+  ThrustCorrectedMassEstimator() {
+    configure(TankSpec<Scalar>{}, BlowdownParams<Scalar>{}, ValveLatency<Scalar>{},
+              ThrustCorrectionParams<Scalar>{});
+  }
+
+  /// Adopts the tank, the identified blowdown parameters, valve latency and
+  /// filter tuning; restarts full at t0_s. Unchanged on failure.
+  Status configure(const TankSpec<Scalar>& tank, const BlowdownParams<Scalar>& blowdown,
+                   const ValveLatency<Scalar>& latency, const ThrustCorrectionParams<Scalar>& p,
+                   Scalar t0_s = Scalar(0)) {
+    BlowdownModel<Scalar> model;
+    Status s = model.configure(tank, blowdown);
+    if (s != Status::kOk) return s;
+    s = p.validate();
+    if (s != Status::kOk) return s;
+    ValveTimer<Scalar> timer;
+    s = timer.configure(latency, t0_s);
+    if (s != Status::kOk) return s;
+    model_ = model;
+    timer_ = timer;
+    params_ = p;
+    x_ << tank.initial_mass_kg(), Scalar(1), Scalar(1), Scalar(0);
+    P_ = Vec(square(p.mass_sd_kg), square(p.flow_scale_sd), square(p.thrust_scale_sd),
+             square(p.ge_error_sd))
+             .asDiagonal();
+    t_s_ = t0_s;
+    open_s_ = Scalar(0);
+    t_meas_s_ = t0_s;
+    have_thrust_ = false;
+    thrust_lag_n_ = Scalar(0);
+    thrust_prev_n_ = Scalar(0);
+    gated_ = 0;
+    last_nis_ = Scalar(0);
+    return Status::kOk;
+  }
+
+  /// Valve command (true = open) at t_s >= the last input time.
+  Status command_valve(Scalar t_s, bool open) {
+    if (!std::isfinite(t_s)) return Status::kNonFinite;
+    if (t_s < t_s_) return Status::kOutOfOrder;
+    // Bring the tank to the command time first, so the flow before it uses
+    // the old valve state.
+    const Status s0 = predict(t_s);
+    if (s0 != Status::kOk) return s0;
+    return timer_.command(t_s, open);
+  }
+
+  /// Model-only step to t_s >= the last input time.
+  Status predict(Scalar t_s) {
+    if (!std::isfinite(t_s)) return Status::kNonFinite;
+    if (t_s < t_s_) return Status::kOutOfOrder;
+    Scalar open_s;
+    const Status s = timer_.open_time_s(t_s, open_s);
+    if (s != Status::kOk) return s;
+    Vec x = x_;
+    Mat P = P_;
+    propagate(open_s - open_s_, t_s - t_s_, x, P);
+    if (!x.allFinite() || !P.allFinite()) return Status::kNonFinite;
+    x_ = x;
+    P_ = P;
+    open_s_ = open_s;
+    t_s_ = t_s;
+    return Status::kOk;
+  }
+
+  /// Predicts to t_s and fuses one measurement. kOk also when the measurement
+  /// was gated or skipped (see gated_count(), measurement_used()).
+  Status update(Scalar t_s, const ThrustMeasurement<Scalar>& z) {
+    if (!std::isfinite(t_s) || !std::isfinite(z.thrust_cmd_n) || !std::isfinite(z.ge_ratio) ||
+        !z.q_wb.coeffs().allFinite() || !std::isfinite(z.accel_z_w_m_s2)) {
+      return Status::kNonFinite;
+    }
+    if (t_s < t_s_) return Status::kOutOfOrder;
+    if (z.thrust_cmd_n < Scalar(0) || !(z.ge_ratio >= Scalar(0.5)) || !(z.ge_ratio <= Scalar(2)) ||
+        std::abs(z.q_wb.squaredNorm() - Scalar(1)) > Scalar(2e-3)) {
+      return Status::kOutOfRange;
+    }
+    Scalar open_s;
+    Status s = timer_.open_time_s(t_s, open_s);
+    if (s != Status::kOk) return s;
+
+    Vec x = x_;
+    Mat P = P_;
+    propagate(open_s - open_s_, t_s - t_s_, x, P);
+
+    // Thrust through the believed motor lag, the previous command held (ZOH).
+    const Scalar gap = t_s - t_meas_s_;
+    Scalar thrust_lag = z.thrust_cmd_n;
+    if (have_thrust_ && gap <= params_.max_gap_s && params_.thrust_lag_s > Scalar(0)) {
+      const Scalar a = std::exp(-gap / params_.thrust_lag_s);
+      thrust_lag = thrust_prev_n_ + (thrust_lag_n_ - thrust_prev_n_) * a;
+    }
+    const bool fresh = !have_thrust_ || gap > params_.max_gap_s;
+
+    const Quaternion<Scalar>& q = z.q_wb;
+    const Scalar r33 = (q.w() * q.w() - q.x() * q.x() - q.y() * q.y() + q.z() * q.z()) /
+                       q.squaredNorm();
+    bool used = false;
+    Scalar nis = last_nis_;
+    int gated = gated_;
+    if (!fresh && r33 >= params_.min_tilt_cos && thrust_lag > Scalar(0)) {
+      const Scalar m = x(kMass), k = x(kFlow), sc = x(kThrust), c = x(kGe);
+      const Scalar ge = Scalar(1) + (Scalar(1) + c) * (z.ge_ratio - Scalar(1));
+      // Jet (B4) if the valve passes liquid now.
+      Scalar jet = Scalar(0), djet_dk = Scalar(0), djet_dm = Scalar(0);
+      const GasState<Scalar> g = model_.state_at_liquid(liquid_of(m));
+      if (timer_.flowing(t_s) && !model_.exhausted(g)) {
+        const Scalar j1 = model_.jet_force_n(g);  // at k = 1
+        jet = k * j1;
+        djet_dk = j1;
+        // dP/dm = n p / (u rho) from (B2) with u = V_c - V_l.
+        djet_dm = k * Scalar(2) * model_.params().cd_area_m2 * model_.params().polytropic_exponent *
+                  g.pressure_pa / (g.gas_m3 * model_.tank().fluid_density_kg_m3);
+      }
+      const Scalar force = r33 * (sc * thrust_lag * ge + jet);
+      const Scalar h = force / m;
+      Vec H;
+      H << -h / m + r33 * djet_dm / m, r33 * djet_dk / m, r33 * thrust_lag * ge / m,
+          r33 * sc * thrust_lag * (z.ge_ratio - Scalar(1)) / m;
+      const Scalar nu = (z.accel_z_w_m_s2 + kGravity<Scalar>) - h;
+      const Vec PH = P * H;
+      const Scalar S = H.dot(PH) + square(params_.accel_sd_m_s2);
+      nis = nu * nu / S;
+      if (nis <= square(params_.gate_sigma)) {
+        const Vec K = PH / S;
+        x += K * nu;
+        // P - K S K^T, kept symmetric.
+        P.noalias() -= (PH / S) * PH.transpose();
+        P = Scalar(0.5) * (P + P.transpose()).eval();
+        used = true;
+      } else {
+        ++gated;
+      }
+      project(x, P);
+    }
+    if (!x.allFinite() || !P.allFinite()) return Status::kNonFinite;
+
+    x_ = x;
+    P_ = P;
+    open_s_ = open_s;
+    t_s_ = t_s;
+    t_meas_s_ = t_s;
+    thrust_lag_n_ = thrust_lag;
+    thrust_prev_n_ = z.thrust_cmd_n;
+    have_thrust_ = true;
+    used_ = used;
+    last_nis_ = nis;
+    gated_ = gated;
+    return Status::kOk;
+  }
+
+  Scalar mass_kg() const { return x_(kMass); }
+  Scalar mass_sd_kg() const { return std::sqrt(P_(kMass, kMass)); }
+  Scalar remaining_liquid_m3() const { return liquid_of(x_(kMass)); }
+  bool empty() const {
+    return !(x_(kMass) > model_.tank().dry_mass_kg) ||
+           model_.empty(model_.state_at_liquid(remaining_liquid_m3()));
+  }
+  Scalar flow_scale() const { return x_(kFlow); }
+  Scalar thrust_scale() const { return x_(kThrust); }
+  Scalar ge_error() const { return x_(kGe); }
+  const Vec& state() const { return x_; }
+  const Mat& covariance() const { return P_; }
+  bool measurement_used() const { return used_; }
+  int gated_count() const { return gated_; }
+  /// Normalised innovation squared of the last measurement.
+  Scalar last_nis() const { return last_nis_; }
+  Scalar time_s() const { return t_s_; }
+  const BlowdownModel<Scalar>& model() const { return model_; }
+  const ValveTimer<Scalar>& valve() const { return timer_; }
+
+ private:
+  Scalar liquid_of(Scalar m) const {
+    const Scalar v = (m - model_.tank().dry_mass_kg) / model_.tank().fluid_density_kg_m3;
+    return v > Scalar(0) ? v : Scalar(0);
+  }
+
+  /// Prediction over dt_s of which open_s with liquid flowing.
+  void propagate(Scalar open_s, Scalar dt_s, Vec& x, Mat& P) const {
+    if (dt_s > Scalar(0)) P(kThrust, kThrust) += square(params_.thrust_scale_rate_sd) * dt_s;
+    if (!(open_s > Scalar(0))) return;
+    const Scalar rho = model_.tank().fluid_density_kg_m3;
+    const GasState<Scalar> g0 = model_.state_at_liquid(liquid_of(x(kMass)));
+    if (model_.exhausted(g0)) return;
+    const Scalar k = x(kFlow) > Scalar(0) ? x(kFlow) : Scalar(0);
+    const GasState<Scalar> g1 = model_.advance(g0, k * open_s);
+    const Scalar q0 = model_.flow_m3_s(g0), q1 = model_.flow_m3_s(g1);
+    const Scalar dm = rho * (model_.liquid_m3(g1) - model_.liquid_m3(g0));
+    const Scalar f_mm = q0 > Scalar(0) ? q1 / q0 : Scalar(1);
+    const Scalar f_mk = -rho * q1 * open_s;
+    x(kMass) += dm;
+    // P <- F P F^T with F = I except row kMass = [f_mm, f_mk, 0, 0].
+    const Vec row = f_mm * P.col(kMass) + f_mk * P.col(kFlow);  // (F P)^T's column kMass
+    const Scalar pmm = f_mm * row(kMass) + f_mk * row(kFlow);
+    P.row(kMass) = row.transpose();
+    P.col(kMass) = row;
+    P(kMass, kMass) = pmm;
+    P(kMass, kMass) += square(params_.mass_rate_sd) * open_s;
+    P(kFlow, kFlow) += square(params_.flow_scale_rate_sd) * open_s;
+    project(x, P);
+  }
+
+  /// Physical bounds: dry mass <= m <= full; non-negative flow scale.
+  void project(Vec& x, Mat& P) const {
+    const Scalar m_dry = model_.tank().dry_mass_kg, m_full = model_.tank().initial_mass_kg();
+    x(kMass) = clamp(x(kMass), m_dry, m_full);
+    x(kFlow) = clamp(x(kFlow), Scalar(0), Scalar(5));
+    x(kThrust) = clamp(x(kThrust), Scalar(0.5), Scalar(2));
+    x(kGe) = clamp(x(kGe), Scalar(-1), Scalar(3));
+    for (int i = 0; i < 4; ++i) {
+      if (!(P(i, i) > Scalar(0))) P(i, i) = ScalarTraits<Scalar>::kEpsilon;
+    }
+  }
+
+  BlowdownModel<Scalar> model_{};
+  ValveTimer<Scalar> timer_{};
+  ThrustCorrectionParams<Scalar> params_{};
+  Vec x_ = Vec::Zero();
+  Mat P_ = Mat::Identity();
+  Scalar t_s_ = Scalar(0);
+  Scalar open_s_ = Scalar(0);
+  Scalar t_meas_s_ = Scalar(0);
+  bool have_thrust_ = false;
+  Scalar thrust_lag_n_ = Scalar(0);
+  Scalar thrust_prev_n_ = Scalar(0);
+  bool used_ = false;
+  int gated_ = 0;
+  Scalar last_nis_ = Scalar(0);
+};
+
+static_assert(is_mass_policy_v<ThrustCorrectedMassEstimator<float>, float>,
+              "ThrustCorrectedMassEstimator must provide S mass_kg() const");
+static_assert(is_mass_policy_v<ThrustCorrectedMassEstimator<double>, double>,
+              "ThrustCorrectedMassEstimator must provide S mass_kg() const");
+
+}  // namespace pvcoat::payload
