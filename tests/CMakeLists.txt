@@ -8,6 +8,7 @@ add_executable(pvcoat_tests
   test_core.cpp
   test_model.cpp
   test_mixer.cpp
+  test_payload.cpp
   test_sim.cpp
 )
 target_include_directories(pvcoat_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -11,6 +11,19 @@
 template class pvcoat::allocation::Mixer<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::model::Quadrotor<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::sim::Plant<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::payload::ValveTimer<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::payload::BlowdownModel<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::payload::ConstantFlowMassEstimator<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::payload::BlowdownMassEstimator<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::payload::ThrustCorrectedMassEstimator<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::sim::TankPlant<PVCOAT_NOEXCEPT_SCALAR>;
+template pvcoat::Result<pvcoat::payload::BlowdownFit<PVCOAT_NOEXCEPT_SCALAR>>
+pvcoat::payload::fit_blowdown<PVCOAT_NOEXCEPT_SCALAR, 512>(
+    const pvcoat::payload::TankSpec<PVCOAT_NOEXCEPT_SCALAR>&, const PVCOAT_NOEXCEPT_SCALAR*,
+    const PVCOAT_NOEXCEPT_SCALAR*, std::size_t,
+    const pvcoat::payload::BlowdownFitOptions<PVCOAT_NOEXCEPT_SCALAR>&);
+template pvcoat::Result<PVCOAT_NOEXCEPT_SCALAR> pvcoat::payload::fit_constant_flow<PVCOAT_NOEXCEPT_SCALAR>(
+    const PVCOAT_NOEXCEPT_SCALAR*, const PVCOAT_NOEXCEPT_SCALAR*, std::size_t, PVCOAT_NOEXCEPT_SCALAR);
 
 namespace {
 

@@ -101,8 +101,11 @@ template <typename Scalar>
 struct ThrustMeasurement {
   /// Collective thrust commanded to the rotors (N), after any compensation.
   Scalar thrust_cmd_n = Scalar(0);
-  /// Actual / commanded thrust the ground-effect compensator believes
-  /// (thrust-weighted mean of its per-rotor factors; 1 out of ground effect).
+  /// Actual / commanded thrust the ground-effect model believes at the current
+  /// rotor heights (thrust-weighted mean of its per-rotor factors T_out/T_in,
+  /// paper eq. (5) with alpha_i; 1 out of ground effect). Pass the model's
+  /// belief at the measured heights, not clipped at h_des: the clip of paper
+  /// eq. (6) is a control choice, not physics.
   Scalar ge_ratio = Scalar(1);
   /// Attitude, body -> world.
   Quaternion<Scalar> q_wb = Quaternion<Scalar>::Identity();

@@ -1,0 +1,815 @@
+// Tests of the mass-depletion estimators (payload/) and the simulated tank
+// (sim/tank_plant.hpp): analytic and independently integrated solutions,
+// exact valve-time integration, identification from a simulated bench test,
+// and closed-loop flights in sim::Plant for the thrust-based correction.
+#include <cmath>
+#include <cstdio>
+#include <random>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "pvcoat/allocation/mixer.hpp"
+#include "pvcoat/payload.hpp"
+#include "pvcoat/sim/plant.hpp"
+#include "pvcoat/sim/tank_plant.hpp"
+#include "support/alloc_counter.hpp"
+
+namespace {
+
+using namespace pvcoat;  // NOLINT: test file
+
+template <typename S>
+class PayloadTest : public ::testing::Test {};
+using Scalars = ::testing::Types<float, double>;
+TYPED_TEST_SUITE(PayloadTest, Scalars);
+
+template <typename S>
+constexpr bool kIsFloat = std::is_same<S, float>::value;
+
+// ---------------------------------------------------------------------------
+// An independent reference for the isothermal blowdown: the liquid-volume ODE
+//   dV/dt = -Cd A sqrt(2 (p0 u0 / (Vc - V) - pa) / rho)
+// integrated in long double with classical RK4 at 1 ms (global error
+// O(h^4) ~ 1e-12 relative, far below every tolerance used against it).
+long double reference_liquid(const payload::TankSpec<double>& t, double cda, double open_s,
+                             double n_poly = 1.0) {
+  const long double vc = t.container_volume_m3, u0 = t.initial_gas_m3();
+  const long double p0 = t.initial_gauge_pressure_pa + t.ambient_pressure_pa;
+  const long double pa = t.ambient_pressure_pa, rho = t.fluid_density_kg_m3;
+  auto f = [&](long double v) -> long double {
+    if (v <= 0) return 0;
+    const long double p = p0 * std::pow(u0 / (vc - v), static_cast<long double>(n_poly));
+    const long double dp = p - pa;
+    return dp > 0 ? -static_cast<long double>(cda) * std::sqrt(2 * dp / rho) : 0;
+  };
+  long double v = t.initial_liquid_m3;
+  const int n = static_cast<int>(std::ceil(open_s / 1e-3));
+  const long double h = open_s / n;
+  for (int i = 0; i < n && v > 0; ++i) {
+    const long double k1 = f(v), k2 = f(v + h / 2 * k1), k3 = f(v + h / 2 * k2), k4 = f(v + h * k3);
+    v += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+  }
+  return v > 0 ? v : 0;
+}
+
+TEST(BlowdownModel, ClosedFormMatchesIndependentOdeSolution) {
+  payload::BlowdownModel<double> m;
+  const payload::TankSpec<double> tank;
+  const double cda = m.params().cd_area_m2;
+  const double t_empty = m.open_time_between_s(tank.initial_liquid_m3, 0.0);
+  ASSERT_GT(t_empty, 0.0);
+  for (double frac : {0.01, 0.1, 0.3, 0.5, 0.8, 0.99}) {
+    const double tau = frac * t_empty;
+    const auto x = m.advance(m.initial_state(), tau);
+    const double ref = static_cast<double>(reference_liquid(tank, cda, tau));
+    // Newton stops at sqrt(eps) relative step, i.e. ~1e-16 relative error after
+    // quadratic convergence; 1e-12 m^3 (1 nl) leaves room for the reference.
+    EXPECT_NEAR(m.liquid_m3(x), ref, 1e-12) << "tau " << tau;
+    // Flow is (B1) at the state: independent recomputation from p = p0 u0 / u.
+    const double u = tank.container_volume_m3 - ref;
+    const double p = (tank.initial_gauge_pressure_pa + tank.ambient_pressure_pa) *
+                     tank.initial_gas_m3() / u;
+    EXPECT_NEAR(m.flow_m3_s(x), cda * std::sqrt(2.0 * (p - tank.ambient_pressure_pa) / 1000.0),
+                1e-6 * m.flow_m3_s(x));
+  }
+  // Empty exactly at the closed-form time (B3): just before it liquid is left.
+  EXPECT_GT(m.liquid_m3(m.advance(m.initial_state(), t_empty * (1 - 1e-6))), 0.0);
+  EXPECT_TRUE(m.empty(m.advance(m.initial_state(), t_empty * (1 + 1e-6))));
+  // The reference reaches empty at the same time to within its 1 ms step.
+  EXPECT_GT(reference_liquid(tank, cda, t_empty - 2e-3), 0.0L);
+  EXPECT_EQ(reference_liquid(tank, cda, t_empty + 2e-3), 0.0L);
+  // The pressure drop the issue predicts: 100 ml at 240 kPa gauge expanding to
+  // 250 ml ends at p0 u0 / Vc - pa = 341.3 * 0.4 - 101.3 = 35.2 kPa gauge.
+  const auto end = m.state_at_liquid(1e-12);
+  EXPECT_NEAR(m.gauge_pressure_pa(end), 341325.0 * 0.4 - 101325.0, 1.0);
+}
+
+TEST(BlowdownModel, PolytropicRk4MatchesIndependentOdeSolution) {
+  payload::BlowdownParams<double> bp;
+  bp.polytropic_exponent = 1.3;
+  payload::BlowdownModel<double> m;
+  ASSERT_EQ(m.configure(payload::TankSpec<double>{}, bp), Status::kOk);
+  for (double tau : {1.0, 10.0, 30.0, 50.0}) {
+    const auto x = m.advance(m.initial_state(), tau);
+    const double ref = static_cast<double>(reference_liquid(m.tank(), bp.cd_area_m2, tau, 1.3));
+    // RK4 at 10 ms on a smooth ODE: relative error ~ (h / T)^4 << 1e-6.
+    EXPECT_NEAR(m.liquid_m3(x), ref, 1e-6 * m.tank().initial_liquid_m3) << tau;
+    // (B2) holds along the (u, p) integration: p u^n stays p0 u0^n.
+    const double inv = x.pressure_pa * std::pow(x.gas_m3, 1.3);
+    const double inv0 = m.initial_state().pressure_pa * std::pow(m.initial_state().gas_m3, 1.3);
+    EXPECT_NEAR(inv / inv0, 1.0, 1e-8);
+  }
+  // Simpson time-to-liquid agrees with the forward integration.
+  const double t60 = m.open_time_between_s(150e-6, 60e-6);
+  EXPECT_NEAR(static_cast<double>(reference_liquid(m.tank(), bp.cd_area_m2, t60, 1.3)), 60e-6, 2e-9);
+}
+
+TYPED_TEST(PayloadTest, BlowdownAdvanceIsASemigroup) {
+  using S = TypeParam;
+  payload::BlowdownModel<S> m;
+  // Advancing by many short steps equals one long step: the closed form has
+  // no step-size error. Float: each of the 5000 steps rounds u to half an ulp
+  // (ulp of 1.6e-4 m^3 is 1.5e-11 m^3): at most 5000 * 0.73e-11 = 3.6e-8.
+  auto x = m.initial_state();
+  for (int i = 0; i < 5000; ++i) x = m.advance(x, S(0.004));
+  const auto y = m.advance(m.initial_state(), S(20));
+  const S tol = kIsFloat<S> ? S(3.6e-8) : S(1e-13);
+  EXPECT_NEAR(m.liquid_m3(x), m.liquid_m3(y), tol);
+  // And float agrees with the double reference to float precision.
+  const double ref = static_cast<double>(reference_liquid(payload::TankSpec<double>{}, 1.75e-7, 20.0));
+  EXPECT_NEAR(static_cast<double>(m.liquid_m3(y)), ref, kIsFloat<S> ? 1e-10 : 1e-12);
+}
+
+// ---------------------------------------------------------------------------
+TYPED_TEST(PayloadTest, PaperModelIntegratesManyShortPulsesExactly) {
+  using S = TypeParam;
+  const payload::TankSpec<S> tank;
+  const S f = S(2e-6);
+  const payload::ValveLatency<S> lat{S(0.012), S(0.020)};
+  payload::ConstantFlowMassEstimator<S> est;
+  ASSERT_EQ(est.configure(tank, f, lat), Status::kOk);
+  // 2000 pulses of 1..40 ms open and 1..60 ms closed, updates at 500 Hz that
+  // fall anywhere inside them. Reference: the sum of effective pulse lengths
+  // max(0, len + d_c - d_o) in double, from the same (rounded) timestamps.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> on(0.001, 0.040), off(0.001, 0.060);
+  double t = 0.1, t_next_update = 0.002;
+  double expected_open = 0.0;
+  int updates = 0;
+  auto update_until = [&](double t_end) {
+    while (t_next_update < t_end) {
+      ASSERT_EQ(est.update(S(t_next_update)), Status::kOk);
+      t_next_update += 0.002;
+      ++updates;
+    }
+  };
+  double prev_close_eff = -1.0;
+  for (int i = 0; i < 2000; ++i) {
+    const S to = S(t);
+    t += on(rng);
+    const S tc = S(t);
+    t += off(rng);
+    update_until(double(to));
+    ASSERT_EQ(est.command_valve(to, true), Status::kOk);
+    update_until(double(tc));
+    ASSERT_EQ(est.command_valve(tc, false), Status::kOk);
+    const double a = double(to) + double(lat.open_delay_s), b = double(tc) + double(lat.close_delay_s);
+    // The close delay (20 ms) can outlast a gap shorter than 8 ms: merge.
+    const double start = std::max(a, prev_close_eff);
+    if (b > start) expected_open += b - start;
+    prev_close_eff = std::max(prev_close_eff, b);
+  }
+  ASSERT_EQ(est.update(S(t + 1.0)), Status::kOk);
+  EXPECT_GT(updates, 10000);
+  // Float: each timestamp difference carries one rounding of |t| < 128 s
+  // (ulp 7.6e-6 s); 4000 of them as a random walk ~ 5e-4 s, bound 2e-3 s.
+  const double tol_s = kIsFloat<S> ? 2e-3 : 1e-9;
+  EXPECT_NEAR(double(est.open_time_s()), expected_open, tol_s);
+  // Paper eq. (7), independently: m0 - rho f dt (the total stays above empty).
+  ASSERT_LT(double(f) * expected_open, double(tank.initial_liquid_m3));
+  EXPECT_NEAR(double(est.mass_kg()),
+              double(tank.initial_mass_kg()) - 1000.0 * double(f) * expected_open,
+              1000.0 * double(f) * tol_s + (kIsFloat<S> ? 2e-6 : 1e-12));
+}
+
+TYPED_TEST(PayloadTest, ValveLatencyAndMerging) {
+  using S = TypeParam;
+  payload::ValveTimer<S> v;
+  ASSERT_EQ(v.configure({S(0.015), S(0.005)}), Status::kOk);
+  S out;
+  // A 5 ms pulse with 15 ms pull-in and 5 ms drop-out passes nothing.
+  ASSERT_EQ(v.command(S(1.0), true), Status::kOk);
+  ASSERT_EQ(v.command(S(1.005), false), Status::kOk);
+  ASSERT_EQ(v.open_time_s(S(2), out), Status::kOk);
+  EXPECT_NEAR(out, S(0), S(1e-6));
+  // A 1 s pulse passes 1 - 0.015 + 0.005 s.
+  ASSERT_EQ(v.command(S(3.0), true), Status::kOk);
+  EXPECT_FALSE(v.flowing(S(3.01)));
+  EXPECT_TRUE(v.flowing(S(3.02)));
+  ASSERT_EQ(v.command(S(4.0), false), Status::kOk);
+  EXPECT_TRUE(v.flowing(S(4.004)));
+  EXPECT_FALSE(v.flowing(S(4.006)));
+  ASSERT_EQ(v.open_time_s(S(5), out), Status::kOk);
+  EXPECT_NEAR(out, S(0.990), S(1e-5));
+  // Half-way through a pulse the open time grows with t.
+  ASSERT_EQ(v.command(S(6.0), true), Status::kOk);
+  ASSERT_EQ(v.open_time_s(S(6.515), out), Status::kOk);
+  EXPECT_NEAR(out, S(0.990 + 0.5), S(1e-5));
+  // Out of order and non-finite are rejected, the log unchanged.
+  EXPECT_EQ(v.command(S(5.9), false), Status::kOutOfOrder);
+  EXPECT_EQ(v.command(std::numeric_limits<S>::quiet_NaN(), false), Status::kNonFinite);
+  EXPECT_EQ(v.open_time_s(S(5.0), out), Status::kOutOfOrder);
+  EXPECT_TRUE(v.commanded_open());
+  ASSERT_EQ(v.open_time_s(S(6.515), out), Status::kOk);
+  EXPECT_NEAR(out, S(1.490), S(1e-5));
+  EXPECT_EQ(v.configure({S(-1), S(0)}), Status::kInvalidParameter);
+}
+
+TYPED_TEST(PayloadTest, EstimatorsClampAtDryMassAndReportEmpty) {
+  using S = TypeParam;
+  const payload::TankSpec<S> tank;
+  payload::ConstantFlowMassEstimator<S> paper;
+  payload::BlowdownMassEstimator<S> blow;
+  payload::ThrustCorrectedMassEstimator<S> corr;
+  ASSERT_EQ(paper.command_valve(S(1), true), Status::kOk);
+  ASSERT_EQ(blow.command_valve(S(1), true), Status::kOk);
+  ASSERT_EQ(corr.command_valve(S(1), true), Status::kOk);
+  ASSERT_EQ(paper.update(S(30)), Status::kOk);
+  ASSERT_EQ(blow.update(S(30)), Status::kOk);
+  ASSERT_EQ(corr.predict(S(30)), Status::kOk);
+  EXPECT_FALSE(paper.empty());
+  EXPECT_FALSE(blow.empty());
+  EXPECT_FALSE(corr.empty());
+  // The blowdown model drains slower than the constant initial flow.
+  EXPECT_GT(blow.remaining_liquid_m3(), paper.remaining_liquid_m3());
+  // Filter prediction with k = 1 is the blowdown model itself.
+  EXPECT_NEAR(corr.remaining_liquid_m3(), blow.remaining_liquid_m3(), kIsFloat<S> ? S(2e-9) : S(1e-12));
+  for (S t : {S(100), S(500), S(1000)}) {
+    ASSERT_EQ(paper.update(t), Status::kOk);
+    ASSERT_EQ(blow.update(t), Status::kOk);
+    ASSERT_EQ(corr.predict(t), Status::kOk);
+    EXPECT_EQ(paper.mass_kg(), tank.dry_mass_kg);
+    EXPECT_EQ(blow.mass_kg(), tank.dry_mass_kg);
+    EXPECT_EQ(corr.mass_kg(), tank.dry_mass_kg);
+    EXPECT_TRUE(paper.empty() && blow.empty() && corr.empty());
+    EXPECT_EQ(paper.remaining_liquid_m3(), S(0));
+    EXPECT_EQ(blow.remaining_liquid_m3(), S(0));
+    EXPECT_EQ(corr.remaining_liquid_m3(), S(0));
+  }
+}
+
+TYPED_TEST(PayloadTest, BadInputLeavesStateUnchanged) {
+  using S = TypeParam;
+  const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
+  payload::ConstantFlowMassEstimator<S> paper;
+  payload::BlowdownMassEstimator<S> blow;
+  payload::ThrustCorrectedMassEstimator<S> corr;
+  ASSERT_EQ(paper.command_valve(S(1), true), Status::kOk);
+  ASSERT_EQ(blow.command_valve(S(1), true), Status::kOk);
+  ASSERT_EQ(corr.command_valve(S(1), true), Status::kOk);
+  payload::ThrustMeasurement<S> z;
+  z.thrust_cmd_n = S(15);
+  ASSERT_EQ(paper.update(S(10)), Status::kOk);
+  ASSERT_EQ(blow.update(S(10)), Status::kOk);
+  ASSERT_EQ(corr.update(S(10), z), Status::kOk);
+  const S m_paper = paper.mass_kg(), m_blow = blow.mass_kg();
+  const auto x_corr = corr.state();
+  const auto P_corr = corr.covariance();
+
+  for (S t : {nan, inf}) {
+    EXPECT_EQ(paper.update(t), Status::kNonFinite);
+    EXPECT_EQ(blow.update(t), Status::kNonFinite);
+    EXPECT_EQ(corr.update(t, z), Status::kNonFinite);
+    EXPECT_EQ(paper.command_valve(t, false), Status::kNonFinite);
+    EXPECT_EQ(blow.command_valve(t, false), Status::kNonFinite);
+    EXPECT_EQ(corr.command_valve(t, false), Status::kNonFinite);
+  }
+  EXPECT_EQ(paper.update(S(9)), Status::kOutOfOrder);
+  EXPECT_EQ(blow.update(S(9)), Status::kOutOfOrder);
+  EXPECT_EQ(corr.update(S(9), z), Status::kOutOfOrder);
+  EXPECT_EQ(corr.predict(S(9)), Status::kOutOfOrder);
+  EXPECT_EQ(paper.command_valve(S(9), false), Status::kOutOfOrder);
+  EXPECT_EQ(blow.command_valve(S(9), false), Status::kOutOfOrder);
+  EXPECT_EQ(corr.command_valve(S(9), false), Status::kOutOfOrder);
+  auto bad = z;
+  bad.accel_z_w_m_s2 = nan;
+  EXPECT_EQ(corr.update(S(11), bad), Status::kNonFinite);
+  bad = z;
+  bad.q_wb.coeffs() << nan, S(0), S(0), S(1);
+  EXPECT_EQ(corr.update(S(11), bad), Status::kNonFinite);
+  bad = z;
+  bad.q_wb.coeffs() << S(0), S(0), S(0), S(2);
+  EXPECT_EQ(corr.update(S(11), bad), Status::kOutOfRange);
+  bad = z;
+  bad.ge_ratio = S(0);
+  EXPECT_EQ(corr.update(S(11), bad), Status::kOutOfRange);
+  bad = z;
+  bad.thrust_cmd_n = S(-1);
+  EXPECT_EQ(corr.update(S(11), bad), Status::kOutOfRange);
+
+  EXPECT_EQ(paper.mass_kg(), m_paper);
+  EXPECT_EQ(blow.mass_kg(), m_blow);
+  EXPECT_EQ(corr.state(), x_corr);
+  EXPECT_EQ(corr.covariance(), P_corr);
+  EXPECT_EQ(paper.time_s(), S(10));
+  EXPECT_EQ(blow.time_s(), S(10));
+  EXPECT_EQ(corr.time_s(), S(10));
+  EXPECT_TRUE(paper.valve().commanded_open());
+
+  // Invalid configuration keeps the old one.
+  payload::TankSpec<S> t;
+  t.initial_liquid_m3 = S(300e-6);
+  EXPECT_EQ(paper.configure(t, S(1e-6)), Status::kInvalidParameter);
+  EXPECT_EQ(paper.mass_kg(), m_paper);
+  payload::BlowdownParams<S> bp;
+  bp.cd_area_m2 = S(-1);
+  EXPECT_EQ(blow.configure(payload::TankSpec<S>{}, bp), Status::kInvalidParameter);
+  EXPECT_EQ(blow.mass_kg(), m_blow);
+  payload::ThrustCorrectionParams<S> tp;
+  tp.accel_sd_m_s2 = nan;
+  EXPECT_EQ(corr.configure(payload::TankSpec<S>{}, payload::BlowdownParams<S>{},
+                           payload::ValveLatency<S>{}, tp),
+            Status::kNonFinite);
+  EXPECT_EQ(corr.state(), x_corr);
+}
+
+// ---------------------------------------------------------------------------
+// Identification from a simulated bench test.
+constexpr std::size_t kBenchCap = 256;
+
+template <typename S>
+struct Bench {
+  S t[kBenchCap];
+  S v[kBenchCap];
+  std::size_t n = 0;
+};
+
+template <typename S>
+Bench<S> run_bench(const sim::TankPlantParams<S>& p, unsigned seed, S duration = S(90)) {
+  Bench<S> b;
+  std::mt19937 rng(seed);
+  // Kitchen scale every second, 1 g (= 1 ml) 1-sigma.
+  const auto r = sim::simulate_bench_test(p, duration, S(1), S(1e-6), rng, b.t, b.v, kBenchCap);
+  EXPECT_TRUE(r.ok());
+  b.n = r.value;
+  return b;
+}
+
+TYPED_TEST(PayloadTest, FitRecoversParametersOfItsOwnModel) {
+  using S = TypeParam;
+  // Data from the estimator's own model with known parameters (+1 ml noise):
+  // the fit must return them, to the precision the noise allows.
+  payload::TankSpec<S> truth;
+  truth.initial_gauge_pressure_pa = S(225e3);
+  payload::BlowdownParams<S> bp;
+  bp.cd_area_m2 = S(1.3e-7);
+  payload::BlowdownModel<S> m;
+  ASSERT_EQ(m.configure(truth, bp), Status::kOk);
+  S t[100], v[100];
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0.0, 1e-6);
+  auto x = m.initial_state();
+  for (int i = 0; i < 100; ++i) {
+    if (i > 0) x = m.advance(x, S(1));
+    t[i] = S(i);
+    v[i] = m.liquid_m3(x) + S(noise(rng));
+  }
+  payload::TankSpec<S> nominal;  // the user believes the gauge: 240 kPa
+  const auto fit = payload::fit_blowdown(nominal, t, v, 100);
+  ASSERT_EQ(fit.status, Status::kOk) << to_string(fit.status);
+  // 1 ml noise on 100 samples of a 150 ml curve: the linearised 1-sigma is
+  // ~1 %; accept 4 sigma and check the reported sigma is of that size.
+  EXPECT_NEAR(fit.value.params.cd_area_m2 / bp.cd_area_m2, S(1), S(4) * fit.value.cd_area_rel_sd + S(1e-3));
+  EXPECT_NEAR(fit.value.tank.initial_gauge_pressure_pa / truth.initial_gauge_pressure_pa, S(1),
+              S(4) * fit.value.pressure_rel_sd + S(1e-3));
+  EXPECT_LT(fit.value.cd_area_rel_sd, S(0.05));
+  EXPECT_NEAR(fit.value.rms_residual_m3, S(1e-6), S(3e-7));
+}
+
+TYPED_TEST(PayloadTest, FitFromPlantBenchTestPredictsThePlant) {
+  using S = TypeParam;
+  const sim::TankPlantParams<S> plant;  // polytropic, head, tube losses: not the model
+  const auto bench = run_bench(plant, 11);
+  ASSERT_GT(bench.n, 50u);
+  const auto fit = payload::fit_blowdown(payload::TankSpec<S>{}, bench.t, bench.v, bench.n);
+  ASSERT_EQ(fit.status, Status::kOk) << to_string(fit.status);
+  // The identified model must reproduce the plant's noise-free curve over the
+  // whole test to a few ml (model-form error: the isothermal law and no head).
+  payload::BlowdownModel<S> model;
+  ASSERT_EQ(model.configure(fit.value.tank, fit.value.params), Status::kOk);
+  sim::TankPlant<S> tank(plant);
+  tank.command_valve(true);
+  auto x = model.initial_state();
+  S worst = S(0);
+  for (int i = 0; i < 80; ++i) {
+    tank.step(S(1));
+    x = model.advance(x, S(1));
+    worst = std::max(worst, std::abs(model.liquid_m3(x) - tank.liquid_m3()));
+  }
+  EXPECT_LT(worst, S(3e-6));
+  std::printf("[bench fit] Cd A = %.4g m^2 (plant %.4g), p0 = %.1f kPa (plant %.1f), worst %.2f ml\n",
+              double(fit.value.params.cd_area_m2), double(plant.nozzle_cd_area_m2),
+              double(fit.value.tank.initial_gauge_pressure_pa) * 1e-3,
+              double(plant.initial_gauge_pressure_pa) * 1e-3, double(worst) * 1e6);
+}
+
+TYPED_TEST(PayloadTest, FitReportsWhatTheDataCannotDetermine) {
+  using S = TypeParam;
+  const auto bench = run_bench(sim::TankPlantParams<S>{}, 5);
+  // The first 4 s show only the initial flow ~ Cd A sqrt(p0): p0 and Cd A apart
+  // are not determined ...
+  const auto short_fit = payload::fit_blowdown(payload::TankSpec<S>{}, bench.t, bench.v, 5);
+  EXPECT_EQ(short_fit.status, Status::kDegenerate);
+  // ... but Cd A alone, with the gauge's p0, is (to ~10 %).
+  payload::BlowdownFitOptions<S> cda_only;
+  cda_only.fit_initial_pressure = false;
+  cda_only.max_relative_sd = S(0.2);
+  const auto cda_fit = payload::fit_blowdown(payload::TankSpec<S>{}, bench.t, bench.v, 5, cda_only);
+  EXPECT_EQ(cda_fit.status, Status::kOk);
+  // No outflow at all: degenerate.
+  S t[10], v[10];
+  for (int i = 0; i < 10; ++i) {
+    t[i] = S(i);
+    v[i] = S(150e-6);
+  }
+  EXPECT_EQ(payload::fit_blowdown(payload::TankSpec<S>{}, t, v, 10).status, Status::kDegenerate);
+  EXPECT_EQ(payload::fit_constant_flow(t, v, 10, S(5)).status, Status::kDegenerate);
+  // Bad input.
+  v[3] = std::numeric_limits<S>::quiet_NaN();
+  EXPECT_EQ(payload::fit_blowdown(payload::TankSpec<S>{}, t, v, 10).status, Status::kNonFinite);
+  EXPECT_EQ(payload::fit_constant_flow(t, v, 10, S(5)).status, Status::kNonFinite);
+  v[3] = S(1e-4);
+  t[5] = S(1);
+  EXPECT_EQ(payload::fit_blowdown(payload::TankSpec<S>{}, t, v, 10).status, Status::kOutOfOrder);
+  EXPECT_EQ(payload::fit_constant_flow(t, v, 10, S(50)).status, Status::kOutOfOrder);
+  // The paper's f: the slope over the first 10 s of the plant's bench test is
+  // within the plant's true flow range over that window.
+  const auto f = payload::fit_constant_flow(bench.t, bench.v, bench.n, S(10));
+  ASSERT_EQ(f.status, Status::kOk);
+  sim::TankPlant<S> tank;
+  tank.command_valve(true);
+  tank.step(S(0.1));
+  const S q_start = tank.flow_m3_s();
+  tank.step(S(9.9));
+  const S q_10 = tank.flow_m3_s();
+  EXPECT_LT(f.value, q_start * S(1.02));
+  EXPECT_GT(f.value, q_10 * S(0.98));
+}
+
+// ---------------------------------------------------------------------------
+// The simulated tank.
+TYPED_TEST(PayloadTest, TankPlantConservesMassAndPushesAlongBodyZ) {
+  using S = TypeParam;
+  sim::TankPlant<S> tank;
+  const auto& p = tank.params();
+  const S m0 = tank.mass_kg();
+  EXPECT_NEAR(m0, p.dry_mass_kg + p.fluid_density_kg_m3 * p.initial_liquid_m3, S(1e-6));
+  tank.command_valve(true);
+  // Pull-in: nothing for open_delay_s.
+  tank.step(S(0.010));
+  EXPECT_FALSE(tank.flowing());
+  EXPECT_EQ(tank.mass_kg(), m0);
+  tank.step(S(0.010));
+  EXPECT_TRUE(tank.flowing());
+  // Mass lost equals the time integral of rho Q (trapezoid at 1 ms, error
+  // O(h^2 Q') ~ 1e-9 relative; float sums 20000 terms: 1e-4 relative).
+  double integral = 0.0, q_prev = double(tank.flow_m3_s());
+  const double m_start = double(tank.mass_kg());
+  for (int i = 0; i < 20000; ++i) {
+    tank.step(S(1e-3));
+    integral += 0.5e-3 * (q_prev + double(tank.flow_m3_s()));
+    q_prev = double(tank.flow_m3_s());
+    // Momentum flux: F = rho Q v with v = Cv Q / (Cd A).
+    if (i % 5000 == 0) {
+      const double q = double(tank.flow_m3_s());
+      EXPECT_NEAR(double(tank.jet_force_n()),
+                  double(p.fluid_density_kg_m3) * q * double(p.velocity_coefficient) * q /
+                      double(p.nozzle_cd_area_m2),
+                  1e-5 * double(tank.jet_force_n()));
+    }
+  }
+  EXPECT_NEAR(m_start - double(tank.mass_kg()), double(p.fluid_density_kg_m3) * integral,
+              kIsFloat<S> ? 1e-5 : 1e-8);
+  // The jet pushes along +z_b: rotate the vehicle 90 deg about x, force along -y_w.
+  model::QuadrotorState<S> x;
+  x.q_wb = Quaternion<S>(Eigen::AngleAxis<S>(kPi<S> / S(2), Vector3<S>::UnitX()));
+  model::ExternalWrench<S> w;
+  tank.add_to(x, Vector4<S>::Zero(), S(0), w);
+  EXPECT_NEAR(w.force_w.y(), -tank.jet_force_n(), S(1e-6));
+  EXPECT_NEAR(w.force_w.z(), S(0), S(1e-6));
+  EXPECT_GT(tank.jet_force_n(), S(0.02));
+  // Close: drop-out after close_delay_s, then nothing moves.
+  tank.command_valve(false);
+  tank.step(S(0.020));
+  EXPECT_TRUE(tank.flowing());
+  tank.step(S(0.010));
+  EXPECT_FALSE(tank.flowing());
+  const S m_closed = tank.mass_kg();
+  tank.step(S(5));
+  EXPECT_EQ(tank.mass_kg(), m_closed);
+  EXPECT_EQ(tank.jet_force_n(), S(0));
+  // Runs out: liquid 0, dry mass, no force, even with the valve open.
+  tank.command_valve(true);
+  for (int i = 0; i < 200; ++i) tank.step(S(1));
+  EXPECT_TRUE(tank.empty());
+  EXPECT_EQ(tank.mass_kg(), p.dry_mass_kg);
+  EXPECT_EQ(tank.jet_force_n(), S(0));
+  EXPECT_EQ(tank.step(S(0)), Status::kNonPositiveStep);
+}
+
+// ---------------------------------------------------------------------------
+// Closed-loop flights. The world: sim::Plant with the paper's vehicle whose
+// true k_f is 2 % above the controller's, a TankPlant (its own physics and
+// parameters, clogged or not), and ground effect by paper eq. (5) with the
+// paper's rho = 5.71 while the compensator believes 15 % less. The flight
+// stack: a vertical PID on the estimate under test, paper eq. (6) collective
+// compensation, equal rotors through allocation::Mixer (attitude stays level:
+// the jet acts at the CoM and the ground effect is applied alike to all rotors,
+// so the vertical channel is what is tested; per-rotor GE is the GE tests'
+// business). Measurements: vertical acceleration from the plant's velocity
+// over the 2 ms control period + white noise 0.3 m/s^2 + bias 0.02 m/s^2.
+
+/// Ground effect, paper eq. (5): T_out = T_in / (1 - alpha rho (r / 4h)^2),
+/// with the overlap alpha ramping 0 -> 1 over [t0, t1] (the panel edge
+/// passing under the vehicle).
+template <typename S>
+struct GroundEffectTestEffect {
+  S rho = S(5.71);
+  S r_m = S(0.10);
+  S t0 = S(-2), t1 = S(-1);
+  S alpha(S t) const { return clamp((t - t0) / (t1 - t0), S(0), S(1)); }
+  static S factor(S a, S rho_, S r, S h) {
+    const S hh = h > S(0.06) ? h : S(0.06);
+    return S(1) / (S(1) - a * rho_ * square(r / (S(4) * hh)));
+  }
+  void add_to(const model::QuadrotorState<S>& x, const Vector4<S>&, S t,
+              model::ExternalWrench<S>& w) const {
+    w.rotor_thrust_factor *= factor(alpha(t), rho, r_m, x.p_w.z());
+  }
+};
+
+template <typename S>
+struct Flight {
+  // Scenario.
+  S clog = S(1);              // in-flight Cd A / bench Cd A
+  S z0 = S(1.0);              // height above the surface (m)
+  S step_time = S(-1), step_m = S(0);
+  S ge_t0 = S(-2), ge_t1 = S(-1);
+  S spray_start = S(5), spray_stop = S(1e9);  // stop also when the blowdown model says empty
+  S sweep_on = S(8), sweep_off = S(2);
+  S duration = S(30);
+  unsigned seed = 1;
+  // Negative controls: hide the acceleration (a_z := 0) or the GE ratio (:= 1).
+  bool hide_accel = false, hide_ge = false;
+  // Results.
+  std::vector<double> t, m_true, m_paper, m_blow, m_corr;
+  double z_err_max = 0.0;
+};
+
+template <typename S>
+void fly(Flight<S>& f) {
+  using Effects = model::EffectSet<sim::TankPlant<S>, GroundEffectTestEffect<S>>;
+  // Identification first, as a user would: bench test of the unclogged system.
+  sim::TankPlantParams<S> tank_p;
+  const auto bench = run_bench(tank_p, 100 + f.seed);
+  const auto bfit = payload::fit_blowdown(payload::TankSpec<S>{}, bench.t, bench.v, bench.n);
+  ASSERT_EQ(bfit.status, Status::kOk);
+  const auto ffit = payload::fit_constant_flow(bench.t, bench.v, bench.n, S(10));
+  ASSERT_EQ(ffit.status, Status::kOk);
+  const payload::ValveLatency<S> lat{S(0.010), S(0.020)};  // datasheet, not the plant's
+  payload::ConstantFlowMassEstimator<S> paper;
+  payload::BlowdownMassEstimator<S> blow;
+  payload::ThrustCorrectedMassEstimator<S> corr;
+  ASSERT_EQ(paper.configure(bfit.value.tank, ffit.value, lat), Status::kOk);
+  ASSERT_EQ(blow.configure(bfit.value.tank, bfit.value.params, lat), Status::kOk);
+  payload::ThrustCorrectionParams<S> cp;
+  cp.thrust_lag_s = S(0.025);  // believed; the plant's motors have 30 ms
+  ASSERT_EQ(corr.configure(bfit.value.tank, bfit.value.params, lat, cp), Status::kOk);
+
+  // The world.
+  tank_p.nozzle_cd_area_m2 *= f.clog;
+  GroundEffectTestEffect<S> ge;
+  ge.t0 = f.ge_t0;
+  ge.t1 = f.ge_t1;
+  sim::Plant<S, Effects> plant(Effects(sim::TankPlant<S>(tank_p), ge));
+  model::QuadrotorParams<S> vehicle = model::paper_vehicle<S>();
+  const model::QuadrotorParams<S> believed = vehicle;
+  vehicle.k_f *= S(1.02);
+  ASSERT_EQ(plant.configure(vehicle), Status::kOk);
+  allocation::Mixer<S> mixer;
+  ASSERT_EQ(mixer.configure(believed), Status::kOk);
+  model::QuadrotorState<S> x0;
+  x0.p_w.z() = f.z0;
+  x0.rotor_speed_rad_s.setConstant(vehicle.hover_omega_rad_s(plant.effect().template get<0>().mass_kg()) /
+                                   S(1.0));
+  ASSERT_EQ(plant.reset(x0), Status::kOk);
+
+  std::mt19937 rng(f.seed);
+  std::normal_distribution<double> accel_noise(0.0, 0.3);
+  const S dt = S(1e-3);
+  const int steps_per_ctrl = 2;
+  const S dt_ctrl = dt * S(steps_per_ctrl);
+  const S rho_believed = S(5.71) * S(0.85);
+  S integ = S(0), vz_prev = S(0);
+  bool spraying = false, valve = false;
+  allocation::MixerOutput<S> out;
+  const int n_ctrl = static_cast<int>(f.duration / dt_ctrl);
+  for (int k = 0; k < n_ctrl; ++k) {
+    const S t = S(k) * dt_ctrl;
+    const auto& xs = plant.state();
+    const S z_ref = f.z0 + (f.step_time >= S(0) && t >= f.step_time ? f.step_m : S(0));
+    const S e = z_ref - xs.p_w.z();
+    f.z_err_max = std::max(f.z_err_max, (f.step_time < S(0) || t < f.step_time) ? std::abs(double(e)) : 0.0);
+    // Measured vertical acceleration over the last control period.
+    const S az = (xs.v_w.z() - vz_prev) / dt_ctrl + S(accel_noise(rng)) + S(0.02);
+    vz_prev = xs.v_w.z();
+    // Vertical PID on the corrected estimate (what the cascade would use).
+    integ += e * dt_ctrl;
+    const S a_cmd = S(6) * e - S(4) * xs.v_w.z() + S(1.5) * integ;
+    const S thrust_des = corr.mass_kg() * (kGravity<S> + a_cmd);
+    // Paper eq. (6) collective, clipped at h_des = 0.27 m, with the believed rho.
+    const S h_clip = std::max(xs.p_w.z(), S(0.27));
+    const S gamma_b = GroundEffectTestEffect<S>::factor(ge.alpha(t), rho_believed, S(0.10), h_clip);
+    const S thrust_cmd = thrust_des / gamma_b;
+    // What the GE model believes the rotors really produce at the current
+    // height (unclipped: the clip is a control choice, not physics).
+    const S gamma_belief = GroundEffectTestEffect<S>::factor(ge.alpha(t), rho_believed, S(0.10), xs.p_w.z());
+    ASSERT_EQ(mixer.mix(thrust_cmd, Vector3<S>::Zero(), out), Status::kOk);
+    payload::ThrustMeasurement<S> z;
+    z.thrust_cmd_n = out.achieved_wrench(0);
+    z.ge_ratio = f.hide_ge ? S(1) : gamma_belief;
+    z.q_wb = xs.q_wb;
+    z.accel_z_w_m_s2 = f.hide_accel ? S(0) : az;
+    ASSERT_EQ(corr.update(t, z), Status::kOk);
+    ASSERT_EQ(paper.update(t), Status::kOk);
+    ASSERT_EQ(blow.update(t), Status::kOk);
+    // Valve schedule: sweeps, until the planner's (blowdown) model says empty.
+    if (!spraying && t >= f.spray_start && t < f.spray_stop && !blow.empty()) spraying = true;
+    if (spraying && (t >= f.spray_stop || blow.empty())) spraying = false;
+    const S phase = std::fmod(t - f.spray_start, f.sweep_on + f.sweep_off);
+    const bool want = spraying && phase < f.sweep_on;
+    if (want != valve) {
+      valve = want;
+      plant.effect().template get<0>().command_valve(valve);
+      ASSERT_EQ(paper.command_valve(t, valve), Status::kOk);
+      ASSERT_EQ(blow.command_valve(t, valve), Status::kOk);
+      ASSERT_EQ(corr.command_valve(t, valve), Status::kOk);
+    }
+    f.t.push_back(double(t));
+    f.m_true.push_back(double(plant.effect().template get<0>().mass_kg()));
+    f.m_paper.push_back(double(paper.mass_kg()));
+    f.m_blow.push_back(double(blow.mass_kg()));
+    f.m_corr.push_back(double(corr.mass_kg()));
+    for (int i = 0; i < steps_per_ctrl; ++i) {
+      auto& tank = plant.effect().template get<0>();
+      ASSERT_EQ(tank.step(dt), Status::kOk);
+      ASSERT_EQ(plant.step(dt, out.omega_rad_s, tank.mass_kg()), Status::kOk);
+    }
+  }
+}
+
+TYPED_TEST(PayloadTest, ThrustCorrectionFixesA30PercentFlowError) {
+  using S = TypeParam;
+  Flight<S> f;
+  f.clog = S(0.7);
+  f.duration = S(110);
+  fly(f);
+  ASSERT_FALSE(::testing::Test::HasFatalFailure());
+  const double mt = f.m_true.back(), mp = f.m_paper.back(), mb = f.m_blow.back(),
+               mc = f.m_corr.back();
+  std::printf("[30%% low flow] true %.1f g released; final mass: true %.4f kg, paper eq.(7) %.4f "
+              "(err %+.1f g), blowdown %.4f (err %+.1f g), thrust-corrected %.4f (err %+.1f g)\n",
+              (f.m_true.front() - mt) * 1e3, mt, mp, (mp - mt) * 1e3, mb, (mb - mt) * 1e3, mc,
+              (mc - mt) * 1e3);
+  ::testing::Test::RecordProperty("paper_error_g", std::to_string((mp - mt) * 1e3));
+  ::testing::Test::RecordProperty("corrected_error_g", std::to_string((mc - mt) * 1e3));
+  // The schedule released what the planner believed to be the full 150 ml.
+  EXPECT_LT(std::abs(mb - 1.41), 1e-3);
+  EXPECT_GT(std::abs(mp - mt), 0.020);  // "tens of grams"
+  EXPECT_LT(std::abs(mc - mt), 0.005);
+  // And the error stayed small throughout the spray, not only at the end.
+  double worst = 0.0;
+  for (std::size_t i = 0; i < f.t.size(); ++i) worst = std::max(worst, std::abs(f.m_corr[i] - f.m_true[i]));
+  std::printf("[30%% low flow] worst thrust-corrected error during the flight %.1f g\n", worst * 1e3);
+  EXPECT_LT(worst, 0.010);
+}
+
+/// Largest change of the estimation error over [t_a, t_b] relative to its
+/// value at t_a: what a manoeuvre did to the estimate.
+double error_excursion(const std::vector<double>& t, const std::vector<double>& est,
+                       const std::vector<double>& truth, double t_a, double t_b) {
+  double e0 = 0.0, worst = 0.0;
+  bool have = false;
+  for (std::size_t i = 0; i < t.size(); ++i) {
+    if (t[i] < t_a || t[i] > t_b) continue;
+    const double e = est[i] - truth[i];
+    if (!have) {
+      e0 = e;
+      have = true;
+    }
+    worst = std::max(worst, std::abs(e - e0));
+  }
+  return worst;
+}
+
+/// Largest difference between two flights' estimates over [t_a, t_b]: the
+/// flights share the noise sequence and everything else but the manoeuvre, so
+/// this is what the manoeuvre alone did to the estimate.
+double twin_difference(const std::vector<double>& t, const std::vector<double>& a,
+                       const std::vector<double>& b, double t_a, double t_b) {
+  double worst = 0.0;
+  for (std::size_t i = 0; i < t.size() && i < b.size(); ++i) {
+    if (t[i] >= t_a && t[i] <= t_b) worst = std::max(worst, std::abs(a[i] - b[i]));
+  }
+  return worst;
+}
+
+/// Flies `with` and the same flight without the manoeuvre; checks both the
+/// twin difference and the change of the estimation error over the manoeuvre
+/// window (the latter also contains the filter's ordinary wander).
+template <typename S>
+void check_manoeuvre(Flight<S> with, Flight<S> without, const char* name, double t_a, double t_b) {
+  fly(with);
+  ASSERT_FALSE(::testing::Test::HasFatalFailure());
+  fly(without);
+  ASSERT_FALSE(::testing::Test::HasFatalFailure());
+  const double twin = twin_difference(with.t, with.m_corr, without.m_corr, t_a, t_b);
+  const double ex = error_excursion(with.t, with.m_corr, with.m_true, t_a, t_b);
+  std::printf("[%s, valve %s] estimate moved by the manoeuvre %.2f g; error excursion %.2f g\n",
+              name, with.spray_stop < S(10) ? "closed" : "open", twin * 1e3, ex * 1e3);
+  EXPECT_LT(twin, 0.005);
+  EXPECT_LT(ex, 0.005);
+}
+
+/// Negative control: the same manoeuvre with an input hidden from the filter
+/// must move the estimate by more than the 5 g bound (so the test can fail).
+template <typename S>
+double naive_difference(Flight<S> with, Flight<S> without, double t_a, double t_b) {
+  fly(with);
+  fly(without);
+  return twin_difference(with.t, with.m_corr, without.m_corr, t_a, t_b);
+}
+
+TYPED_TEST(PayloadTest, VerticalStepDoesNotMoveTheMassEstimate) {
+  using S = TypeParam;
+  for (const S spray_stop : {S(4), S(1e9)}) {  // valve closed / open during the step
+    Flight<S> f;
+    f.z0 = S(1.0);
+    f.spray_start = S(3);
+    f.spray_stop = spray_stop;
+    f.sweep_on = S(100);
+    f.duration = S(25);
+    f.seed = 3;
+    Flight<S> step = f;
+    step.step_time = S(15);
+    step.step_m = S(0.3);
+    check_manoeuvre(step, f, "0.3 m step", 14.9, 25.0);
+    if (spray_stop > S(10)) {
+      step.hide_accel = f.hide_accel = true;
+      const double naive = naive_difference(step, f, 14.9, 25.0);
+      std::printf("[0.3 m step, valve open] without a_z in the model: moved %.1f g\n", naive * 1e3);
+      EXPECT_GT(naive, 0.005);
+    }
+  }
+}
+
+TYPED_TEST(PayloadTest, EnteringGroundEffectDoesNotMoveTheMassEstimate) {
+  using S = TypeParam;
+  for (const S spray_stop : {S(4), S(1e9)}) {
+    Flight<S> f;
+    f.z0 = S(0.25);  // the coating height (paper Sec. V-B)
+    f.spray_start = S(3);
+    f.spray_stop = spray_stop;
+    f.sweep_on = S(100);
+    f.duration = S(25);
+    f.seed = 4;
+    f.ge_t0 = S(1e3);  // twin: the surface never arrives
+    f.ge_t1 = S(1e3 + 1);
+    Flight<S> enter = f;
+    enter.ge_t0 = S(15);  // the panel edge passes under the vehicle in 0.7 s
+    enter.ge_t1 = S(15.7);
+    check_manoeuvre(enter, f, "entering GE at 25 cm", 14.9, 25.0);
+    if (spray_stop > S(10)) {
+      enter.hide_ge = f.hide_ge = true;
+      const double naive = naive_difference(enter, f, 14.9, 25.0);
+      std::printf("[entering GE, valve open] without the GE ratio: moved %.1f g\n", naive * 1e3);
+      EXPECT_GT(naive, 0.005);
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------
+TYPED_TEST(PayloadTest, UpdatesDoNotAllocate) {
+  using S = TypeParam;
+  payload::ConstantFlowMassEstimator<S> paper;
+  payload::BlowdownMassEstimator<S> blow;
+  payload::BlowdownParams<S> poly;
+  poly.polytropic_exponent = S(1.2);
+  payload::BlowdownMassEstimator<S> blow_poly;
+  ASSERT_EQ(blow_poly.configure(payload::TankSpec<S>{}, poly), Status::kOk);
+  payload::ThrustCorrectedMassEstimator<S> corr;
+  sim::TankPlant<S> tank;
+  payload::ThrustMeasurement<S> z;
+  z.thrust_cmd_n = S(15.3);
+  const std::size_t n = pvcoat::testing::allocations_in([&] {
+    for (int i = 0; i < 500; ++i) {
+      const S t = S(i) * S(0.002);
+      const bool open = (i / 50) % 2 == 1;
+      paper.command_valve(t, open);
+      blow.command_valve(t, open);
+      blow_poly.command_valve(t, open);
+      corr.command_valve(t, open);
+      tank.command_valve(open);
+      paper.update(t);
+      blow.update(t);
+      blow_poly.update(t);
+      corr.update(t, z);
+      tank.step(S(0.002));
+    }
+  });
+  EXPECT_EQ(n, 0u);
+  EXPECT_LT(blow.mass_kg(), payload::TankSpec<S>{}.initial_mass_kg());
+}
+
+}  // namespace
