@@ -15,7 +15,9 @@
 // Advancing u by an open time tau solves (B3) for u with a safeguarded Newton
 // iteration on Delta u, written in difference form (sin(theta1 - theta0) and
 // r1 - r0 with r = sqrt(u (beta - u))) so that short steps keep full relative
-// precision in float. For n != 1 the pair (u, p) is integrated with fixed-step
+// precision in float. Loop-rate steps (tau q / u below ~1e-4) use the Taylor
+// series of that same exact solution to tau^4, which equals it to the rounding
+// of u and costs one sqrt instead of five. For n != 1 the pair (u, p) is integrated with fixed-step
 // RK4 (du/dt = Q, dp/dt = -n p Q / u, the time derivative of (B2)), which needs
 // no pow() per stage and is stable: the right-hand side is bounded and
 // decreasing as the tank drains.
@@ -25,6 +27,7 @@
 #pragma once
 
 #include <cmath>
+#include <type_traits>
 
 #include "pvcoat/core/scalar.hpp"
 #include "pvcoat/core/status.hpp"
@@ -89,6 +92,8 @@ class BlowdownModel {
         u0_ * std::pow(p0_ / pa_, Scalar(1) / params.polytropic_exponent);
     u_end_ = u_stall < vc_ ? u_stall : vc_;
     beta_ = p0_ * u0_ / pa_;
+    inv_beta_ = Scalar(1) / beta_;
+    k2b_ = kq_ * kq_ * pa_ * beta_;  // kappa^2 beta
     kappa_ = kq_ * std::sqrt(pa_);
     return Status::kOk;
   }
@@ -160,46 +165,90 @@ class BlowdownModel {
   }
 
  private:
-  /// (B3) in units of beta / kappa: G(u0 + du) - G(u0), in difference form.
-  Scalar g_iso(Scalar u, Scalar du) const {
-    const Scalar b = beta_;
-    const Scalar s0 = std::sqrt(u / b), c0 = std::sqrt(clamp_unit(Scalar(1) - u / b));
-    const Scalar u1 = u + du;
-    const Scalar s1 = std::sqrt(u1 / b), c1 = std::sqrt(clamp_unit(Scalar(1) - u1 / b));
-    // sin(theta1 - theta0) = s1 c0 - s0 c1 = (du / b) / (s1 c0 + s0 c1)
-    const Scalar sin_dtheta = (du / b) / (s1 * c0 + s0 * c1);
-    // s1 c1 - s0 c0 = (r1 - r0) / b, r1 - r0 = du (b - u - u1) / (r0 + r1)
-    const Scalar dsc = du * (b - u - u1) / (b * b * (s0 * c0 + s1 * c1));
-    return std::asin(clamp_unit(sin_dtheta)) - dsc;
+  /// Sines of theta = asin(sqrt(u / beta)) and its cosine, (B3).
+  struct Angle {
+    Scalar s, c;
+  };
+  Angle angle(Scalar u) const {
+    const Scalar x = u * inv_beta_;
+    return Angle{std::sqrt(x), std::sqrt(clamp_unit(Scalar(1) - x))};
   }
+  /// asin for the small arguments of loop-rate steps: Taylor series to x^9,
+  /// truncation 0.0224 x^11 < 2.3e-19 x below |x| = 0.02 (Abramowitz & Stegun 4.4.40).
+  static Scalar asin_fast(Scalar x) {
+    if (std::abs(x) < Scalar(0.02)) {
+      const Scalar x2 = x * x;
+      return x * (Scalar(1) + x2 * (Scalar(1) / Scalar(6) +
+                                    x2 * (Scalar(3) / Scalar(40) +
+                                          x2 * (Scalar(5) / Scalar(112) + x2 * Scalar(35) / Scalar(1152)))));
+    }
+    return std::asin(clamp_unit(x));
+  }
+  /// (B3) in units of beta / kappa: G(u + du) - G(u), in difference form, for
+  /// the angle a0 of u and a1 of u + du.
+  Scalar g_iso(Scalar u, Scalar du, const Angle& a0, const Angle& a1) const {
+    const Scalar b = beta_, x = du * inv_beta_;
+    // sin(theta1 - theta0) = s1 c0 - s0 c1 = (du / b) / (s1 c0 + s0 c1)
+    const Scalar sin_dtheta = x / (a1.s * a0.c + a0.s * a1.c);
+    // s1 c1 - s0 c0 = (r1 - r0) / b, r1 - r0 = du (b - u - u1) / (r0 + r1), r = b s c
+    const Scalar dsc = x * (b - u - (u + du)) * inv_beta_ / (a0.s * a0.c + a1.s * a1.c);
+    return asin_fast(sin_dtheta) - dsc;
+  }
+  Scalar g_iso(Scalar u, Scalar du) const { return g_iso(u, du, angle(u), angle(u + du)); }
   static Scalar clamp_unit(Scalar x) { return clamp(x, Scalar(0), Scalar(1)); }
 
   State advance_isothermal(const State& x, Scalar open_s) const {
     const Scalar u = x.gas_m3;
+    // Loop-rate steps: the Taylor expansion of the exact solution of (B3) to
+    // tau^4, from the identity q q' = -kappa^2 beta / (2 u^2) (so u'' = -A/2,
+    // u''' = A q / u, u'''' = -A (A / (2u) + 3 q^2 / u^2), A = kappa^2 beta / u^2).
+    // The first omitted term is ~ u (tau q / u)^5: below the rounding of u
+    // when tau q / u < kSeriesRatio (double (eps/4)^(1/5) = 4.5e-4, float
+    // 0.027; a 2 ms step at the paper's 240 kPa has 8e-5).
+    const Scalar dp = x.pressure_pa - pa_;
+    if (dp > Scalar(0)) {
+      const Scalar q = kq_ * std::sqrt(dp);
+      const Scalar inv_u = Scalar(1) / u;
+      const Scalar ratio = open_s * q * inv_u;
+      const Scalar series_max = std::is_same<Scalar, float>::value ? Scalar(0.02) : Scalar(4e-4);
+      if (ratio < series_max) {
+        const Scalar a = k2b_ * inv_u * inv_u;
+        const Scalar t2 = open_s * open_s;
+        const Scalar du = q * open_s - Scalar(0.25) * a * t2 +
+                          a * q * open_s * t2 * inv_u / Scalar(6) -
+                          a * (Scalar(0.5) * a * inv_u + Scalar(3) * q * q * inv_u * inv_u) * t2 * t2 /
+                              Scalar(24);
+        const Scalar u1 = u + du;
+        if (u1 < u_end_) return State{u1, gas_pressure_pa(u1)};
+      }
+    }
     const Scalar du_max = u_end_ - u;
     const Scalar target = kappa_ * open_s / beta_;
-    const Scalar q_of_u = kappa_;
-    // Second-order (midpoint) initial guess; usually one Newton step finishes.
-    const Scalar q0 = q_of_u * std::sqrt(beta_ / u - Scalar(1));
-    Scalar um = u + Scalar(0.5) * q0 * open_s;
-    if (um > u_end_) um = u_end_;
-    Scalar du = q_of_u * std::sqrt(clamp(beta_ / um - Scalar(1), Scalar(0), beta_ / u)) * open_s;
+    const Angle a0 = angle(u);
+    // Second-order Taylor guess du = q tau + q q' tau^2 / 2 with q = kappa c / s
+    // and q q' = -kappa^2 beta / (2 u^2); one Newton step usually finishes (the
+    // guess is off by ~(tau / T_empty)^3 of du at loop rate).
+    const Scalar q0 = kappa_ * a0.c / a0.s;
+    Scalar du = q0 * open_s - Scalar(0.25) * square(kappa_ * open_s / u) * beta_;
+    if (!(du > Scalar(0))) du = Scalar(0.5) * q0 * open_s;
     Scalar lo = Scalar(0), hi = du_max;
     bool hi_checked = false;
     if (!(du < du_max)) du = Scalar(0.5) * du_max;
     const Scalar tol = std::sqrt(ScalarTraits<Scalar>::kEpsilon);
     for (int it = 0; it < 60; ++it) {
-      const Scalar r = g_iso(u, du) - target;
+      const Angle a1 = angle(u + du);
+      const Scalar r = g_iso(u, du, a0, a1) - target;
       if (r > Scalar(0)) {
         hi = du;
         hi_checked = true;
       } else {
         lo = du;
       }
-      const Scalar u1 = u + du;
-      const Scalar slope = std::sqrt(u1 / (beta_ - u1 > Scalar(0) ? beta_ - u1 : Scalar(0))) / beta_;
-      Scalar next = (slope > Scalar(0) && std::isfinite(slope)) ? du - r / slope : Scalar(-1);
-      if (!(next > lo && next < hi)) {
+      // dG/du = (1 / beta) sqrt(u1 / (beta - u1)) = s1 / (beta c1).
+      const Scalar slope = a1.s * inv_beta_ / a1.c;
+      if (r == Scalar(0)) break;
+      Scalar next = (a1.c > Scalar(0) && std::isfinite(slope)) ? du - r / slope : Scalar(-1);
+      if (!(next >= lo && next <= hi)) {
         if (!hi_checked) {
           // Newton wants to run past the end: is the end reached within tau?
           if (!(g_iso(u, du_max) > target)) return State{u_end_, gas_pressure_pa(u_end_)};
@@ -246,7 +295,8 @@ class BlowdownModel {
   BlowdownParams<Scalar> params_{};
   bool isothermal_ = true;
   Scalar vc_ = Scalar(0), u0_ = Scalar(0), p0_ = Scalar(0), pa_ = Scalar(0);
-  Scalar kq_ = Scalar(0), u_end_ = Scalar(0), beta_ = Scalar(0), kappa_ = Scalar(0);
+  Scalar kq_ = Scalar(0), u_end_ = Scalar(0), beta_ = Scalar(0), inv_beta_ = Scalar(0);
+  Scalar kappa_ = Scalar(0), k2b_ = Scalar(0);
 };
 
 }  // namespace pvcoat::payload

@@ -141,6 +141,11 @@ class ThrustCorrectedMassEstimator {
     model_ = model;
     timer_ = timer;
     params_ = p;
+    m_dry_ = tank.dry_mass_kg;
+    m_full_ = tank.initial_mass_kg();
+    inv_rho_ = Scalar(1) / tank.fluid_density_kg_m3;
+    // dF_jet/dm = 2 Cd A dP/dm, dP/dm = n p / (u rho) from (B2), u = V_c - V_l.
+    jet_dm_coef_ = Scalar(2) * blowdown.cd_area_m2 * blowdown.polytropic_exponent * inv_rho_;
     x_ << tank.initial_mass_kg(), Scalar(1), Scalar(1), Scalar(0);
     P_ = Vec(square(p.mass_sd_kg), square(p.flow_scale_sd), square(p.thrust_scale_sd),
              square(p.ge_error_sd))
@@ -151,6 +156,8 @@ class ThrustCorrectedMassEstimator {
     have_thrust_ = false;
     thrust_lag_n_ = Scalar(0);
     thrust_prev_n_ = Scalar(0);
+    decay_ = Scalar(0);
+    decay_gap_s_ = Scalar(-1);
     gated_ = 0;
     last_nis_ = Scalar(0);
     return Status::kOk;
@@ -176,8 +183,9 @@ class ThrustCorrectedMassEstimator {
     if (s != Status::kOk) return s;
     Vec x = x_;
     Mat P = P_;
-    propagate(open_s - open_s_, t_s - t_s_, x, P);
-    if (!x.allFinite() || !P.allFinite()) return Status::kNonFinite;
+    GasState<Scalar> g;
+    propagate(open_s - open_s_, t_s - t_s_, x, P, g);
+    if (!finite(x, P)) return Status::kNonFinite;
     x_ = x;
     P_ = P;
     open_s_ = open_s;
@@ -203,14 +211,20 @@ class ThrustCorrectedMassEstimator {
 
     Vec x = x_;
     Mat P = P_;
-    propagate(open_s - open_s_, t_s - t_s_, x, P);
+    GasState<Scalar> g;
+    propagate(open_s - open_s_, t_s - t_s_, x, P, g);
 
     // Thrust through the believed motor lag, the previous command held (ZOH).
     const Scalar gap = t_s - t_meas_s_;
     Scalar thrust_lag = z.thrust_cmd_n;
+    Scalar decay = decay_, decay_gap = decay_gap_s_;
     if (have_thrust_ && gap <= params_.max_gap_s && params_.thrust_lag_s > Scalar(0)) {
-      const Scalar a = std::exp(-gap / params_.thrust_lag_s);
-      thrust_lag = thrust_prev_n_ + (thrust_lag_n_ - thrust_prev_n_) * a;
+      // exp(-gap / tau), cached: a fixed-rate loop asks for the same gap each time.
+      if (std::abs(gap - decay_gap_s_) > Scalar(1e-3) * gap) {
+        decay = std::exp(-gap / params_.thrust_lag_s);
+        decay_gap = gap;
+      }
+      thrust_lag = thrust_prev_n_ + (thrust_lag_n_ - thrust_prev_n_) * decay;
     }
     const bool fresh = !have_thrust_ || gap > params_.max_gap_s;
 
@@ -225,37 +239,39 @@ class ThrustCorrectedMassEstimator {
       const Scalar ge = Scalar(1) + (Scalar(1) + c) * (z.ge_ratio - Scalar(1));
       // Jet (B4) if the valve passes liquid now.
       Scalar jet = Scalar(0), djet_dk = Scalar(0), djet_dm = Scalar(0);
-      const GasState<Scalar> g = model_.state_at_liquid(liquid_of(m));
       if (timer_.flowing(t_s) && !model_.exhausted(g)) {
         const Scalar j1 = model_.jet_force_n(g);  // at k = 1
         jet = k * j1;
         djet_dk = j1;
-        // dP/dm = n p / (u rho) from (B2) with u = V_c - V_l.
-        djet_dm = k * Scalar(2) * model_.params().cd_area_m2 * model_.params().polytropic_exponent *
-                  g.pressure_pa / (g.gas_m3 * model_.tank().fluid_density_kg_m3);
+        djet_dm = k * jet_dm_coef_ * g.pressure_pa / g.gas_m3;
       }
-      const Scalar force = r33 * (sc * thrust_lag * ge + jet);
-      const Scalar h = force / m;
+      const Scalar inv_m = Scalar(1) / m;
+      const Scalar thrust_ge = thrust_lag * ge;
+      const Scalar h = r33 * (sc * thrust_ge + jet) * inv_m;
       Vec H;
-      H << -h / m + r33 * djet_dm / m, r33 * djet_dk / m, r33 * thrust_lag * ge / m,
-          r33 * sc * thrust_lag * (z.ge_ratio - Scalar(1)) / m;
+      H << (r33 * djet_dm - h) * inv_m, r33 * djet_dk * inv_m, r33 * thrust_ge * inv_m,
+          r33 * sc * thrust_lag * (z.ge_ratio - Scalar(1)) * inv_m;
       const Scalar nu = (z.accel_z_w_m_s2 + kGravity<Scalar>) - h;
       const Vec PH = P * H;
       const Scalar S = H.dot(PH) + square(params_.accel_sd_m_s2);
       nis = nu * nu / S;
       if (nis <= square(params_.gate_sigma)) {
-        const Vec K = PH / S;
+        const Vec K = PH * (Scalar(1) / S);
         x += K * nu;
-        // P - K S K^T, kept symmetric.
-        P.noalias() -= (PH / S) * PH.transpose();
-        P = Scalar(0.5) * (P + P.transpose()).eval();
+        // P - K S K^T on the upper triangle, mirrored: symmetric by construction.
+        for (int j = 0; j < 4; ++j) {
+          for (int i = 0; i <= j; ++i) {
+            P(i, j) -= K(i) * PH(j);
+            P(j, i) = P(i, j);
+          }
+        }
         used = true;
       } else {
         ++gated;
       }
       project(x, P);
     }
-    if (!x.allFinite() || !P.allFinite()) return Status::kNonFinite;
+    if (!finite(x, P)) return Status::kNonFinite;
 
     x_ = x;
     P_ = P;
@@ -265,6 +281,8 @@ class ThrustCorrectedMassEstimator {
     thrust_lag_n_ = thrust_lag;
     thrust_prev_n_ = z.thrust_cmd_n;
     have_thrust_ = true;
+    decay_ = decay;
+    decay_gap_s_ = decay_gap;
     used_ = used;
     last_nis_ = nis;
     gated_ = gated;
@@ -293,17 +311,18 @@ class ThrustCorrectedMassEstimator {
 
  private:
   Scalar liquid_of(Scalar m) const {
-    const Scalar v = (m - model_.tank().dry_mass_kg) / model_.tank().fluid_density_kg_m3;
+    const Scalar v = (m - m_dry_) * inv_rho_;
     return v > Scalar(0) ? v : Scalar(0);
   }
 
-  /// Prediction over dt_s of which open_s with liquid flowing.
-  void propagate(Scalar open_s, Scalar dt_s, Vec& x, Mat& P) const {
+  /// Prediction over dt_s of which open_s with liquid flowing; `g` returns the
+  /// tank state at the predicted mass.
+  void propagate(Scalar open_s, Scalar dt_s, Vec& x, Mat& P, GasState<Scalar>& g) const {
     if (dt_s > Scalar(0)) P(kThrust, kThrust) += square(params_.thrust_scale_rate_sd) * dt_s;
-    if (!(open_s > Scalar(0))) return;
     const Scalar rho = model_.tank().fluid_density_kg_m3;
     const GasState<Scalar> g0 = model_.state_at_liquid(liquid_of(x(kMass)));
-    if (model_.exhausted(g0)) return;
+    g = g0;
+    if (!(open_s > Scalar(0)) || model_.exhausted(g0)) return;
     const Scalar k = x(kFlow) > Scalar(0) ? x(kFlow) : Scalar(0);
     const GasState<Scalar> g1 = model_.advance(g0, k * open_s);
     const Scalar q0 = model_.flow_m3_s(g0), q1 = model_.flow_m3_s(g1);
@@ -319,13 +338,17 @@ class ThrustCorrectedMassEstimator {
     P(kMass, kMass) = pmm;
     P(kMass, kMass) += square(params_.mass_rate_sd) * open_s;
     P(kFlow, kFlow) += square(params_.flow_scale_rate_sd) * open_s;
+    const Scalar m_pred = x(kMass);
     project(x, P);
+    g = x(kMass) == m_pred ? g1 : model_.state_at_liquid(liquid_of(x(kMass)));
   }
+
+  /// One sum is non-finite iff some entry is (entries are far below overflow).
+  static bool finite(const Vec& x, const Mat& P) { return std::isfinite(x.sum() + P.sum()); }
 
   /// Physical bounds: dry mass <= m <= full; non-negative flow scale.
   void project(Vec& x, Mat& P) const {
-    const Scalar m_dry = model_.tank().dry_mass_kg, m_full = model_.tank().initial_mass_kg();
-    x(kMass) = clamp(x(kMass), m_dry, m_full);
+    x(kMass) = clamp(x(kMass), m_dry_, m_full_);
     x(kFlow) = clamp(x(kFlow), Scalar(0), Scalar(5));
     x(kThrust) = clamp(x(kThrust), Scalar(0.5), Scalar(2));
     x(kGe) = clamp(x(kGe), Scalar(-1), Scalar(3));
@@ -345,6 +368,9 @@ class ThrustCorrectedMassEstimator {
   bool have_thrust_ = false;
   Scalar thrust_lag_n_ = Scalar(0);
   Scalar thrust_prev_n_ = Scalar(0);
+  Scalar decay_ = Scalar(0);
+  Scalar decay_gap_s_ = Scalar(-1);
+  Scalar m_dry_ = Scalar(0), m_full_ = Scalar(0), inv_rho_ = Scalar(0), jet_dm_coef_ = Scalar(0);
   bool used_ = false;
   int gated_ = 0;
   Scalar last_nis_ = Scalar(0);
