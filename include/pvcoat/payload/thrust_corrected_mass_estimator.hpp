@@ -252,19 +252,18 @@ class ThrustCorrectedMassEstimator {
       H << (r33 * djet_dm - h) * inv_m, r33 * djet_dk * inv_m, r33 * thrust_ge * inv_m,
           r33 * sc * thrust_lag * (z.ge_ratio - Scalar(1)) * inv_m;
       const Scalar nu = (z.accel_z_w_m_s2 + kGravity<Scalar>) - h;
-      const Vec PH = P * H;
-      const Scalar S = H.dot(PH) + square(params_.accel_sd_m_s2);
-      nis = nu * nu / S;
+      Vec PH;
+      for (int i = 0; i < 4; ++i) {
+        PH.coeffRef(i) = P.coeff(i, 0) * H.coeff(0) + P.coeff(i, 1) * H.coeff(1) +
+                         P.coeff(i, 2) * H.coeff(2) + P.coeff(i, 3) * H.coeff(3);
+      }
+      const Scalar inv_s = Scalar(1) / (H.dot(PH) + square(params_.accel_sd_m_s2));
+      nis = nu * nu * inv_s;
       if (nis <= square(params_.gate_sigma)) {
-        const Vec K = PH * (Scalar(1) / S);
+        const Vec K = PH * inv_s;
         x += K * nu;
-        // P - K S K^T on the upper triangle, mirrored: symmetric by construction.
-        for (int j = 0; j < 4; ++j) {
-          for (int i = 0; i <= j; ++i) {
-            P(i, j) -= K(i) * PH(j);
-            P(j, i) = P(i, j);
-          }
-        }
+        // P - K S K^T = P - (PH PH^T) / S: (PH_i PH_j) / S is bitwise symmetric.
+        P.noalias() -= (PH * PH.transpose()) * inv_s;
         used = true;
       } else {
         ++gated;
@@ -331,16 +330,23 @@ class ThrustCorrectedMassEstimator {
     const Scalar f_mk = -rho * q1 * open_s;
     x(kMass) += dm;
     // P <- F P F^T with F = I except row kMass = [f_mm, f_mk, 0, 0].
-    const Vec row = f_mm * P.col(kMass) + f_mk * P.col(kFlow);  // (F P)^T's column kMass
-    const Scalar pmm = f_mm * row(kMass) + f_mk * row(kFlow);
-    P.row(kMass) = row.transpose();
-    P.col(kMass) = row;
-    P(kMass, kMass) = pmm;
-    P(kMass, kMass) += square(params_.mass_rate_sd) * open_s;
-    P(kFlow, kFlow) += square(params_.flow_scale_rate_sd) * open_s;
-    const Scalar m_pred = x(kMass);
-    project(x, P);
-    g = x(kMass) == m_pred ? g1 : model_.state_at_liquid(liquid_of(x(kMass)));
+    // Column kMass of P F^T is P f; entry (kMass, kMass) is f^T P f.
+    Scalar row[4];
+    for (int i = 0; i < 4; ++i) row[i] = f_mm * P.coeff(i, kMass) + f_mk * P.coeff(i, kFlow);
+    const Scalar pmm = f_mm * row[kMass] + f_mk * row[kFlow];
+    for (int i = 0; i < 4; ++i) {
+      P.coeffRef(kMass, i) = row[i];
+      P.coeffRef(i, kMass) = row[i];
+    }
+    P.coeffRef(kMass, kMass) = pmm + square(params_.mass_rate_sd) * open_s;
+    P.coeffRef(kFlow, kFlow) += square(params_.flow_scale_rate_sd) * open_s;
+    // dm <= 0 and m >= m_dry after the outflow model: only the lower bound can bite.
+    if (x(kMass) < m_dry_) {
+      x(kMass) = m_dry_;
+      g = model_.state_at_liquid(Scalar(0));
+    } else {
+      g = g1;
+    }
   }
 
   /// One sum is non-finite iff some entry is (entries are far below overflow).
@@ -353,7 +359,7 @@ class ThrustCorrectedMassEstimator {
     x(kThrust) = clamp(x(kThrust), Scalar(0.5), Scalar(2));
     x(kGe) = clamp(x(kGe), Scalar(-1), Scalar(3));
     for (int i = 0; i < 4; ++i) {
-      if (!(P(i, i) > Scalar(0))) P(i, i) = ScalarTraits<Scalar>::kEpsilon;
+      if (!(P.coeff(i, i) > Scalar(0))) P.coeffRef(i, i) = ScalarTraits<Scalar>::kEpsilon;
     }
   }
 
