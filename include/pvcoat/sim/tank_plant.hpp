@@ -114,7 +114,6 @@ class TankPlant {
     energised_ = false;
     flowing_ = false;
     t_coil_s_ = t0_s;
-    vented_ = false;
     refresh_outputs();
   }
 
@@ -186,7 +185,6 @@ class TankPlant {
   void integrate(Scalar dt) {
     if (empty()) {
       pg_ = p_.ambient_pressure_pa;  // the gas vents
-      vented_ = true;
       return;
     }
     int n = static_cast<int>(std::ceil(dt / p_.max_step_s));
@@ -208,7 +206,6 @@ class TankPlant {
       if (!(u_ < p_.container_volume_m3)) {
         u_ = p_.container_volume_m3;
         pg_ = p_.ambient_pressure_pa;
-        vented_ = true;
         return;
       }
     }
@@ -232,7 +229,6 @@ class TankPlant {
   bool energised_ = false;
   bool flowing_ = false;
   Scalar t_coil_s_ = Scalar(0);
-  bool vented_ = false;
   Scalar flow_m3_s_ = Scalar(0);
   Scalar jet_force_n_ = Scalar(0);
 };
