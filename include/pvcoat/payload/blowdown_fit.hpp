@@ -17,7 +17,9 @@
 //   that only sees the first few ml fixes Cd A sqrt(p_0) (the initial flow)
 //   but not p_0 and Cd A apart.
 //
-// No allocation: samples are passed as two arrays of n values, t ascending.
+// No allocation: samples are passed as two arrays of n <= kMaxSamples values,
+// t ascending; the fit keeps 5 kMaxSamples scalars of work space on the stack
+// (20 KB in double for the default 512).
 #pragma once
 
 #include <cmath>

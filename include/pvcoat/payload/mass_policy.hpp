@@ -5,6 +5,9 @@
 //   S mass_kg() const;     // current best estimate of the total mass (kg)
 // The estimator's own update calls (valve events, thrust measurements) are
 // made by the flight stack; the cascade only reads mass_kg().
+// Policies: ConstantMass (below, "none"), ConstantFlowMassEstimator (paper
+// eq. (7)), BlowdownMassEstimator, ThrustCorrectedMassEstimator; each header
+// static_asserts is_mass_policy_v for float and double.
 #pragma once
 
 #include <cmath>
