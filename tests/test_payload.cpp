@@ -823,6 +823,16 @@ TYPED_TEST(PayloadTest, UpdatesDoNotAllocate) {
   });
   EXPECT_EQ(n, 0u);
   EXPECT_LT(blow.mass_kg(), payload::TankSpec<S>{}.initial_mass_kg());
+  // The bench-test fit and the simulated bench test do not allocate either.
+  static S t[100], v[100];
+  std::mt19937 rng(1);
+  Status fit_status = Status::kNotInitialized;
+  const std::size_t n_fit = pvcoat::testing::allocations_in([&] {
+    const auto b = sim::simulate_bench_test(sim::TankPlantParams<S>{}, S(80), S(1), S(1e-6), rng, t, v, 100);
+    fit_status = payload::fit_blowdown(payload::TankSpec<S>{}, t, v, b.value).status;
+  });
+  EXPECT_EQ(n_fit, 0u);
+  EXPECT_EQ(fit_status, Status::kOk);
 }
 
 }  // namespace
