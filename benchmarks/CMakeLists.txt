@@ -5,5 +5,6 @@ add_executable(pvcoat_bench
   bench_control.cpp
   bench_aero.cpp
   bench_model.cpp
+  bench_payload.cpp
 )
 target_link_libraries(pvcoat_bench PRIVATE pvcoat::pvcoat pvcoat_warnings benchmark::benchmark benchmark::benchmark_main)

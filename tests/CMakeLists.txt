@@ -11,6 +11,7 @@ add_executable(pvcoat_tests
   test_geometry.cpp
   test_model.cpp
   test_mixer.cpp
+  test_payload.cpp
   test_sim.cpp
   test_sim_ground_effect.cpp
 )
