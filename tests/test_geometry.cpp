@@ -556,9 +556,11 @@ TEST(Panel, NoisyNonPlanarCornersFitThePlane) {
     for (auto& q : c) q += Vector3<double>(rng.normal(), rng.normal(), rng.normal()) * 0.01;
     Panel<double> p;
     ASSERT_EQ(p.from_corners(c), Status::kOk);
-    // 1 cm corner noise over a 1.1 m baseline tilts the fit by ~1e-2 / 1.1 rad
-    // per corner; 3 sigma over four corners stays below 1.5 deg.
-    EXPECT_LT(std::acos(std::min(1.0, p.plane().normal_w.dot(n_true))), 1.5 * kPiD / 180.0);
+    // 1 cm height noise on four corners: the least-squares slope across the
+    // 1.1 m side has std sigma / sqrt(sum (y - y_mean)^2) = 0.01 / 1.1 = 0.52 deg
+    // (0.25 deg along the 2.3 m side). 50 draws: a 4.5 sigma bound (2.4 deg) is
+    // exceeded with probability < 50 * 7e-6; 1.5 deg (2.9 sigma) was not safe.
+    EXPECT_LT(std::acos(std::min(1.0, p.plane().normal_w.dot(n_true))), 2.4 * kPiD / 180.0);
     EXPECT_GT(p.plane().normal_w.z(), 0.0);
     EXPECT_LT(p.fit_rms_m(), 0.03);
   }

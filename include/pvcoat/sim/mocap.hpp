@@ -35,9 +35,12 @@ class Mocap {
   }
 
  private:
+  // Draws in a fixed order (constructor arguments would be evaluated in an
+  // order the compiler chooses, and the figures would differ between g++ and clang++).
   static Vector3<Scalar> noise3(Random& rng, Scalar sigma) {
-    return Vector3<Scalar>(static_cast<Scalar>(rng.normal()), static_cast<Scalar>(rng.normal()),
-                           static_cast<Scalar>(rng.normal())) * sigma;
+    Vector3<Scalar> n;
+    for (int i = 0; i < 3; ++i) n(i) = static_cast<Scalar>(rng.normal()) * sigma;
+    return n;
   }
   MocapParams<Scalar> p_;
 };
