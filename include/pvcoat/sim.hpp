@@ -7,3 +7,4 @@
 #include "pvcoat/sim/random.hpp"
 #include "pvcoat/sim/rate_divider.hpp"
 #include "pvcoat/sim/wind.hpp"
+#include "pvcoat/sim/tank_plant.hpp"
