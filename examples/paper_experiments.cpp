@@ -1,0 +1,613 @@
+// paper_experiments — the paper's closed-loop experiments E1-E3 (Sec. V-B,
+// V-C) reproduced in the simulator on the paper's vehicle, with the paper's
+// figure beside each simulated one.
+//
+//   usage: paper_experiments [--experiment E1|E2|E3|all] [--format table|csv]
+//                            [--csv-dir DIR] [--runs N]
+//
+// The world (never the compensator's models, never tuned to a figure):
+//   sim::Plant (rigid body, 30 ms motor lag, RK4 at 1 kHz) with
+//   sim::MultirotorGroundEffect (3-D image model of Sanchez-Cuevas et al.
+//   2017 with edge loss: not the paper's eq. (5)), sim::Wind (indoor drafts:
+//   mean 0.2 m/s along x, 0.1 m/s along y, Gauss-Markov gusts 0.15 m/s per
+//   axis, 2 s correlation; rotor + body drag) and sim::TankPlant (polytropic
+//   gas, hydrostatic head, orifice + line losses, valve delays, jet reaction).
+//   Feedback from sim::Mocap (1 mm, 5 mm/s, 0.1 deg, 5 mrad/s white noise),
+//   sampled at the 500 Hz control rate.
+// The flight stack: control::Cascade (rate/attitude 500 Hz, position 100 Hz,
+//   default gains, integrator OFF as in the paper's E1-E3) with
+//   aero::GroundEffectCompensation over the panel the experiment flies over
+//   and a payload mass estimator.
+// Identification first, as a user would (paper Sec. IV):
+//   rho  — sim::calibrate_rho: level hovers at 8 heights (0.15 ... 1.0 m) over
+//          the middle of a flat panel in the world's ground effect, hover
+//          thrust noise 0.5 % of m g, least squares on eq. (5);
+//   tank — sim::simulate_bench_test: valve opened on the bench, kitchen scale
+//          (1 g) read every second for 90 s, then payload::fit_constant_flow
+//          (the paper's f, first 10 s) and payload::fit_blowdown (Cd A and p_0).
+//   The estimators get the user's TankSpec (paper's numbers: 250 ml, 150 ml,
+//   240 kPa, 1.0 g/cm^3, 1.41 kg dry), not the world's parameters.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "pvcoat/pvcoat.hpp"
+
+namespace {
+
+using S = double;
+using pvcoat::Quaternion;
+using pvcoat::Status;
+using pvcoat::Vector2;
+using pvcoat::Vector3;
+using pvcoat::Vector4;
+namespace aero = pvcoat::aero;
+namespace control = pvcoat::control;
+namespace geometry = pvcoat::geometry;
+namespace model = pvcoat::model;
+namespace payload = pvcoat::payload;
+namespace sim = pvcoat::sim;
+
+using Surface = geometry::Panel<S>;
+using WorldGroundEffect = sim::MultirotorGroundEffect<Surface>;
+using World = model::EffectSet<WorldGroundEffect, sim::Wind<S>, sim::TankPlant<S>>;
+using Comp = aero::GroundEffectCompensation<Surface>;
+
+constexpr S kPhysicsDt = 1e-3;   // 1 kHz physics
+constexpr int kControlDiv = 2;   // 500 Hz rate loop (the cascade runs position at 100 Hz)
+constexpr S kControlDt = kPhysicsDt * kControlDiv;
+constexpr int kLogDiv = 20;      // time series at 50 Hz
+
+[[noreturn]] void die(const char* what, Status s) {
+  std::fprintf(stderr, "paper_experiments: %s failed: %s\n", what, pvcoat::to_string(s));
+  std::exit(1);
+}
+void check(Status s, const char* what) {
+  if (s != Status::kOk) die(what, s);
+}
+
+// ---------------------------------------------------------------------------
+// Surfaces.
+
+/// A 1.1 x 2.3 m panel: 2.3 m along x, 1.1 m along its slope (rising along +y
+/// by `tilt_rad`), centred at (cx, 0, 0).
+Surface make_panel(S cx, S tilt_rad, S length_x = 2.3, S width = 1.1) {
+  const S hy = 0.5 * width * std::cos(tilt_rad), hz = 0.5 * width * std::sin(tilt_rad);
+  const S hx = 0.5 * length_x;
+  Surface p;
+  check(p.from_corners({Vector3<S>(cx - hx, -hy, -hz), Vector3<S>(cx + hx, -hy, -hz),
+                        Vector3<S>(cx + hx, hy, hz), Vector3<S>(cx - hx, hy, hz)}),
+        "panel");
+  return p;
+}
+
+// ---------------------------------------------------------------------------
+// Identification (done once, before any experiment).
+
+struct Identified {
+  aero::RhoFit<S> rho{};
+  payload::TankSpec<S> tank{};          // what the user knows + identified p_0
+  payload::BlowdownParams<S> blowdown{};
+  S flow_m3_s = 0;                      // paper eq. (7) f
+  S blowdown_rms_ml = 0;
+};
+
+sim::TankPlantParams<S> world_tank() { return sim::TankPlantParams<S>{}; }
+
+sim::MultirotorGroundEffectParams<S> world_ge() { return sim::MultirotorGroundEffectParams<S>{}; }
+
+Identified identify() {
+  Identified id;
+  // rho: hovers over the middle of a flat panel (paper Sec. IV-A).
+  WorldGroundEffect ge(make_panel(0, 0));
+  check(ge.configure(world_ge()), "world ground effect");
+  sim::Random rng(20240501);
+  const std::array<S, 8> heights{0.25, 0.275, 0.30, 0.35, 0.40, 0.50, 0.70, 1.00};
+  check(sim::calibrate_rho(ge, model::paper_vehicle<S>(), ge.surface(), Vector2<S>(0, 0), heights,
+                           S(0.005), [&] { return rng.normal(); }, id.rho),
+        "rho calibration");
+  // Tank: bench test of the dispersion system (paper Sec. IV-C).
+  std::mt19937 bench_rng(7);
+  static S t[128], v[128];
+  const auto bench = sim::simulate_bench_test(world_tank(), S(90), S(1), S(1e-6), bench_rng, t, v,
+                                              std::size_t(128));
+  if (!bench.ok()) die("bench test", bench.status);
+  const payload::TankSpec<S> user_tank{};  // the paper's numbers, as the user reads them
+  const auto bf = payload::fit_blowdown(user_tank, t, v, bench.value);
+  if (!bf.ok()) die("blowdown fit", bf.status);
+  const auto ff = payload::fit_constant_flow(t, v, bench.value, S(10));
+  if (!ff.ok()) die("constant-flow fit", ff.status);
+  id.tank = bf.value.tank;
+  id.blowdown = bf.value.params;
+  id.flow_m3_s = ff.value;
+  id.blowdown_rms_ml = bf.value.rms_residual_m3 * 1e6;
+  return id;
+}
+
+// ---------------------------------------------------------------------------
+// References.
+
+/// Straight line along x at constant height: hover, then cruise at v_max with
+/// raised-cosine acceleration ramps of length ta, from x0 to x1.
+struct Line {
+  S x0, x1, z, t_start, v_max, ta;
+  S duration() const { return t_start + (x1 - x0) / v_max + ta + 2.0; }
+  control::PositionSetpoint<S> at(S t) const {
+    control::PositionSetpoint<S> sp;
+    sp.p_w = Vector3<S>(x0, 0, z);
+    const S L = x1 - x0, tc = L / v_max - ta;  // cruise time (ramps cover v_max ta in total)
+    S tau = t - t_start;
+    if (tau <= 0) return sp;
+    const S pi = pvcoat::kPi<S>;
+    // Distance and speed of the raised-cosine ramp after time u in [0, ta].
+    const auto ramp_x = [&](S u) { return v_max * (u / 2 - ta / (2 * pi) * std::sin(pi * u / ta)); };
+    const auto ramp_v = [&](S u) { return v_max * 0.5 * (1 - std::cos(pi * u / ta)); };
+    const auto ramp_a = [&](S u) { return v_max * 0.5 * pi / ta * std::sin(pi * u / ta); };
+    S x, v, a;
+    if (tau < ta) {
+      x = ramp_x(tau), v = ramp_v(tau), a = ramp_a(tau);
+    } else if (tau < ta + tc) {
+      x = ramp_x(ta) + v_max * (tau - ta), v = v_max, a = 0;
+    } else if (tau < 2 * ta + tc) {
+      const S u = 2 * ta + tc - tau;
+      x = L - ramp_x(u), v = ramp_v(u), a = -ramp_a(u);
+    } else {
+      x = L, v = 0, a = 0;
+    }
+    sp.p_w.x() = x0 + x;
+    sp.v_w.x() = v;
+    sp.a_w.x() = a;
+    return sp;
+  }
+};
+
+// ---------------------------------------------------------------------------
+// Mass estimators behind one interface for the experiment loop.
+
+enum class Estimator { kConstantFlow, kBlowdown, kThrustCorrected };
+const char* estimator_name(Estimator e) {
+  switch (e) {
+    case Estimator::kConstantFlow: return "constant_flow";
+    case Estimator::kBlowdown: return "blowdown";
+    case Estimator::kThrustCorrected: return "thrust_corrected";
+  }
+  return "?";
+}
+
+/// Valve latency from the solenoid's datasheet (not the world's 15 / 25 ms).
+payload::ValveLatency<S> datasheet_latency() { return payload::ValveLatency<S>{S(0.010), S(0.020)}; }
+
+void configure(payload::ConstantFlowMassEstimator<S>& e, const Identified& id) {
+  check(e.configure(id.tank, id.flow_m3_s, datasheet_latency()), "constant-flow estimator");
+}
+void configure(payload::BlowdownMassEstimator<S>& e, const Identified& id) {
+  check(e.configure(id.tank, id.blowdown, datasheet_latency()), "blowdown estimator");
+}
+void configure(payload::ThrustCorrectedMassEstimator<S>& e, const Identified& id) {
+  payload::ThrustCorrectionParams<S> p;
+  p.thrust_lag_s = S(0.03);  // the ESC/motor time constant the flight stack believes
+  check(e.configure(id.tank, id.blowdown, datasheet_latency(), p), "thrust-corrected estimator");
+}
+
+/// What the vehicle's own sensors give the thrust-corrected estimator.
+struct FlightData {
+  S t = 0;
+  S thrust_cmd_n = 0;
+  S ge_ratio = 1;
+  Quaternion<S> q_wb = Quaternion<S>::Identity();
+  S accel_z = 0;
+};
+void feed(payload::ConstantFlowMassEstimator<S>& e, const FlightData& d) { check(e.update(d.t), "mass update"); }
+void feed(payload::BlowdownMassEstimator<S>& e, const FlightData& d) { check(e.update(d.t), "mass update"); }
+void feed(payload::ThrustCorrectedMassEstimator<S>& e, const FlightData& d) {
+  payload::ThrustMeasurement<S> z;
+  z.thrust_cmd_n = d.thrust_cmd_n;
+  z.ge_ratio = d.ge_ratio;
+  z.q_wb = d.q_wb;
+  z.accel_z_w_m_s2 = d.accel_z;
+  check(e.update(d.t, z), "mass update");
+}
+
+// ---------------------------------------------------------------------------
+// One closed-loop run.
+
+struct RunSpec {
+  Surface panel;             // the world's and the compensator's surface
+  bool ge_comp = false;
+  bool mass_comp = false;
+  S duration_s = 10;
+  S valve_open_at_s = -1;    // < 0: never
+  std::uint64_t seed = 1;
+  // Metric window: samples with t in [t_from, t_to] and (if over_panel) the
+  // body centre above the panel's footprint.
+  S t_from = 0, t_to = 1e9;
+  bool over_panel = false;
+};
+
+struct Sample {
+  S t, x, y, z, y_ref, z_ref;
+  bool in_window;
+};
+
+struct RunResult {
+  std::vector<Sample> log;  // 50 Hz
+  S sse_y = 0, sse_z = 0, sum_abs_z = 0;
+  long n = 0;
+  S tank_empty_at_s = -1;
+  S thrust_min_ratio = 1;  // lowest applied compensation ratio (diagnostic)
+  S rmse_y_cm() const { return n ? 100 * std::sqrt(sse_y / S(n)) : 0; }
+  S rmse_z_cm() const { return n ? 100 * std::sqrt(sse_z / S(n)) : 0; }
+  S mean_abs_z_cm() const { return n ? 100 * sum_abs_z / S(n) : 0; }
+};
+
+template <typename Reference, typename MassEstimator>
+RunResult fly(const RunSpec& spec, const Reference& ref, const Identified& id) {
+  using Cascade = control::Cascade<S, Comp, MassEstimator>;
+  const model::QuadrotorParams<S> vehicle = model::paper_vehicle<S>();
+
+  // World.
+  WorldGroundEffect ge(spec.panel);
+  check(ge.configure(world_ge()), "world ground effect");
+  sim::WindParams<S> wp;
+  wp.mean_w = Vector3<S>(0.2, 0.1, 0.0);
+  wp.gust_sigma_mps = 0.15;
+  wp.gust_tau_s = 2.0;
+  sim::Wind<S> wind;
+  check(wind.configure(wp), "wind");
+  sim::Plant<S, World> plant(World(ge, wind, sim::TankPlant<S>(world_tank())));
+  check(plant.configure(vehicle), "plant");
+  sim::TankPlant<S>& tank = plant.effect().template get<2>();
+  sim::Wind<S>& gusts = plant.effect().template get<1>();
+  const sim::Mocap<S> mocap;
+  sim::Random rng(spec.seed);
+
+  // Flight stack.
+  Comp comp(spec.panel);
+  aero::GroundEffectCompensationParams<S> cp;
+  cp.model.rho = id.rho.rho;
+  cp.model.rotor_radius_m = vehicle.rotor_radius_m;
+  check(comp.configure(cp), "compensation");
+  MassEstimator mass;
+  configure(mass, id);
+  Cascade cascade(comp, mass);
+  cascade.set_integrator_enabled(false);
+  cascade.set_compensation_enabled(spec.ge_comp);
+  cascade.set_mass_compensation_enabled(spec.mass_comp);
+
+  // Start at the first setpoint, at rest, rotors at hover speed (no ground effect).
+  model::QuadrotorState<S> x0;
+  x0.p_w = ref.at(0).p_w;
+  x0.rotor_speed_rad_s.setConstant(vehicle.hover_omega_rad_s(tank.mass_kg()));
+  check(plant.reset(x0), "plant reset");
+
+  RunResult r;
+  r.log.reserve(static_cast<std::size_t>(spec.duration_s / (kPhysicsDt * kLogDiv)) + 2);
+  typename Cascade::Output out;
+  bool valve = false;
+  S vz_prev = 0;
+  const long steps = std::lround(spec.duration_s / kPhysicsDt);
+  for (long k = 0; k < steps; ++k) {
+    const S t = S(k) * kPhysicsDt;
+    const control::PositionSetpoint<S> sp = ref.at(t);
+    if (k % kControlDiv == 0) {
+      const model::QuadrotorState<S>& truth = plant.state();
+      // Valve schedule: open once and keep open (release the whole tank).
+      if (!valve && spec.valve_open_at_s >= 0 && t >= spec.valve_open_at_s) {
+        valve = true;
+        tank.command_valve(true);
+        check(cascade.mass_policy().command_valve(t, true), "valve command");
+      }
+      // Vehicle sensors for the estimator: IMU vertical acceleration (0.3 m/s^2
+      // vibration noise, 0.02 m/s^2 residual bias) and the thrust it commanded.
+      FlightData d;
+      d.t = t;
+      d.thrust_cmd_n = cascade.last_output().force_n.sum();
+      d.q_wb = truth.q_wb;
+      d.accel_z = (truth.v_w.z() - vz_prev) / kControlDt + S(0.3) * rng.normal() + S(0.02);
+      vz_prev = truth.v_w.z();
+      // What the compensator's model believes the rotors really give (eq. (5),
+      // unclipped), thrust-weighted over the rotors.
+      {
+        const model::QuadrotorState<S> meas = mocap.measure(truth, rng);
+        const Vector4<S> f = cascade.last_output().force_n;
+        const auto& cpar = cascade.compensation().params();
+        const Eigen::Matrix3d R = meas.q_wb.normalized().toRotationMatrix();
+        S num = 0, den = 0;
+        for (int i = 0; i < 4; ++i) {
+          const Vector3<S> p_i = meas.p_w + R * vehicle.rotor_position_b(i);
+          const S a = spec.panel.overlap_fraction(p_i, vehicle.rotor_radius_m);
+          const S h = spec.panel.height_above_m(p_i);
+          const S rr = aero::ground_effect_compensation_ratio(a, h, S(0), cpar);
+          num += f(i) / rr;
+          den += f(i);
+        }
+        d.ge_ratio = den > 0 ? num / den : 1;
+        feed(cascade.mass_policy(), d);
+        check(cascade.step(meas, sp, kControlDt, out), "cascade step");
+        r.thrust_min_ratio = std::min(r.thrust_min_ratio, out.force_ratio.minCoeff());
+      }
+    }
+    check(gusts.advance(kPhysicsDt, rng), "wind");
+    check(tank.step(kPhysicsDt), "tank");
+    check(plant.step(kPhysicsDt, out.omega_rad_s, tank.mass_kg()), "plant step");
+    if (r.tank_empty_at_s < 0 && tank.empty()) r.tank_empty_at_s = t + kPhysicsDt;
+
+    const S tn = t + kPhysicsDt;
+    const Vector3<S>& p = plant.state().p_w;
+    const control::PositionSetpoint<S> spn = ref.at(tn);
+    bool in = tn >= spec.t_from && tn <= spec.t_to;
+    if (in && spec.over_panel) in = spec.panel.overlap_fraction(p, S(1e-3)) > S(0.5);
+    if (in) {
+      const S ey = p.y() - spn.p_w.y(), ez = p.z() - spn.p_w.z();
+      r.sse_y += ey * ey;
+      r.sse_z += ez * ez;
+      r.sum_abs_z += std::abs(ez);
+      ++r.n;
+    }
+    if ((k + 1) % kLogDiv == 0) r.log.push_back({tn, p.x(), p.y(), p.z(), spn.p_w.y(), spn.p_w.z(), in});
+  }
+  return r;
+}
+
+// ---------------------------------------------------------------------------
+// Output.
+
+struct Row {
+  std::string experiment, condition, metric;
+  double value, paper;
+};
+
+struct Series {
+  std::string condition;
+  std::vector<RunResult> runs;
+};
+
+void write_series(const std::string& dir, const std::string& experiment,
+                  const std::vector<Series>& series) {
+  const std::string path = dir + "/" + experiment + "_timeseries.csv";
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) {
+    std::fprintf(stderr, "paper_experiments: cannot write %s\n", path.c_str());
+    std::exit(1);
+  }
+  std::fprintf(f, "experiment,condition,run,t,x,y,z,y_ref,z_ref,in_metric\n");
+  for (const Series& s : series) {
+    for (std::size_t r = 0; r < s.runs.size(); ++r) {
+      for (const Sample& q : s.runs[r].log) {
+        std::fprintf(f, "%s,%s,%zu,%.3f,%.5f,%.5f,%.5f,%.5f,%.5f,%d\n", experiment.c_str(),
+                     s.condition.c_str(), r, q.t, q.x, q.y, q.z, q.y_ref, q.z_ref, q.in_window ? 1 : 0);
+      }
+    }
+  }
+  std::fclose(f);
+}
+
+double mean(const std::vector<RunResult>& runs, double (*m)(const RunResult&)) {
+  double s = 0;
+  for (const RunResult& r : runs) s += m(r);
+  return runs.empty() ? 0 : s / double(runs.size());
+}
+/// RMSE pooled over the runs (sum of squares over all samples of all runs).
+double pooled_rmse_z(const std::vector<RunResult>& runs) {
+  double sse = 0;
+  long n = 0;
+  for (const RunResult& r : runs) sse += r.sse_z, n += r.n;
+  return n ? 100 * std::sqrt(sse / double(n)) : 0;
+}
+double pooled_rmse_y(const std::vector<RunResult>& runs) {
+  double sse = 0;
+  long n = 0;
+  for (const RunResult& r : runs) sse += r.sse_y, n += r.n;
+  return n ? 100 * std::sqrt(sse / double(n)) : 0;
+}
+
+struct Options {
+  std::string experiment = "all";
+  bool csv = false;
+  std::string csv_dir;
+  int runs = 3;
+};
+
+// ---------------------------------------------------------------------------
+// The experiments.
+
+std::vector<Row> run_e1(const Options& o, const Identified& id) {
+  // Panel 2.3 m along x from x = 0 to 2.3, level at z = 0 (raised on a stand:
+  // the floor is > 1 m below the rotors, < 0.1 % thrust, left out). Line at
+  // 25 cm from x = -1.0 (off the panel) to 3.3 (off again) at 0.3 m/s.
+  const Surface panel = make_panel(1.15, 0);
+  const Line line{-1.0, 3.3, 0.25, 3.0, 0.3, 1.5};
+  std::vector<Series> series;
+  std::vector<Row> rows;
+  const double paper[2] = {1.5, 7.2};
+  for (int c = 0; c < 2; ++c) {
+    Series s{c == 0 ? "comp_on" : "comp_off", {}};
+    for (int r = 0; r < o.runs; ++r) {
+      RunSpec spec;
+      spec.panel = panel;
+      spec.ge_comp = c == 0;
+      spec.duration_s = line.duration();
+      spec.seed = 1000 + std::uint64_t(r);
+      spec.over_panel = true;
+      s.runs.push_back(fly<Line, payload::ConstantFlowMassEstimator<S>>(spec, line, id));
+    }
+    rows.push_back({"E1", s.condition, "rmse_z_cm", pooled_rmse_z(s.runs), paper[c]});
+    series.push_back(std::move(s));
+  }
+  if (!o.csv_dir.empty()) write_series(o.csv_dir, "E1", series);
+  return rows;
+}
+
+struct Hover {
+  Vector3<S> p;
+  control::PositionSetpoint<S> at(S) const {
+    control::PositionSetpoint<S> sp;
+    sp.p_w = p;
+    return sp;
+  }
+};
+
+std::vector<Row> run_e2(const Options& o, const Identified& id) {
+  // 12.4 deg panel rising along +y, centred at the origin; hover 25 cm
+  // (vertically) above its centre. 5 s to settle after arriving, then the
+  // paper's 60 s measured.
+  const Surface panel = make_panel(0, 12.4 * pvcoat::kPi<S> / 180);
+  const Hover hover{Vector3<S>(0, 0, 0.25)};
+  std::vector<Series> series;
+  std::vector<Row> rows;
+  const double paper_y[2] = {8.3, 8.1}, paper_z[2] = {1.8, 11.9};
+  for (int c = 0; c < 2; ++c) {
+    Series s{c == 0 ? "comp_on" : "comp_off", {}};
+    for (int r = 0; r < o.runs; ++r) {
+      RunSpec spec;
+      spec.panel = panel;
+      spec.ge_comp = c == 0;
+      spec.duration_s = 65;
+      spec.t_from = 5;
+      spec.seed = 2000 + std::uint64_t(r);
+      s.runs.push_back(fly<Hover, payload::ConstantFlowMassEstimator<S>>(spec, hover, id));
+    }
+    rows.push_back({"E2", s.condition, "rmse_y_cm", pooled_rmse_y(s.runs), paper_y[c]});
+    rows.push_back({"E2", s.condition, "rmse_z_cm", pooled_rmse_z(s.runs), paper_z[c]});
+    series.push_back(std::move(s));
+  }
+  if (!o.csv_dir.empty()) write_series(o.csv_dir, "E2", series);
+  return rows;
+}
+
+constexpr Estimator kDefaultEstimator = Estimator::kThrustCorrected;
+
+std::vector<Row> run_e3(const Options& o, const Identified& id) {
+  // Hover 1.0 m above the floor (a 10 x 10 m surface in the world's ground
+  // effect); valve opened at t = 5 s and held open until the end; the tank
+  // runs dry after ~70 s. Final error: mean |z - z_ref| over the last 5 s.
+  const Surface floor_surface = make_panel(0, 0, 10.0, 10.0);
+  const Hover hover{Vector3<S>(0, 0, 1.0)};
+  const S duration = 95, open_at = 5;
+  std::vector<Series> series;
+  std::vector<Row> rows;
+  const auto run_condition = [&](const std::string& name, bool mass_comp, Estimator e) {
+    Series s{name, {}};
+    for (int r = 0; r < o.runs; ++r) {
+      RunSpec spec;
+      spec.panel = floor_surface;
+      spec.ge_comp = false;
+      spec.mass_comp = mass_comp;
+      spec.duration_s = duration;
+      spec.valve_open_at_s = open_at;
+      spec.t_from = duration - 5;
+      spec.seed = 3000 + std::uint64_t(r);
+      switch (e) {
+        case Estimator::kConstantFlow:
+          s.runs.push_back(fly<Hover, payload::ConstantFlowMassEstimator<S>>(spec, hover, id));
+          break;
+        case Estimator::kBlowdown:
+          s.runs.push_back(fly<Hover, payload::BlowdownMassEstimator<S>>(spec, hover, id));
+          break;
+        case Estimator::kThrustCorrected:
+          s.runs.push_back(fly<Hover, payload::ThrustCorrectedMassEstimator<S>>(spec, hover, id));
+          break;
+      }
+    }
+    const double v = mean(s.runs, [](const RunResult& x) { return x.mean_abs_z_cm(); });
+    rows.push_back({"E3", name, "final_abs_z_err_cm", v, mass_comp ? 2.7 : 32.7});
+    series.push_back(std::move(s));
+  };
+  run_condition("comp_on", true, kDefaultEstimator);
+  for (Estimator e : {Estimator::kConstantFlow, Estimator::kBlowdown, Estimator::kThrustCorrected}) {
+    run_condition(std::string("comp_on_") + estimator_name(e), true, e);
+  }
+  run_condition("comp_off", false, kDefaultEstimator);
+  if (!o.csv_dir.empty()) write_series(o.csv_dir, "E3", series);
+  return rows;
+}
+
+void print_table(const char* title, const std::vector<Row>& rows) {
+  std::printf("\n%s\n", title);
+  std::printf("  %-28s %-20s %10s %10s\n", "condition", "metric", "simulated", "paper");
+  for (const Row& r : rows) {
+    std::printf("  %-28s %-20s %10.2f %10.1f\n", r.condition.c_str(), r.metric.c_str(), r.value,
+                r.paper);
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const bool has_value = i + 1 < argc;
+    if (!std::strcmp(argv[i], "--experiment") && has_value) {
+      o.experiment = argv[++i];
+    } else if (!std::strcmp(argv[i], "--format") && has_value) {
+      const std::string f = argv[++i];
+      if (f != "csv" && f != "table") {
+        std::fprintf(stderr, "--format must be table or csv\n");
+        return 2;
+      }
+      o.csv = f == "csv";
+    } else if (!std::strcmp(argv[i], "--csv-dir") && has_value) {
+      o.csv_dir = argv[++i];
+    } else if (!std::strcmp(argv[i], "--runs") && has_value) {
+      o.runs = std::atoi(argv[++i]);
+      if (o.runs < 1) {
+        std::fprintf(stderr, "--runs must be >= 1\n");
+        return 2;
+      }
+    } else {
+      std::fprintf(stderr,
+                   "usage: %s [--experiment E1|E2|E3|all] [--format table|csv] [--csv-dir DIR] "
+                   "[--runs N]\n",
+                   argv[0]);
+      return 2;
+    }
+  }
+  const bool all = o.experiment == "all";
+  if (!all && o.experiment != "E1" && o.experiment != "E2" && o.experiment != "E3") {
+    std::fprintf(stderr, "unknown experiment %s (E1, E2, E3, all)\n", o.experiment.c_str());
+    return 2;
+  }
+
+  const Identified id = identify();
+  std::vector<Row> e1, e2, e3;
+  if (all || o.experiment == "E1") e1 = run_e1(o, id);
+  if (all || o.experiment == "E2") e2 = run_e2(o, id);
+  if (all || o.experiment == "E3") e3 = run_e3(o, id);
+
+  if (o.csv) {
+    std::printf("experiment,condition,metric,value,paper_value\n");
+    for (const auto* rows : {&e1, &e2, &e3}) {
+      for (const Row& r : *rows) {
+        std::printf("%s,%s,%s,%.2f,%.1f\n", r.experiment.c_str(), r.condition.c_str(),
+                    r.metric.c_str(), r.value, r.paper);
+      }
+    }
+    return 0;
+  }
+  std::printf("paper_experiments: the paper's vehicle (1.56 kg) in the simulator, %d runs per "
+              "condition, physics 1 kHz, control 500 Hz / position 100 Hz, mocap feedback, "
+              "integrator off\n",
+              o.runs);
+  std::printf("identified: rho = %.2f +- %.2f (paper 5.71) from %d hovers; bench: f = %.2f ml/s "
+              "(paper eq. 7), blowdown Cd A = %.3g m^2, p0 = %.0f kPa (fit rms %.2f ml)\n",
+              id.rho.rho, id.rho.rho_std, id.rho.samples, id.flow_m3_s * 1e6, id.blowdown.cd_area_m2,
+              id.tank.initial_gauge_pressure_pa * 1e-3, id.blowdown_rms_ml);
+  if (!e1.empty()) print_table("E1  line along x at 25 cm over a flat 1.1 x 2.3 m panel, z RMSE while over the panel (GE comp on/off)", e1);
+  if (!e2.empty()) print_table("E2  60 s hover 25 cm above a 12.4 deg panel, RMSE y and z (GE comp on/off)", e2);
+  if (!e3.empty()) {
+    char title[256];
+    std::snprintf(title, sizeof title,
+                  "E3  hover while the whole tank (240 kPa) is released, mean |z err| over the last 5 s "
+                  "(mass comp on/off; comp_on = %s)",
+                  estimator_name(kDefaultEstimator));
+    print_table(title, e3);
+  }
+  return 0;
+}
