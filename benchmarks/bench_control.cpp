@@ -1,5 +1,6 @@
-// One cascade step: position + attitude + rate + mixer (+ thrust compensation
-// + mass estimate), every stage run on every call (position at 500 Hz too, the
+// One cascade step: position + attitude + rate + mixer (+ ground-effect
+// compensation of 4 rotors over one panel, aero::GroundEffectCompensation,
+// + mass estimate, payload::ConstantFlowMassEstimator), every stage run on every call (position at 500 Hz too, the
 // worst case). Report medians:
 //   pvcoat_bench --benchmark_filter=Cascade --benchmark_repetitions=5
 //                --benchmark_report_aggregates_only=true
@@ -8,63 +9,50 @@
 
 #include <benchmark/benchmark.h>
 
+#include "pvcoat/aero.hpp"
 #include "pvcoat/control.hpp"
+#include "pvcoat/geometry.hpp"
+#include "pvcoat/payload.hpp"
 
 namespace {
 
 using namespace pvcoat;
 
-/// Stand-in for aero::GroundEffectCompensation over one panel, of similar cost
-/// until the real one lands: per rotor the world position, the height above
-/// the panel plane at the estimate and at the setpoint, a soft overlap
-/// fraction with the 1.1 x 2.3 m rectangle, and paper eq. (6).
+/// The real paper eq. (6) compensation over one 1.1 x 2.3 m panel tilted
+/// 12.4 deg (rising along +y, 2.3 m along x), as in the paper's E2.
 template <typename S>
-struct BenchGroundEffect {
-  Vector3<S> origin_w = Vector3<S>(S(0), S(0), S(0));
-  Vector3<S> normal_w = Vector3<S>(S(0), S(-0.2147), S(0.9767));  // 12.4 deg tilt about x
-  Vector3<S> u_w = Vector3<S>::UnitX();
-  Vector3<S> v_w = Vector3<S>(S(0), S(0.9767), S(0.2147));
-  S half_u = S(0.55), half_v = S(1.15), rho = S(5.71), r = S(0.10);
-  std::array<Vector3<S>, 4> rotor_b;
-  BenchGroundEffect() {
-    const model::QuadrotorParams<S> p;
-    for (int i = 0; i < 4; ++i) rotor_b[static_cast<std::size_t>(i)] = p.rotor_position_b(i);
-  }
-  Status rotor_force_ratio(const Vector3<S>& p_w, const Quaternion<S>& q_wb,
-                           const Vector3<S>& p_des_w, Vector4<S>& ratio) const {
-    const Matrix3<S> R = q_wb.toRotationMatrix();
-    for (int i = 0; i < 4; ++i) {
-      const Vector3<S> arm = R * rotor_b[static_cast<std::size_t>(i)];
-      const Vector3<S> d = p_w + arm - origin_w;
-      const S h = normal_w.dot(d);
-      const S h_des = normal_w.dot(p_des_w + arm - origin_w);
-      const S au = clamp((half_u - std::abs(u_w.dot(d)) + r) / (S(2) * r), S(0), S(1));
-      const S av = clamp((half_v - std::abs(v_w.dot(d)) + r) / (S(2) * r), S(0), S(1));
-      const S hc = std::fmax(std::fmax(h, h_des), S(0.05));
-      ratio(i) = S(1) - au * av * rho * square(r / (S(4) * hc));
-    }
-    return Status::kOk;
-  }
-};
+geometry::Panel<S> bench_panel() {
+  const S tilt = S(12.4) * kPi<S> / S(180);
+  const S hx = S(1.15), hy = S(0.55) * std::cos(tilt), hz = S(0.55) * std::sin(tilt);
+  geometry::Panel<S> p;
+  (void)p.from_corners({Vector3<S>(-hx, -hy, -hz), Vector3<S>(hx, -hy, -hz),
+                        Vector3<S>(hx, hy, hz), Vector3<S>(-hx, hy, hz)});
+  return p;
+}
 
-/// Constant-flow mass estimate, paper eq. (7): m = m0 - rho f t_open.
 template <typename S>
-struct BenchMass {
-  S m0 = S(1.56), rho_f = S(1000 * 2.5e-6), t_open = S(12);
-  S mass_kg() const { return m0 - rho_f * t_open; }
-};
+using BenchGroundEffect = aero::GroundEffectCompensation<geometry::Panel<S>>;
+
+/// Constant-flow mass estimate, paper eq. (7), 12 s into a spray.
+template <typename S>
+payload::ConstantFlowMassEstimator<S> bench_mass() {
+  payload::ConstantFlowMassEstimator<S> m;
+  (void)m.command_valve(S(0), true);
+  (void)m.update(S(12));
+  return m;
+}
 
 template <typename Cascade, typename S>
-void run(benchmark::State& st, Cascade& c) {
+void run(benchmark::State& st, Cascade& c, const Vector3<S>& p_w = Vector3<S>(S(0.1), S(0.2), S(0.26))) {
   control::CascadeConfig<S> cfg;
   cfg.position_rate_hz = S(500);  // every stage, every call
   c.configure(model::QuadrotorParams<S>{}, cfg);
   model::QuadrotorState<S> x;
-  x.p_w = Vector3<S>(S(0.1), S(0.2), S(0.26));
+  x.p_w = p_w;
   x.v_w = Vector3<S>(S(0.3), S(0), S(0.01));
   x.q_wb = Quaternion<S>(Eigen::AngleAxis<S>(S(0.05), Vector3<S>(S(1), S(2), S(3)).normalized()));
   control::PositionSetpoint<S> sp;
-  sp.p_w = Vector3<S>(S(0.12), S(0.2), S(0.25));
+  sp.p_w = p_w + Vector3<S>(S(0.02), S(0), S(-0.01));
   sp.v_w = Vector3<S>(S(0.3), S(0), S(0));
   sp.yaw_rad = S(0.1);
   control::CascadeOutput<S> out;
@@ -80,10 +68,20 @@ void run(benchmark::State& st, Cascade& c) {
   }
 }
 
+/// Over the panel's interior: every rotor fully over it (alpha = 1).
 template <typename S>
 void BM_CascadeFull(benchmark::State& st) {
-  control::Cascade<S, BenchGroundEffect<S>, BenchMass<S>> c;
+  control::Cascade<S, BenchGroundEffect<S>, payload::ConstantFlowMassEstimator<S>> c(
+      BenchGroundEffect<S>(bench_panel<S>()), bench_mass<S>());
   run<decltype(c), S>(st, c);
+}
+/// Crossing the panel's long edge (y = 0.537 m): two rotors partly over it,
+/// the exact disc/polygon overlap's general path.
+template <typename S>
+void BM_CascadeFullEdge(benchmark::State& st) {
+  control::Cascade<S, BenchGroundEffect<S>, payload::ConstantFlowMassEstimator<S>> c(
+      BenchGroundEffect<S>(bench_panel<S>()), bench_mass<S>());
+  run<decltype(c), S>(st, c, Vector3<S>(S(0.1), S(0.45), S(0.36)));
 }
 template <typename S>
 void BM_CascadeNoCompensation(benchmark::State& st) {
@@ -93,6 +91,8 @@ void BM_CascadeNoCompensation(benchmark::State& st) {
 
 BENCHMARK_TEMPLATE(BM_CascadeFull, double);
 BENCHMARK_TEMPLATE(BM_CascadeFull, float);
+BENCHMARK_TEMPLATE(BM_CascadeFullEdge, double);
+BENCHMARK_TEMPLATE(BM_CascadeFullEdge, float);
 BENCHMARK_TEMPLATE(BM_CascadeNoCompensation, double);
 BENCHMARK_TEMPLATE(BM_CascadeNoCompensation, float);
 

@@ -241,10 +241,16 @@ struct RunResult {
   S sse_y = 0, sse_z = 0, sum_abs_z = 0;
   long n = 0;
   S tank_empty_at_s = -1;
+  // While liquid flows (valve open, tank not empty): z error statistics.
+  S discharge_sse_z = 0, discharge_max_abs_z = 0;
+  long discharge_n = 0;
   S thrust_min_ratio = 1;  // lowest applied compensation ratio (diagnostic)
   S rmse_y_cm() const { return n ? 100 * std::sqrt(sse_y / S(n)) : 0; }
   S rmse_z_cm() const { return n ? 100 * std::sqrt(sse_z / S(n)) : 0; }
   S mean_abs_z_cm() const { return n ? 100 * sum_abs_z / S(n) : 0; }
+  S discharge_rmse_z_cm() const {
+    return discharge_n ? 100 * std::sqrt(discharge_sse_z / S(discharge_n)) : 0;
+  }
 };
 
 template <typename Reference, typename MassEstimator>
@@ -351,6 +357,12 @@ RunResult fly(const RunSpec& spec, const Reference& ref, const Identified& id) {
       r.sum_abs_z += std::abs(ez);
       ++r.n;
     }
+    if (valve && !tank.empty()) {
+      const S ez = p.z() - spn.p_w.z();
+      r.discharge_sse_z += ez * ez;
+      r.discharge_max_abs_z = std::max(r.discharge_max_abs_z, std::abs(ez));
+      ++r.discharge_n;
+    }
     if ((k + 1) % kLogDiv == 0) r.log.push_back({tn, p.x(), p.y(), p.z(), spn.p_w.y(), spn.p_w.z(), in});
   }
   return r;
@@ -407,6 +419,13 @@ double pooled_rmse_y(const std::vector<RunResult>& runs) {
   for (const RunResult& r : runs) sse += r.sse_y, n += r.n;
   return n ? 100 * std::sqrt(sse / double(n)) : 0;
 }
+
+/// E3 diagnostics beside the paper's metric (no paper figure for them).
+struct DischargeStats {
+  std::string condition;
+  double rmse_cm, max_cm, empty_at_s;
+};
+std::vector<DischargeStats> g_e3_discharge;
 
 struct Options {
   std::string experiment = "all";
@@ -517,6 +536,10 @@ std::vector<Row> run_e3(const Options& o, const Identified& id) {
       }
     }
     const double v = mean(s.runs, [](const RunResult& x) { return x.mean_abs_z_cm(); });
+    g_e3_discharge.push_back(
+        {name, mean(s.runs, [](const RunResult& x) { return x.discharge_rmse_z_cm(); }),
+         mean(s.runs, [](const RunResult& x) { return 100 * x.discharge_max_abs_z; }),
+         mean(s.runs, [](const RunResult& x) { return x.tank_empty_at_s; })});
     rows.push_back({"E3", name, "final_abs_z_err_cm", v, mass_comp ? 2.7 : 32.7});
     series.push_back(std::move(s));
   };
@@ -608,6 +631,12 @@ int main(int argc, char** argv) {
                   "(mass comp on/off; comp_on = %s)",
                   estimator_name(kDefaultEstimator));
     print_table(title, e3);
+    std::printf("  while liquid flows (valve open at 5 s until the tank is empty; no paper figure):\n");
+    std::printf("  %-28s %14s %14s %14s\n", "condition", "rmse_z_cm", "max_abs_z_cm", "empty_at_s");
+    for (const DischargeStats& d : g_e3_discharge) {
+      std::printf("  %-28s %14.2f %14.2f %14.1f\n", d.condition.c_str(), d.rmse_cm, d.max_cm,
+                  d.empty_at_s);
+    }
   }
   return 0;
 }
