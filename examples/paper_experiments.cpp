@@ -3,7 +3,7 @@
 // figure beside each simulated one.
 //
 //   usage: paper_experiments [--experiment E1|E2|E3|all] [--format table|csv]
-//                            [--csv-dir DIR] [--runs N]
+//                            [--csv-dir DIR] [--runs N] [--rho-heights working|low]
 //
 // The world (never the compensator's models, never tuned to a figure):
 //   sim::Plant (rigid body, 30 ms motor lag, RK4 at 1 kHz) with
@@ -19,7 +19,7 @@
 //   aero::GroundEffectCompensation over the panel the experiment flies over
 //   and a payload mass estimator.
 // Identification first, as a user would (paper Sec. IV):
-//   rho  — sim::calibrate_rho: level hovers at 8 heights (0.15 ... 1.0 m) over
+//   rho  — sim::calibrate_rho: level hovers at 8 heights (0.25 ... 1.0 m) over
 //          the middle of a flat panel in the world's ground effect, hover
 //          thrust noise 0.5 % of m g, least squares on eq. (5);
 //   tank — sim::simulate_bench_test: valve opened on the bench, kitchen scale
@@ -103,13 +103,22 @@ sim::TankPlantParams<S> world_tank() { return sim::TankPlantParams<S>{}; }
 
 sim::MultirotorGroundEffectParams<S> world_ge() { return sim::MultirotorGroundEffectParams<S>{}; }
 
-Identified identify() {
+/// Calibration hover heights (m). "working": from the compensator's clipping
+/// height h_des = 25 cm up (eq. (6) never uses a height below h_des, so rho
+/// must be right from there up); "low": also 15 and 20 cm, where the world's
+/// image model departs most from (r/4h)^2 (a sensitivity run).
+std::array<S, 8> calibration_heights(bool low) {
+  if (low) return {0.15, 0.20, 0.25, 0.30, 0.40, 0.50, 0.70, 1.00};
+  return {0.25, 0.275, 0.30, 0.35, 0.40, 0.50, 0.70, 1.00};
+}
+
+Identified identify(bool low_heights) {
   Identified id;
   // rho: hovers over the middle of a flat panel (paper Sec. IV-A).
   WorldGroundEffect ge(make_panel(0, 0));
   check(ge.configure(world_ge()), "world ground effect");
   sim::Random rng(20240501);
-  const std::array<S, 8> heights{0.25, 0.275, 0.30, 0.35, 0.40, 0.50, 0.70, 1.00};
+  const std::array<S, 8> heights = calibration_heights(low_heights);
   check(sim::calibrate_rho(ge, model::paper_vehicle<S>(), ge.surface(), Vector2<S>(0, 0), heights,
                            S(0.005), [&] { return rng.normal(); }, id.rho),
         "rho calibration");
@@ -432,6 +441,7 @@ struct Options {
   bool csv = false;
   std::string csv_dir;
   int runs = 3;
+  bool low_heights = false;
 };
 
 // ---------------------------------------------------------------------------
@@ -578,6 +588,13 @@ int main(int argc, char** argv) {
       o.csv = f == "csv";
     } else if (!std::strcmp(argv[i], "--csv-dir") && has_value) {
       o.csv_dir = argv[++i];
+    } else if (!std::strcmp(argv[i], "--rho-heights") && has_value) {
+      const std::string h = argv[++i];
+      if (h != "working" && h != "low") {
+        std::fprintf(stderr, "--rho-heights must be working or low\n");
+        return 2;
+      }
+      o.low_heights = h == "low";
     } else if (!std::strcmp(argv[i], "--runs") && has_value) {
       o.runs = std::atoi(argv[++i]);
       if (o.runs < 1) {
@@ -587,7 +604,7 @@ int main(int argc, char** argv) {
     } else {
       std::fprintf(stderr,
                    "usage: %s [--experiment E1|E2|E3|all] [--format table|csv] [--csv-dir DIR] "
-                   "[--runs N]\n",
+                   "[--runs N] [--rho-heights working|low]\n",
                    argv[0]);
       return 2;
     }
@@ -598,7 +615,7 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  const Identified id = identify();
+  const Identified id = identify(o.low_heights);
   std::vector<Row> e1, e2, e3;
   if (all || o.experiment == "E1") e1 = run_e1(o, id);
   if (all || o.experiment == "E2") e2 = run_e2(o, id);
@@ -618,9 +635,10 @@ int main(int argc, char** argv) {
               "condition, physics 1 kHz, control 500 Hz / position 100 Hz, mocap feedback, "
               "integrator off\n",
               o.runs);
-  std::printf("identified: rho = %.2f +- %.2f (paper 5.71) from %d hovers; bench: f = %.2f ml/s "
+  std::printf("identified: rho = %.2f +- %.2f (paper 5.71) from %d hovers at %.2f-%.2f m; bench: f = %.2f ml/s "
               "(paper eq. 7), blowdown Cd A = %.3g m^2, p0 = %.0f kPa (fit rms %.2f ml)\n",
-              id.rho.rho, id.rho.rho_std, id.rho.samples, id.flow_m3_s * 1e6, id.blowdown.cd_area_m2,
+              id.rho.rho, id.rho.rho_std, id.rho.samples, calibration_heights(o.low_heights).front(),
+              calibration_heights(o.low_heights).back(), id.flow_m3_s * 1e6, id.blowdown.cd_area_m2,
               id.tank.initial_gauge_pressure_pa * 1e-3, id.blowdown_rms_ml);
   if (!e1.empty()) print_table("E1  line along x at 25 cm over a flat 1.1 x 2.3 m panel, z RMSE while over the panel (GE comp on/off)", e1);
   if (!e2.empty()) print_table("E2  60 s hover 25 cm above a 12.4 deg panel, RMSE y and z (GE comp on/off)", e2);

@@ -8,6 +8,7 @@ add_executable(pvcoat_tests
   test_control.cpp
   test_aero.cpp
   test_core.cpp
+  test_experiments.cpp
   test_geometry.cpp
   test_model.cpp
   test_mixer.cpp
