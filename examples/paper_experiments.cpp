@@ -321,16 +321,16 @@ RunResult fly(const RunSpec& spec, const Reference& ref, const Identified& id) {
       }
       // Vehicle sensors for the estimator: IMU vertical acceleration (0.3 m/s^2
       // vibration noise, 0.02 m/s^2 residual bias) and the thrust it commanded.
+      const model::QuadrotorState<S> meas = mocap.measure(truth, rng);
       FlightData d;
       d.t = t;
       d.thrust_cmd_n = cascade.last_output().force_n.sum();
-      d.q_wb = truth.q_wb;
+      d.q_wb = meas.q_wb;
       d.accel_z = (truth.v_w.z() - vz_prev) / kControlDt + S(0.3) * rng.normal() + S(0.02);
       vz_prev = truth.v_w.z();
       // What the compensator's model believes the rotors really give (eq. (5),
       // unclipped), thrust-weighted over the rotors.
       {
-        const model::QuadrotorState<S> meas = mocap.measure(truth, rng);
         const Vector4<S> f = cascade.last_output().force_n;
         const auto& cpar = cascade.compensation().params();
         const Eigen::Matrix3d R = meas.q_wb.normalized().toRotationMatrix();
