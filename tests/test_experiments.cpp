@@ -42,7 +42,9 @@ double hold(Plant& plant, const Vector3<S>& p_ref, double t_end, Before&& before
   long m = 0;
   for (long k = 0; k < n; ++k) {
     const double t = double(k) * kDt;
-    if (k % 2 == 0 && k > 0) EXPECT_EQ(cascade.step(plant.state(), sp, S(2 * kDt), out), Status::kOk);
+    if (k % 2 == 0 && k > 0) {
+      EXPECT_EQ(cascade.step(plant.state(), sp, S(2 * kDt), out), Status::kOk);
+    }
     before_step(t);
     EXPECT_EQ(plant.step(S(kDt), out.omega_rad_s, mass_of()), Status::kOk);
     if (t >= t_end - 1.0) {
@@ -62,7 +64,7 @@ TYPED_TEST(ExperimentSetupTest, E3UncompensatedOffsetIsTheForceBalanceOfTheRelea
   sim::TankPlantParams<S> tp;
   tp.nozzle_cd_area_m2 *= S(10);
   using World = model::EffectSet<sim::TankPlant<S>>;
-  sim::Plant<S, World> plant(World(sim::TankPlant<S>(tp)));
+  sim::Plant<S, World> plant{World(sim::TankPlant<S>(tp))};
   sim::TankPlant<S>& tank = plant.effect().template get<0>();
   const model::QuadrotorParams<S> v = model::paper_vehicle<S>();
   ASSERT_EQ(plant.configure(v), Status::kOk);
