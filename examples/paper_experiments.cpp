@@ -27,6 +27,20 @@
 //          (the paper's f, first 10 s) and payload::fit_blowdown (Cd A and p_0).
 //   The estimators get the user's TankSpec (paper's numbers: 250 ml, 150 ml,
 //   240 kPa, 1.0 g/cm^3, 1.41 kg dry), not the world's parameters.
+// Experiments (3 runs per condition; run r uses the same seed in every
+// condition, so on/off are paired over the same gusts and sensor noise):
+//   E1 panel level at z = 0, 2.3 m along x (x in [0, 2.3]); 3 s hover at
+//      x = -1, then a line at 25 cm to x = 3.3 (0.3 m/s cruise, 1.5 s
+//      raised-cosine ramps). rmse_z_cm over the samples with the body centre
+//      above the panel footprint ("when flying over the panel"), pooled over runs.
+//   E2 panel tilted 12.4 deg rising along +y, hover 25 cm (vertically) above
+//      its centre; 5 s settling, then 60 s measured: rmse_y_cm, rmse_z_cm.
+//   E3 hover 1 m above a floor (in the world's ground effect, GE comp off),
+//      valve opened at 5 s and left open (the tank runs dry at ~79 s), 95 s:
+//      final_abs_z_err_cm = mean |z - z_ref| over the last 5 s, mean of the
+//      runs. comp_on uses the thrust-corrected estimator (lowest error while
+//      liquid flows, printed below the table); comp_off is the same flight
+//      stack with mass compensation switched off at run time.
 #include <algorithm>
 #include <array>
 #include <cmath>
