@@ -48,6 +48,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <filesystem>
 #include <random>
 #include <string>
 #include <vector>
@@ -629,6 +630,15 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  if (!o.csv_dir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(o.csv_dir, ec);
+    if (ec) {
+      std::fprintf(stderr, "paper_experiments: cannot create %s: %s\n", o.csv_dir.c_str(),
+                   ec.message().c_str());
+      return 1;
+    }
+  }
   const Identified id = identify(o.low_heights);
   std::vector<Row> e1, e2, e3;
   if (all || o.experiment == "E1") e1 = run_e1(o, id);
