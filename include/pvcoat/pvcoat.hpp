@@ -8,6 +8,7 @@
 #include "pvcoat/aero.hpp"
 #include "pvcoat/allocation.hpp"
 #include "pvcoat/core.hpp"
+#include "pvcoat/estimation.hpp"
 #include "pvcoat/model.hpp"
 #include "pvcoat/payload.hpp"
 #include "pvcoat/sim.hpp"

@@ -1,4 +1,11 @@
-// pvcoat/sim.hpp — the simulated world: plant, effects, multi-rate loop.
+// pvcoat/sim.hpp — the simulated world: plant, effects, multi-rate loop,
+// trajectories and sensors (IMU, stereo features).
 #pragma once
+#include "pvcoat/sim/imu_simulator.hpp"
+#include "pvcoat/sim/landmark_field.hpp"
 #include "pvcoat/sim/plant.hpp"
+#include "pvcoat/sim/random.hpp"
 #include "pvcoat/sim/rate_divider.hpp"
+#include "pvcoat/sim/smooth_trajectory.hpp"
+#include "pvcoat/sim/stereo_feature_simulator.hpp"
+#include "pvcoat/sim/vio_scenario.hpp"

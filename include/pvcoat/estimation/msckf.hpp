@@ -1,0 +1,750 @@
+// pvcoat/estimation/msckf.hpp — multi-state constraint Kalman filter for a
+// stereo camera and an IMU (Mourikis & Roumeliotis, ICRA 2007), with fixed
+// capacities and no allocation after construction.
+//
+// State and error convention: imu_state.hpp. Error-state vector:
+//   [ IMU (15) | clone slot 0 (6) | ... | clone slot C-1 (6) ]
+// Clones live in a ring of slots; an empty slot has zero covariance rows.
+// Per stereo frame (update()):
+//   1. propagate to the frame time, clone the IMU pose (augmentation
+//      Jacobian J = [I_6 0], Mourikis 2007 eq. 15-16);
+//   2. store the undistorted observations in their tracks;
+//   3. take tracks that were lost or that reach the oldest clone (which is
+//      about to be marginalised), longest first, at most MaxFeaturesPerUpdate;
+//   4. triangulate each from the current clone estimates (triangulation.hpp);
+//   5. build its whitened rows r = H_x dx + H_f dp_f + n with Jacobians at
+//      the clones' first estimates (Li & Mourikis IJRR 2013, Sec. 4.2),
+//      gate it by chi2 (95 %) on the feature-marginalised innovation, i.e.
+//      the null-space projected test (see gate_feature());
+//   6. accumulate the projected information H_x^T (I - H_f H_f^+) H_x and
+//      vector (Mourikis 2007 eq. 24 in normal-equation form: the left null
+//      space projector A A^T = I - H_f (H_f^T H_f)^-1 H_f^T); its pivoted
+//      Cholesky factor U (Lambda = U U^T) is the R factor of the QR
+//      compression of the stacked rows (Mourikis 2007 eq. 26-28; Golub & Van
+//      Loan Sec. 5.2.2: R^T R = H^T H), so the update has at most 6C rows;
+//   7. one EKF update in Joseph form with that compressed measurement;
+//   8. marginalise the oldest clone once the window is full.
+// Capacity: MaxClones (C), MaxTracks (feature IDs alive at once),
+// MaxFeaturesPerUpdate (bounds the worst-case frame time).
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+#include "pvcoat/core/finite.hpp"
+#include "pvcoat/core/so3.hpp"
+#include "pvcoat/core/status.hpp"
+#include "pvcoat/core/types.hpp"
+#include "pvcoat/estimation/camera_model.hpp"
+#include "pvcoat/estimation/chi_squared.hpp"
+#include "pvcoat/estimation/feature_track.hpp"
+#include "pvcoat/estimation/imu_noise.hpp"
+#include "pvcoat/estimation/imu_propagation.hpp"
+#include "pvcoat/estimation/imu_state.hpp"
+#include "pvcoat/estimation/point_measurement.hpp"
+#include "pvcoat/estimation/triangulation.hpp"
+
+namespace pvcoat::estimation {
+
+template <typename Scalar>
+struct MsckfOptions {
+  ImuNoise<Scalar> imu;
+  StereoRig<Scalar> rig;
+  Scalar pixel_sigma = Scalar(1);         // px, isotropic, both cameras
+  TriangulationOptions<Scalar> triangulation;
+  bool first_estimate_jacobians = true;   // Li & Mourikis IJRR 2013
+  Scalar chi2_multiplier = Scalar(1);     // gate: chi2 <= mult * chi2_95(dof)
+  // Initial standard deviations used by initialize(t, state).
+  Scalar init_sigma_tilt_rad = Scalar(0.02);
+  Scalar init_sigma_yaw_rad = Scalar(1e-3);
+  Scalar init_sigma_pos_m = Scalar(1e-3);
+  Scalar init_sigma_vel_mps = Scalar(0.05);
+  Scalar init_sigma_bg_rad_s = Scalar(5e-3);
+  Scalar init_sigma_ba_mps2 = Scalar(0.05);
+
+  Status validate() const {
+    Status s = imu.validate();
+    if (s != Status::kOk) return s;
+    s = rig.validate();
+    if (s != Status::kOk) return s;
+    const Scalar v[8] = {pixel_sigma,         chi2_multiplier,    init_sigma_tilt_rad,
+                         init_sigma_yaw_rad,  init_sigma_pos_m,   init_sigma_vel_mps,
+                         init_sigma_bg_rad_s, init_sigma_ba_mps2};
+    for (Scalar x : v) {
+      if (!std::isfinite(x)) return Status::kNonFinite;
+      if (!(x > Scalar(0))) return Status::kInvalidParameter;
+    }
+    return Status::kOk;
+  }
+};
+
+/// What happened in one update() call (diagnostics; the filter does no I/O).
+struct MsckfFrameStats {
+  int observations_rejected = 0;  // outside the image, undistortion failed, duplicate, no room
+  int candidates = 0;             // tracks ready for an update
+  int triangulation_failed = 0;
+  int gated_out = 0;              // chi2 test failed
+  int features_used = 0;
+  int rows = 0;                   // projected rows before compression
+  int compressed_rows = 0;        // rank of the stacked information
+};
+
+template <typename Scalar, int MaxClones = 11, int MaxTracks = 512, int MaxFeaturesPerUpdate = 40>
+class Msckf {
+  static_assert(MaxClones >= 2 && MaxClones <= 30, "MaxClones in [2, 30]");
+  static_assert(MaxFeaturesPerUpdate >= 1, "MaxFeaturesPerUpdate >= 1");
+
+ public:
+  static constexpr int kClones = MaxClones;
+  static constexpr int kCloneCols = layout::kCloneDim * MaxClones;
+  static constexpr int kDim = layout::kImuDim + kCloneCols;
+  static constexpr int kMaxViews = 2 * MaxClones;   // per feature
+  static constexpr int kMaxRows = 2 * kMaxViews;    // per feature
+  using State = ImuState<Scalar>;
+  using Covariance = Eigen::Matrix<Scalar, kDim, kDim>;
+  using Matrix15 = Eigen::Matrix<Scalar, 15, 15>;
+  using Observation = FeatureObservation<Scalar>;
+
+  struct Clone {
+    Quaternion<Scalar> q_wb = Quaternion<Scalar>::Identity();
+    Vector3<Scalar> p_w = Vector3<Scalar>::Zero();
+    Quaternion<Scalar> q_fej = Quaternion<Scalar>::Identity();  // first estimates
+    Vector3<Scalar> p_fej = Vector3<Scalar>::Zero();
+    double t_s = 0.0;
+    std::uint32_t seq = 0;  // 0 = empty slot
+  };
+
+  Msckf() { P_.setZero(); }
+
+  Status configure(const MsckfOptions<Scalar>& opt) {
+    const Status s = opt.validate();
+    if (s != Status::kOk) return s;
+    opt_ = opt;
+    for (int c = 0; c < 2; ++c) {
+      sigma_n_[c] = opt.pixel_sigma / std::sqrt(opt.rig.cam[c].fx * opt.rig.cam[c].fy);
+    }
+    return Status::kOk;
+  }
+  const MsckfOptions<Scalar>& options() const { return opt_; }
+
+  /// Starts from a given state and IMU covariance (15x15, symmetric PD).
+  Status initialize(double t_s, const State& x, const Matrix15& P_imu) {
+    if (!std::isfinite(t_s) || !all_finite(x.q_wb) || !all_finite(x.p_w) || !all_finite(x.v_w) ||
+        !all_finite(x.bg_b) || !all_finite(x.ba_b) || !all_finite(P_imu)) {
+      return Status::kNonFinite;
+    }
+    if (std::abs(x.q_wb.norm() - Scalar(1)) > Scalar(1e-3)) return Status::kInvalidParameter;
+    if (!((P_imu - P_imu.transpose()).cwiseAbs().maxCoeff() <=
+          Scalar(1e-6) * (Scalar(1) + P_imu.cwiseAbs().maxCoeff()))) {
+      return Status::kInvalidParameter;
+    }
+    Eigen::LLT<Matrix15> llt(P_imu);
+    if (llt.info() != Eigen::Success) return Status::kInvalidParameter;
+    x_ = x;
+    x_.q_wb.normalize();
+    p_fej_ = x_.p_w;
+    v_fej_ = x_.v_w;
+    P_.setZero();
+    P_.template topLeftCorner<15, 15>() = P_imu;
+    Phi_acc_.setIdentity();
+    phi_pending_ = false;
+    for (auto& c : clones_) c.seq = 0;
+    tracks_.clear();
+    t_s_ = t_s;
+    last_frame_t_s_ = -1e300;
+    have_meas_ = false;
+    seq_ = 0;
+    initialized_ = true;
+    return Status::kOk;
+  }
+
+  /// Starts from a given state with the options' initial standard deviations
+  /// (tilt about world x, y; yaw about world z).
+  Status initialize(double t_s, const State& x) {
+    Matrix15 P0 = Matrix15::Zero();
+    using namespace layout;
+    P0.diagonal().template segment<2>(kTheta).setConstant(square(opt_.init_sigma_tilt_rad));
+    P0(kTheta + 2, kTheta + 2) = square(opt_.init_sigma_yaw_rad);
+    P0.diagonal().template segment<3>(kPos).setConstant(square(opt_.init_sigma_pos_m));
+    P0.diagonal().template segment<3>(kVel).setConstant(square(opt_.init_sigma_vel_mps));
+    P0.diagonal().template segment<3>(kBg).setConstant(square(opt_.init_sigma_bg_rad_s));
+    P0.diagonal().template segment<3>(kBa).setConstant(square(opt_.init_sigma_ba_mps2));
+    return initialize(t_s, x, P0);
+  }
+
+  bool initialized() const { return initialized_; }
+  double time_s() const { return t_s_; }
+  const State& imu_state() const { return x_; }
+  /// Bias-corrected body rate of the latest IMU sample (the controller's omega_b).
+  Vector3<Scalar> omega_b() const { return have_meas_ ? Vector3<Scalar>(omega_last_ - x_.bg_b) : Vector3<Scalar>::Zero(); }
+  /// IMU block of the covariance (always current).
+  Matrix15 imu_covariance() const { return P_.template topLeftCorner<15, 15>(); }
+  /// Full covariance (applies pending cross-covariance propagation first).
+  const Covariance& covariance() {
+    flush();
+    return P_;
+  }
+  int num_clones() const {
+    int n = 0;
+    for (const auto& c : clones_) n += c.seq != 0 ? 1 : 0;
+    return n;
+  }
+  const Clone& clone(int slot) const { return clones_[ui(slot)]; }
+  int num_tracks() const { return tracks_.size(); }
+
+  /// One IMU sample at t_s (strictly after the previous one). The interval
+  /// since the previous sample is integrated with the mean of both samples.
+  Status propagate(double t_s, const Vector3<Scalar>& omega_m, const Vector3<Scalar>& accel_m) {
+    if (!initialized_) return Status::kNotInitialized;
+    if (!std::isfinite(t_s) || !all_finite(omega_m) || !all_finite(accel_m)) {
+      return Status::kNonFinite;
+    }
+    if (!(t_s > t_s_)) return Status::kOutOfOrder;
+    const Scalar dt = static_cast<Scalar>(t_s - t_s_);
+    if (!(dt > Scalar(0))) return Status::kOutOfOrder;
+    if (have_meas_) {
+      step(dt, Vector3<Scalar>(Scalar(0.5) * (omega_last_ + omega_m)),
+           Vector3<Scalar>(Scalar(0.5) * (accel_last_ + accel_m)));
+    } else {
+      step(dt, omega_m, accel_m);
+    }
+    omega_last_ = omega_m;
+    accel_last_ = accel_m;
+    have_meas_ = true;
+    t_s_ = t_s;
+    return Status::kOk;
+  }
+
+  /// A zero-velocity pseudo-measurement v_w = 0 with std sigma_mps.
+  Status update_zero_velocity(Scalar sigma_mps) {
+    if (!initialized_) return Status::kNotInitialized;
+    if (!std::isfinite(sigma_mps)) return Status::kNonFinite;
+    if (!(sigma_mps > Scalar(0))) return Status::kInvalidParameter;
+    flush();
+    P_backup_ = P_;
+    using namespace layout;
+    Matrix3<Scalar> S = P_.template block<3, 3>(kVel, kVel);
+    S.diagonal().array() += sigma_mps * sigma_mps;
+    Eigen::LLT<Matrix3<Scalar>> llt(S);
+    if (llt.info() != Eigen::Success) return Status::kDegenerate;
+    // K = P H^T S^-1 with H = [0 0 I 0 ...]
+    KvT_ = P_.template middleCols<3>(kVel).transpose();
+    llt.solveInPlace(KvT_);
+    Kv_ = KvT_.transpose();
+    dx_.noalias() = Kv_ * (-x_.v_w);
+    // Joseph: (I - KH) P (I - KH)^T + K R K^T
+    Mfull_ = P_;
+    Mfull_.noalias() -= Kv_ * P_.template middleRows<3>(kVel);
+    P_ = Mfull_;
+    P_.noalias() -= Mfull_.template middleCols<3>(kVel) * Kv_.transpose();
+    P_.noalias() += (sigma_mps * sigma_mps) * Kv_ * Kv_.transpose();
+    return finish_update();
+  }
+
+  /// One stereo frame at t_s (not before the latest IMU sample's time minus
+  /// nothing: t_s >= time_s(); the gap is bridged with the latest sample).
+  /// A non-finite pixel or a camera index > 1 rejects the whole frame;
+  /// pixels outside the image or duplicates are skipped and counted.
+  Status update(double t_s, const Observation* obs, int n_obs, MsckfFrameStats* stats_out = nullptr) {
+    MsckfFrameStats stats;
+    if (!initialized_ || !have_meas_) return Status::kNotInitialized;
+    if (!std::isfinite(t_s)) return Status::kNonFinite;
+    if (t_s < t_s_ || !(t_s > last_frame_t_s_)) return Status::kOutOfOrder;
+    if (n_obs < 0 || (n_obs > 0 && obs == nullptr)) return Status::kInvalidParameter;
+    for (int i = 0; i < n_obs; ++i) {
+      if (!std::isfinite(obs[i].u) || !std::isfinite(obs[i].v)) return Status::kNonFinite;
+      if (obs[i].cam > 1) return Status::kInvalidParameter;
+    }
+    if (t_s > t_s_) {
+      step(static_cast<Scalar>(t_s - t_s_), omega_last_, accel_last_);
+      t_s_ = t_s;
+    }
+    flush();
+    last_frame_t_s_ = t_s;
+    const int slot = augment(t_s);
+    ingest(obs, n_obs, slot, stats);
+    const int n_sel = select_candidates(stats);
+    Lambda_.setZero();
+    g_.setZero();
+    int n_used = 0;
+    for (int k = 0; k < n_sel; ++k) {
+      const int ti = selected_[ui(k)];
+      const Status s = add_feature(tracks_.track(ti), stats);
+      used_[ui(k)] = (s == Status::kOk);
+      if (s == Status::kOk) ++n_used;
+    }
+    stats.features_used = n_used;
+    Status result = Status::kOk;
+    if (n_used > 0) result = ekf_update(stats);
+    cleanup_tracks(n_sel);
+    if (num_clones() == MaxClones) marginalize_oldest();
+    if (stats_out) *stats_out = stats;
+    return result;
+  }
+
+ private:
+  static constexpr std::size_t ui(int i) { return static_cast<std::size_t>(i); }
+  static constexpr int clone_col(int slot) { return layout::kImuDim + layout::kCloneDim * slot; }
+
+  // --- propagation -------------------------------------------------------
+  void step(Scalar dt, const Vector3<Scalar>& w, const Vector3<Scalar>& a) {
+    State next;
+    const bool fej = opt_.first_estimate_jacobians;
+    propagate_imu(x_, w, a, dt, opt_.imu, fej ? p_fej_ : x_.p_w, fej ? v_fej_ : x_.v_w, next, F_, Q_);
+    // P_II <- Phi P_II Phi^T + Q with the sparse Phi; Phi_acc <- Phi Phi_acc
+    // carries the cross-covariance with the clones until flush().
+    A15_ = P_.template topLeftCorner<15, 15>();
+    F_.apply_left(A15_);
+    B15_ = A15_.transpose();
+    F_.apply_left(B15_);
+    P_.template topLeftCorner<15, 15>() = Scalar(0.5) * (B15_ + B15_.transpose()) + Q_;
+    F_.apply_left(Phi_acc_);
+    phi_pending_ = true;
+    x_ = next;
+    p_fej_ = x_.p_w;
+    v_fej_ = x_.v_w;
+  }
+
+  void flush() {
+    if (!phi_pending_) return;
+    Cross_.noalias() = Phi_acc_ * P_.template topRightCorner<15, kCloneCols>();
+    P_.template topRightCorner<15, kCloneCols>() = Cross_;
+    P_.template bottomLeftCorner<kCloneCols, 15>() = Cross_.transpose();
+    Phi_acc_.setIdentity();
+    phi_pending_ = false;
+  }
+
+  // --- clones ----------------------------------------------------------------
+  int oldest_slot() const {
+    int best = -1;
+    std::uint32_t best_seq = 0xFFFFFFFFu;
+    for (int s = 0; s < MaxClones; ++s) {
+      const std::uint32_t q = clones_[ui(s)].seq;
+      if (q != 0 && q < best_seq) {
+        best_seq = q;
+        best = s;
+      }
+    }
+    return best;
+  }
+
+  void marginalize_slot(int s) {
+    const int c = clone_col(s);
+    P_.template middleRows<6>(c).setZero();
+    P_.template middleCols<6>(c).setZero();
+    clones_[ui(s)].seq = 0;
+  }
+  void marginalize_oldest() {
+    const int s = oldest_slot();
+    if (s >= 0) marginalize_slot(s);
+  }
+
+  /// Clone the IMU pose into a free slot: x_c = [theta, p] of the IMU, so the
+  /// augmentation Jacobian is [I_6 0] and P gains J P, P J^T, J P J^T.
+  int augment(double t_s) {
+    int slot = -1;
+    for (int s = 0; s < MaxClones; ++s) {
+      if (clones_[ui(s)].seq == 0) {
+        slot = s;
+        break;
+      }
+    }
+    if (slot < 0) {
+      slot = oldest_slot();
+      marginalize_slot(slot);
+    }
+    Clone& c = clones_[ui(slot)];
+    c.q_wb = x_.q_wb;
+    c.p_w = x_.p_w;
+    c.q_fej = x_.q_wb;
+    c.p_fej = x_.p_w;
+    c.t_s = t_s;
+    c.seq = ++seq_;
+    const int col = clone_col(slot);
+    P_.template middleRows<6>(col) = P_.template topRows<6>();
+    P_.template middleCols<6>(col) = P_.template leftCols<6>();
+    P_.template block<6, 6>(col, col) = P_.template topLeftCorner<6, 6>();
+    return slot;
+  }
+
+  // --- tracks ----------------------------------------------------------------
+  void ingest(const Observation* obs, int n_obs, int slot, MsckfFrameStats& stats) {
+    const std::uint32_t seq = clones_[ui(slot)].seq;
+    for (int i = 0; i < n_obs; ++i) {
+      const Observation& o = obs[i];
+      const PinholeRadtan<Scalar>& cam = opt_.rig.cam[o.cam];
+      const Vector2<Scalar> uv(o.u, o.v);
+      Vector2<Scalar> xn;
+      if (!cam.in_image(uv) || cam.undistort(uv, xn) != Status::kOk) {
+        ++stats.observations_rejected;
+        continue;
+      }
+      int ti = tracks_.find(o.id);
+      if (ti < 0) ti = tracks_.insert(o.id);
+      if (ti < 0) {
+        ++stats.observations_rejected;
+        continue;
+      }
+      auto& t = tracks_.track(ti);
+      auto& slot_obs = t.obs[ui(slot)][o.cam];
+      if (slot_obs.seq == seq) {
+        ++stats.observations_rejected;
+        continue;
+      }
+      slot_obs.xn = xn;
+      slot_obs.seq = seq;
+      t.last_seen_seq = seq;
+    }
+  }
+
+  int count_views(const typename TrackTable<Scalar, MaxClones, MaxTracks>::Track& t) const {
+    int n = 0;
+    for (int s = 0; s < MaxClones; ++s) {
+      const std::uint32_t q = clones_[ui(s)].seq;
+      if (q == 0) continue;
+      n += (t.obs[ui(s)][0].seq == q) ? 1 : 0;
+      n += (t.obs[ui(s)][1].seq == q) ? 1 : 0;
+    }
+    return n;
+  }
+
+  int select_candidates(MsckfFrameStats& stats) {
+    const bool full = num_clones() == MaxClones;
+    const int old = oldest_slot();
+    const std::uint32_t old_seq = old >= 0 ? clones_[ui(old)].seq : 0;
+    int n = 0;
+    for (int k = 0; k < tracks_.size(); ++k) {
+      const int ti = tracks_.active(k);
+      const auto& t = tracks_.track(ti);
+      const bool lost = t.last_seen_seq != seq_;
+      const bool at_oldest = full && old >= 0 &&
+                             (t.obs[ui(old)][0].seq == old_seq || t.obs[ui(old)][1].seq == old_seq);
+      if (!lost && !at_oldest) continue;
+      const int nv = count_views(t);
+      if (nv < 2) continue;  // a single observation constrains nothing
+      cand_[ui(n)] = {nv, ti};
+      ++n;
+    }
+    stats.candidates = n;
+    std::sort(cand_.begin(), cand_.begin() + n,
+              [](const Cand& a, const Cand& b) { return a.views > b.views; });
+    const int n_sel = std::min(n, MaxFeaturesPerUpdate);
+    for (int k = 0; k < n_sel; ++k) selected_[ui(k)] = cand_[ui(k)].track;
+    return n_sel;
+  }
+
+  void cleanup_tracks(int n_sel) {
+    for (int k = 0; k < n_sel; ++k) {
+      if (used_[ui(k)]) tracks_.track(selected_[ui(k)]).clear_observations();
+    }
+    for (int k = tracks_.size() - 1; k >= 0; --k) {
+      const int ti = tracks_.active(k);
+      if (tracks_.track(ti).last_seen_seq != seq_) tracks_.erase(ti);
+    }
+  }
+
+  // --- one feature -----------------------------------------------------------
+  Status add_feature(const typename TrackTable<Scalar, MaxClones, MaxTracks>::Track& t,
+                     MsckfFrameStats& stats) {
+    int nv = 0;
+    for (int s = 0; s < MaxClones; ++s) {
+      const Clone& cl = clones_[ui(s)];
+      if (cl.seq == 0) continue;
+      const Matrix3<Scalar> R_wi = cl.q_wb.toRotationMatrix();
+      for (int c = 0; c < 2; ++c) {
+        if (t.obs[ui(s)][ui(c)].seq != cl.seq) continue;
+        CameraView<Scalar>& v = views_[ui(nv)];
+        v.R_wc = R_wi * opt_.rig.R_ci[c].transpose();
+        v.p_wc = cl.p_w - v.R_wc * opt_.rig.t_ci[c];
+        v.xn = t.obs[ui(s)][ui(c)].xn;
+        view_slot_[ui(nv)] = s;
+        view_cam_[ui(nv)] = c;
+        ++nv;
+      }
+    }
+    Vector3<Scalar> p_f;
+    if (triangulate(views_.data(), nv, opt_.triangulation, p_f) != Status::kOk) {
+      ++stats.triangulation_failed;
+      return Status::kDegenerate;
+    }
+    // Whitened rows: residual at the current estimate, Jacobians at the first estimates.
+    const bool fej = opt_.first_estimate_jacobians;
+    for (int k = 0; k < nv; ++k) {
+      const Clone& cl = clones_[ui(view_slot_[ui(k)])];
+      const int c = view_cam_[ui(k)];
+      PointMeasurement<Scalar> m;
+      if (predict_point(cl.q_wb.toRotationMatrix(), cl.p_w, opt_.rig.R_ci[c], opt_.rig.t_ci[c], p_f,
+                        opt_.triangulation.min_depth_m, m) != Status::kOk) {
+        ++stats.triangulation_failed;
+        return Status::kOutOfRange;
+      }
+      const Scalar iw = Scalar(1) / sigma_n_[c];
+      r_[ui(k)] = (views_[ui(k)].xn - m.z_hat) * iw;
+      if (fej) {
+        if (predict_point(cl.q_fej.toRotationMatrix(), cl.p_fej, opt_.rig.R_ci[c], opt_.rig.t_ci[c],
+                          p_f, Scalar(0), m) != Status::kOk) {
+          ++stats.triangulation_failed;
+          return Status::kOutOfRange;
+        }
+      }
+      Hc_[ui(k)] = m.H_clone * iw;
+      Hf_[ui(k)] = m.H_point * iw;
+    }
+    if (!gate_feature(nv)) {
+      ++stats.gated_out;
+      return Status::kOutOfRange;
+    }
+    accumulate_information(nv);
+    stats.rows += 2 * nv - 3;
+    return Status::kOk;
+  }
+
+  /// chi2 of the null-space projected innovation without forming the
+  /// projection: with S = H_x P H_x^T + I (whitened) and W = S^-1,
+  /// A (A^T S A)^-1 A^T = W - W H_f (H_f^T W H_f)^-1 H_f^T W for any A spanning
+  /// the left null space of H_f (oblique-projection identity; e.g. Harville,
+  /// "Matrix Algebra From a Statistician's Perspective", Thm. 17.?), so
+  /// chi2 = |y|^2 - (Y^T y)^T (Y^T Y)^-1 (Y^T y) with y = L^-1 r, Y = L^-1 H_f.
+  bool gate_feature(int nv) {
+    const int m = 2 * nv;
+    S_.resize(m, m);
+    for (int a = 0; a < nv; ++a) {
+      const int ca = clone_col(view_slot_[ui(a)]);
+      for (int b = a; b < nv; ++b) {
+        const int cb = clone_col(view_slot_[ui(b)]);
+        const Eigen::Matrix<Scalar, 2, 2> Sab =
+            Hc_[ui(a)] * P_.template block<6, 6>(ca, cb) * Hc_[ui(b)].transpose();
+        S_.template block<2, 2>(2 * a, 2 * b) = Sab;
+        S_.template block<2, 2>(2 * b, 2 * a) = Sab.transpose();
+      }
+    }
+    S_.diagonal().array() += Scalar(1);
+    Yf_.resize(m, 3);
+    yr_.resize(m, 1);
+    for (int k = 0; k < nv; ++k) {
+      Yf_.template middleRows<2>(2 * k) = Hf_[ui(k)];
+      yr_.template middleRows<2>(2 * k) = r_[ui(k)];
+    }
+    llt_gate_.compute(S_);
+    if (llt_gate_.info() != Eigen::Success) return false;
+    llt_gate_.matrixL().solveInPlace(Yf_);
+    llt_gate_.matrixL().solveInPlace(yr_);
+    const Matrix3<Scalar> YtY = Yf_.transpose() * Yf_;
+    const Vector3<Scalar> Yty = Yf_.transpose() * yr_;
+    Eigen::LDLT<Matrix3<Scalar>> ldlt(YtY);
+    if (ldlt.info() != Eigen::Success) return false;
+    const Scalar chi2 = yr_.squaredNorm() - Yty.dot(ldlt.solve(Yty));
+    if (!std::isfinite(chi2)) return false;
+    return chi2 <= opt_.chi2_multiplier * chi2_95<Scalar>(m - 3);
+  }
+
+  /// Lambda += H_x^T (I - H_f (H_f^T H_f)^-1 H_f^T) H_x, g likewise with r,
+  /// using H_x's block structure (each view touches one clone).
+  void accumulate_information(int nv) {
+    Matrix3<Scalar> FtF = Matrix3<Scalar>::Zero();
+    Vector3<Scalar> Ftr = Vector3<Scalar>::Zero();
+    for (int k = 0; k < nv; ++k) {
+      FtF.noalias() += Hf_[ui(k)].transpose() * Hf_[ui(k)];
+      Ftr.noalias() += Hf_[ui(k)].transpose() * r_[ui(k)];
+    }
+    // Per touched slot: B_s = sum H_c^T H_f, diagonal block and gradient.
+    for (int s = 0; s < MaxClones; ++s) slot_touched_[ui(s)] = false;
+    for (int k = 0; k < nv; ++k) {
+      const int s = view_slot_[ui(k)];
+      if (!slot_touched_[ui(s)]) {
+        slot_touched_[ui(s)] = true;
+        B_[ui(s)].setZero();
+      }
+      B_[ui(s)].noalias() += Hc_[ui(k)].transpose() * Hf_[ui(k)];
+      const int c = layout::kCloneDim * s;
+      Lambda_.template block<6, 6>(c, c).noalias() += Hc_[ui(k)].transpose() * Hc_[ui(k)];
+      g_.template segment<6>(c).noalias() += Hc_[ui(k)].transpose() * r_[ui(k)];
+    }
+    const Matrix3<Scalar> Minv = FtF.inverse();  // conditioning checked by triangulation
+    const Vector3<Scalar> Mr = Minv * Ftr;
+    for (int s = 0; s < MaxClones; ++s) {
+      if (!slot_touched_[ui(s)]) continue;
+      const int cs = layout::kCloneDim * s;
+      const Eigen::Matrix<Scalar, 6, 3> BM = B_[ui(s)] * Minv;
+      g_.template segment<6>(cs).noalias() -= B_[ui(s)] * Mr;
+      for (int q = 0; q < MaxClones; ++q) {
+        if (!slot_touched_[ui(q)]) continue;
+        const int cq = layout::kCloneDim * q;
+        Lambda_.template block<6, 6>(cs, cq).noalias() -= BM * B_[ui(q)].transpose();
+      }
+    }
+  }
+
+  // --- the EKF update --------------------------------------------------------
+  /// Lambda = U U^T by Cholesky with diagonal pivoting (Higham, "Accuracy and
+  /// Stability of Numerical Algorithms", 2nd ed., Sec. 10.3), stopping at the
+  /// numerical rank; returns the rank r, U in U_ (kCloneCols x r) and the
+  /// compressed residual rc_ with U rc = g.
+  int compress() {
+    W_ = Lambda_;
+    for (int i = 0; i < kCloneCols; ++i) perm_[ui(i)] = i;
+    const Scalar max_diag = W_.diagonal().maxCoeff();
+    if (!(max_diag > Scalar(0))) return 0;
+    const Scalar tol = max_diag * (std::is_same<Scalar, float>::value ? Scalar(1e-6) : Scalar(1e-12));
+    int rank = 0;
+    for (int k = 0; k < kCloneCols; ++k) {
+      Eigen::Index j;
+      const Scalar piv = W_.diagonal().tail(kCloneCols - k).maxCoeff(&j);
+      if (!(piv > tol)) break;
+      const int jj = k + static_cast<int>(j);
+      if (jj != k) {
+        W_.row(k).swap(W_.row(jj));
+        W_.col(k).swap(W_.col(jj));
+        std::swap(perm_[ui(k)], perm_[ui(jj)]);
+      }
+      const Scalar d = std::sqrt(W_(k, k));
+      W_(k, k) = d;
+      const int rest = kCloneCols - k - 1;
+      if (rest > 0) {
+        W_.col(k).tail(rest) /= d;
+        W_.bottomRightCorner(rest, rest).noalias() -=
+            W_.col(k).tail(rest) * W_.col(k).tail(rest).transpose();
+      }
+      ++rank;
+    }
+    if (rank == 0) return 0;
+    U_.resize(kCloneCols, rank);
+    for (int i = 0; i < kCloneCols; ++i) {
+      for (int k = 0; k < rank; ++k) {
+        U_(perm_[ui(i)], k) = (k <= i) ? W_(i, k) : Scalar(0);
+      }
+    }
+    rc_.resize(rank, 1);
+    for (int i = 0; i < rank; ++i) rc_(i) = g_(perm_[ui(i)]);
+    W_.topLeftCorner(rank, rank).template triangularView<Eigen::Lower>().solveInPlace(rc_);
+    return rank;
+  }
+
+  Status ekf_update(MsckfFrameStats& stats) {
+    const int rank = compress();
+    stats.compressed_rows = rank;
+    if (rank == 0) return Status::kOk;
+    P_backup_ = P_;
+    // H = U^T E^T (E selects the clone columns), R = I.
+    PHt_.resize(kDim, rank);
+    PHt_.noalias() = P_.template rightCols<kCloneCols>() * U_;                 // P H^T
+    Sup_.resize(rank, rank);
+    Sup_.noalias() = U_.transpose() * PHt_.template bottomRows<kCloneCols>();  // H P H^T
+    Sup_.diagonal().array() += Scalar(1);
+    llt_upd_.compute(Sup_);
+    if (llt_upd_.info() != Eigen::Success) return Status::kDegenerate;
+    K_.resize(kDim, rank);
+    Kt_.resize(rank, kDim);
+    Kt_ = PHt_.transpose();
+    llt_upd_.solveInPlace(Kt_);  // K^T = S^-1 H P
+    K_ = Kt_.transpose();
+    dx_.noalias() = K_ * rc_;
+    // Joseph form: M = (I - K H) P; P+ = M (I - K H)^T + K K^T.
+    Mfull_ = P_;
+    Mfull_.noalias() -= K_ * PHt_.transpose();
+    MHt_.resize(kDim, rank);
+    MHt_.noalias() = Mfull_.template rightCols<kCloneCols>() * U_;
+    MHt_ -= K_;
+    P_ = Mfull_;
+    P_.noalias() -= MHt_ * Kt_;  // - M H^T K^T + K K^T
+    return finish_update();
+  }
+
+  /// Symmetrises, checks the covariance and applies dx_; on failure restores P.
+  Status finish_update() {
+    P_ = Scalar(0.5) * (P_ + P_.transpose()).eval();
+    bool good = all_finite(P_) && all_finite(dx_);
+    for (int i = 0; good && i < kDim; ++i) {
+      const bool empty_slot = i >= layout::kImuDim &&
+                              clones_[ui((i - layout::kImuDim) / layout::kCloneDim)].seq == 0;
+      if (!empty_slot && !(P_(i, i) > Scalar(0))) good = false;
+    }
+    if (!good) {
+      P_ = P_backup_;
+      return Status::kDegenerate;
+    }
+    using namespace layout;
+    x_.q_wb = so3::exp_quat(Vector3<Scalar>(dx_.template segment<3>(kTheta))) * x_.q_wb;
+    x_.q_wb.normalize();
+    x_.p_w += dx_.template segment<3>(kPos);
+    x_.v_w += dx_.template segment<3>(kVel);
+    x_.bg_b += dx_.template segment<3>(kBg);
+    x_.ba_b += dx_.template segment<3>(kBa);
+    for (int s = 0; s < MaxClones; ++s) {
+      Clone& c = clones_[ui(s)];
+      if (c.seq == 0) continue;
+      const int col = clone_col(s);
+      c.q_wb = so3::exp_quat(Vector3<Scalar>(dx_.template segment<3>(col))) * c.q_wb;
+      c.q_wb.normalize();
+      c.p_w += dx_.template segment<3>(col + 3);
+    }
+    return Status::kOk;
+  }
+
+  struct Cand {
+    int views;
+    int track;
+  };
+  template <int R, int C>
+  using MaxMat = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, 0, R, C>;
+
+  MsckfOptions<Scalar> opt_{};
+  Scalar sigma_n_[2] = {Scalar(1), Scalar(1)};
+  State x_{};
+  Vector3<Scalar> p_fej_ = Vector3<Scalar>::Zero(), v_fej_ = Vector3<Scalar>::Zero();
+  Vector3<Scalar> omega_last_ = Vector3<Scalar>::Zero(), accel_last_ = Vector3<Scalar>::Zero();
+  bool have_meas_ = false;
+  bool initialized_ = false;
+  bool phi_pending_ = false;
+  double t_s_ = 0.0;
+  double last_frame_t_s_ = -1e300;
+  std::uint32_t seq_ = 0;
+
+  Covariance P_;
+  Covariance P_backup_;
+  Covariance Mfull_;
+  Matrix15 Phi_acc_ = Matrix15::Identity();
+  Matrix15 A15_, B15_, Q_;
+  TransitionBlocks<Scalar> F_{};
+  Eigen::Matrix<Scalar, 15, kCloneCols> Cross_;
+  std::array<Clone, static_cast<std::size_t>(MaxClones)> clones_{};
+  TrackTable<Scalar, MaxClones, MaxTracks> tracks_;
+
+  std::array<Cand, static_cast<std::size_t>(MaxTracks)> cand_{};
+  std::array<int, static_cast<std::size_t>(MaxFeaturesPerUpdate)> selected_{};
+  std::array<bool, static_cast<std::size_t>(MaxFeaturesPerUpdate)> used_{};
+
+  // per-feature workspace
+  std::array<CameraView<Scalar>, static_cast<std::size_t>(kMaxViews)> views_{};
+  std::array<int, static_cast<std::size_t>(kMaxViews)> view_slot_{}, view_cam_{};
+  std::array<Eigen::Matrix<Scalar, 2, 6>, static_cast<std::size_t>(kMaxViews)> Hc_{};
+  std::array<Eigen::Matrix<Scalar, 2, 3>, static_cast<std::size_t>(kMaxViews)> Hf_{};
+  std::array<Vector2<Scalar>, static_cast<std::size_t>(kMaxViews)> r_{};
+  std::array<Eigen::Matrix<Scalar, 6, 3>, static_cast<std::size_t>(MaxClones)> B_{};
+  std::array<bool, static_cast<std::size_t>(MaxClones)> slot_touched_{};
+  MaxMat<kMaxRows, kMaxRows> S_;
+  Eigen::LLT<MaxMat<kMaxRows, kMaxRows>> llt_gate_;
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 3, 0, kMaxRows, 3> Yf_;
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, kMaxRows, 1> yr_;
+
+  // per-frame update workspace
+  Eigen::Matrix<Scalar, kCloneCols, kCloneCols> Lambda_, W_;
+  Eigen::Matrix<Scalar, kCloneCols, 1> g_;
+  std::array<int, static_cast<std::size_t>(kCloneCols)> perm_{};
+  MaxMat<kCloneCols, kCloneCols> U_;
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, kCloneCols, 1> rc_;
+  MaxMat<kDim, kCloneCols> PHt_, K_, MHt_;
+  MaxMat<kCloneCols, kDim> Kt_;
+  MaxMat<kCloneCols, kCloneCols> Sup_;
+  Eigen::LLT<MaxMat<kCloneCols, kCloneCols>> llt_upd_;
+  Eigen::Matrix<Scalar, kDim, 1> dx_;
+  Eigen::Matrix<Scalar, kDim, 3> Kv_;
+  Eigen::Matrix<Scalar, 3, kDim> KvT_;
+};
+
+}  // namespace pvcoat::estimation
