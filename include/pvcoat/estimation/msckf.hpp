@@ -59,6 +59,10 @@ struct MsckfOptions {
   TriangulationOptions<Scalar> triangulation;
   bool first_estimate_jacobians = true;   // Li & Mourikis IJRR 2013
   Scalar chi2_multiplier = Scalar(1);     // gate: chi2 <= mult * chi2_95(dof)
+  /// true: Joseph form (I-KH) P (I-KH)^T + K R K^T (Bucy & Joseph 1968);
+  /// false: P - W W^T with W = P H^T L^-T, S = L L^T (symmetric by
+  /// construction, about half the cost). Both are followed by the PD check.
+  bool joseph_form = false;
   // Initial standard deviations used by initialize(t, state).
   Scalar init_sigma_tilt_rad = Scalar(0.02);
   Scalar init_sigma_yaw_rad = Scalar(1e-3);
@@ -638,6 +642,17 @@ class Msckf {
     Sup_.diagonal().array() += Scalar(1);
     llt_upd_.compute(Sup_);
     if (llt_upd_.info() != Eigen::Success) return Status::kDegenerate;
+    if (!opt_.joseph_form) {
+      // W = P H^T L^-T; dx = W L^-1 r; P+ = P - W W^T
+      Kt_.resize(rank, kDim);
+      Kt_ = PHt_.transpose();
+      llt_upd_.matrixL().solveInPlace(Kt_);          // L^-1 H P = W^T
+      llt_upd_.matrixL().solveInPlace(rc_);          // L^-1 r
+      dx_.noalias() = Kt_.transpose() * rc_;
+      P_.template selfadjointView<Eigen::Lower>().rankUpdate(Kt_.transpose(), Scalar(-1));
+      P_.template triangularView<Eigen::StrictlyUpper>() = P_.transpose();
+      return finish_update();
+    }
     K_.resize(kDim, rank);
     Kt_.resize(rank, kDim);
     Kt_ = PHt_.transpose();

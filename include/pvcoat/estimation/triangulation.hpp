@@ -33,7 +33,7 @@ struct TriangulationOptions {
   Scalar min_baseline_ratio = Scalar(0.01);
   /// Smallest/largest eigenvalue of the normal matrices must exceed this.
   Scalar min_condition = std::is_same<Scalar, float>::value ? Scalar(1e-6) : Scalar(1e-9);
-  int max_iterations = 8;
+  int max_iterations = 5;
 };
 
 /// One view of the point: camera pose in world (p_w = R_wc p_c + p_wc) and the

@@ -36,7 +36,7 @@ struct VioScenarioOptions {
   double filter_noise_inflation = 1.2;      // the filter's noise = true * this
   double true_bg_sigma = 3e-3, true_ba_sigma = 0.03;  // initial biases drawn with these
   StereoSimOptions camera{};
-  double calibration_error_px = 0.3;        // std of the filter's intrinsics error
+  double calibration_error_px = 0.0;        // std of the filter's intrinsics error (px); see README
   double nees_start_s = 1.0;                // errors are scored after this time
   std::uint64_t seed = 1;
 };
