@@ -4,6 +4,7 @@
 // region is exactly Msckf::update (per frame) or Msckf::propagate (per sample).
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <memory>
 #include <vector>
 
@@ -69,6 +70,13 @@ const Streams& streams() {
   return s;
 }
 
+/// Thread CPU time (s): on a shared machine the wall clock also counts preemption.
+double cpu_now() {
+  timespec ts;
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
 template <typename S>
 using Filter = estimation::Msckf<S, 11, 512, 40>;
 
@@ -105,7 +113,7 @@ void BM_MsckfFrame(benchmark::State& state) {
   auto f = make_filter<S>();
   std::vector<estimation::FeatureObservation<S>> obs(512);
   std::size_t k = 0;
-  double max_s = 0.0, sum_s = 0.0, sum_feat = 0.0, sum_obs = 0.0;
+  double max_s = 0.0, sum_s = 0.0, sum_feat = 0.0, sum_obs = 0.0, cpu_max = 0.0, cpu_sum = 0.0;
   long n = 0;
   for (auto _ : state) {
     if (k == st.frames.size()) {
@@ -121,14 +129,18 @@ void BM_MsckfFrame(benchmark::State& state) {
       obs[j].v = S(fr.obs[j].v);
     }
     estimation::MsckfFrameStats stats;
+    const double c0 = cpu_now();
     const auto t0 = std::chrono::steady_clock::now();
     f->update(fr.t, obs.data(), static_cast<int>(fr.obs.size()), &stats);
     const auto t1 = std::chrono::steady_clock::now();
+    const double cdt = cpu_now() - c0;
     const double dt = std::chrono::duration<double>(t1 - t0).count();
     state.SetIterationTime(dt);
     if (k > 15) {  // after the window has filled
       max_s = std::max(max_s, dt);
       sum_s += dt;
+      cpu_max = std::max(cpu_max, cdt);
+      cpu_sum += cdt;
       sum_feat += stats.features_used;
       sum_obs += double(fr.obs.size());
       ++n;
@@ -136,6 +148,8 @@ void BM_MsckfFrame(benchmark::State& state) {
   }
   state.counters["max_ms"] = max_s * 1e3;
   state.counters["mean_ms"] = n ? sum_s / double(n) * 1e3 : 0.0;
+  state.counters["cpu_max_ms"] = cpu_max * 1e3;
+  state.counters["cpu_mean_ms"] = n ? cpu_sum / double(n) * 1e3 : 0.0;
   state.counters["features_per_update"] = n ? sum_feat / double(n) : 0.0;
   state.counters["observations_per_frame"] = n ? sum_obs / double(n) : 0.0;
 }

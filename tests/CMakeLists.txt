@@ -6,6 +6,7 @@ include(GoogleTest)
 add_executable(pvcoat_tests
   support/alloc_counter.cpp
   test_core.cpp
+  test_estimation.cpp
   test_model.cpp
   test_mixer.cpp
   test_sim.cpp

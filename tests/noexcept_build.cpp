@@ -10,6 +10,9 @@
 // Explicit instantiation: every member of these templates must compile here.
 template class pvcoat::allocation::Mixer<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::model::Quadrotor<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::estimation::Msckf<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::estimation::StaticInitializer<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::estimation::TrackTable<PVCOAT_NOEXCEPT_SCALAR, 11, 512>;
 template class pvcoat::sim::Plant<PVCOAT_NOEXCEPT_SCALAR>;
 
 namespace {

@@ -24,8 +24,10 @@ class StaticInitializer {
   static_assert(Window >= 10, "need at least 10 samples");
 
  public:
-  Scalar max_accel_std_mps2 = Scalar(0.05);
-  Scalar max_gyro_std_rad_s = Scalar(0.01);
+  /// Limits on the norm of the per-axis sample standard deviations; a
+  /// 500 Hz EuRoC-class IMU at rest shows ~0.08 m/s^2 and ~0.007 rad/s.
+  Scalar max_accel_std_mps2 = Scalar(0.3);
+  Scalar max_gyro_std_rad_s = Scalar(0.05);
 
   /// Adds one sample (rejects non-finite values; the window is a ring).
   Status add(const Vector3<Scalar>& omega_m, const Vector3<Scalar>& accel_m) {

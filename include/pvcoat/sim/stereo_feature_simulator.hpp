@@ -42,7 +42,7 @@ class StereoFeatureSimulator {
   StereoFeatureSimulator(const estimation::StereoRig<double>& rig,
                          const LandmarkField<MaxLandmarks>& field, const StereoSimOptions& opt,
                          std::uint64_t seed)
-      : rig_(rig), field_(&field), opt_(opt), rng_(seed) {
+      : rig_(rig), field_(&field), opt_(opt), rng_(seed), outlier_rng_(seed ^ 0x5DEECE66Dull) {
     id_.fill(0);
     outlier_.fill(false);
   }
@@ -76,14 +76,14 @@ class StereoFeatureSimulator {
         }
         if (pass == 1) {
           id_[ui] = next_id_++;
-          outlier_[ui] = rng_.uniform() < opt_.outlier_track_fraction;
+          outlier_[ui] = outlier_rng_.uniform() < opt_.outlier_track_fraction;
         }
         ++tracked;
         for (int c = 0; c < 2; ++c) {
           if (!vis[c] || out.n >= MaxObs) continue;
           Eigen::Vector2d px = uv[c] + opt_.pixel_sigma * Eigen::Vector2d(rng_.normal(), rng_.normal());
           if (outlier_[ui]) {
-            px += opt_.outlier_jump_px * Eigen::Vector2d(rng_.uniform(-1, 1), rng_.uniform(-1, 1));
+            px += opt_.outlier_jump_px * Eigen::Vector2d(outlier_rng_.uniform(-1, 1), outlier_rng_.uniform(-1, 1));
           }
           if (!rig_.cam[c].in_image(px)) continue;
           Observation& o = out.obs[static_cast<std::size_t>(out.n++)];
@@ -101,6 +101,7 @@ class StereoFeatureSimulator {
   const LandmarkField<MaxLandmarks>* field_;
   StereoSimOptions opt_;
   Rng rng_;
+  Rng outlier_rng_;  // separate stream: outliers do not change the clean tracks' noise
   std::array<std::uint64_t, static_cast<std::size_t>(MaxLandmarks)> id_{};
   std::array<bool, static_cast<std::size_t>(MaxLandmarks)> outlier_{};
   std::uint64_t next_id_ = 1;

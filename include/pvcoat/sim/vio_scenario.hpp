@@ -105,8 +105,8 @@ VioScenarioResult run_vio_scenario(const VioScenarioOptions& o,
   // Initial state: truth perturbed by a draw from the filter's P0.
   const TrajectorySample s0 = o.trajectory.sample(0.0);
   estimation::ImuState<Scalar> x0;
-  const Eigen::Vector3d dth(fo.init_sigma_tilt_rad * rng.normal(), fo.init_sigma_tilt_rad * rng.normal(),
-                            fo.init_sigma_yaw_rad * rng.normal());
+  const double s_tilt = double(fo.init_sigma_tilt_rad), s_yaw = double(fo.init_sigma_yaw_rad);
+  const Eigen::Vector3d dth(s_tilt * rng.normal(), s_tilt * rng.normal(), s_yaw * rng.normal());
   const Eigen::Matrix3d R0 = so3::exp_mat(Eigen::Vector3d(-dth)) * s0.R_wb;  // R_true = Exp(dth) R_hat
   x0.q_wb = Quaternion<Scalar>(Eigen::Quaterniond(R0).cast<Scalar>());
   x0.p_w = (s0.p_w + double(fo.init_sigma_pos_m) *
