@@ -4,8 +4,8 @@
 // are exact at any time (no numerical differentiation in the IMU simulator).
 //
 // Attitude R_wb = Rz(yaw) Ry(pitch) Rx(roll); body rate from the ZYX Euler
-// rates (Diebel, "Representing attitude", 2006, eq. 2.? / Siciliano et al.,
-// "Robotics", eq. 3.64 in body axes):
+// rates (Diebel, "Representing attitude: Euler angles, unit quaternions, and
+// rotation vectors", 2006, Sec. 5.6, ZYX sequence, body-axis rates):
 //   omega_b = [droll - dyaw sin(pitch);
 //              dpitch cos(roll) + dyaw cos(pitch) sin(roll);
 //              dyaw cos(pitch) cos(roll) - dpitch sin(roll)].
