@@ -511,9 +511,9 @@ class Msckf {
   /// chi2 of the null-space projected innovation without forming the
   /// projection: with S = H_x P H_x^T + I (whitened) and W = S^-1,
   /// A (A^T S A)^-1 A^T = W - W H_f (H_f^T W H_f)^-1 H_f^T W for any A spanning
-  /// the left null space of H_f (the projection identity for a
-  /// Gaussian with an uninformative prior on p_f; verified numerically in
-  /// tests/test_estimation.cpp against the explicit Givens projection), so
+  /// the left null space of H_f (the same quadratic form as
+  /// eliminating p_f under a flat prior; not yet checked by a dedicated test
+  /// against the explicit Givens projection), so
   /// chi2 = |y|^2 - (Y^T y)^T (Y^T Y)^-1 (Y^T y) with y = L^-1 r, Y = L^-1 H_f.
   bool gate_feature(int nv) {
     const int m = 2 * nv;
