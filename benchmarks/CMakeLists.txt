@@ -4,6 +4,7 @@ find_package(benchmark REQUIRED)
 add_executable(pvcoat_bench
   bench_control.cpp
   bench_aero.cpp
+  bench_estimation.cpp
   bench_model.cpp
   bench_payload.cpp
 )

@@ -10,6 +10,7 @@ add_executable(pvcoat_tests
   test_core.cpp
   test_experiments.cpp
   test_geometry.cpp
+  test_estimation.cpp
   test_model.cpp
   test_mixer.cpp
   test_payload.cpp

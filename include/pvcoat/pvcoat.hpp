@@ -9,6 +9,7 @@
 #include "pvcoat/allocation.hpp"
 #include "pvcoat/control.hpp"
 #include "pvcoat/core.hpp"
+#include "pvcoat/estimation.hpp"
 #include "pvcoat/geometry.hpp"
 #include "pvcoat/model.hpp"
 #include "pvcoat/payload.hpp"

@@ -10,6 +10,8 @@
 #include <cmath>
 #include <cstdint>
 
+#include <Eigen/Core>
+
 #include "pvcoat/core/scalar.hpp"
 
 namespace pvcoat::sim {
@@ -55,6 +57,24 @@ class Random {
     return r * std::cos(a);
   }
   double normal(double mean, double sigma) { return mean + sigma * normal(); }
+
+  /// N standard normals drawn in coefficient order. Use these instead of
+  /// Vector3d(rng.normal(), rng.normal(), ...): the order in which constructor
+  /// arguments are evaluated is unspecified, so g++ and clang++ would give
+  /// different streams from the same seed.
+  template <int N>
+  Eigen::Matrix<double, N, 1> normal_vector() {
+    Eigen::Matrix<double, N, 1> v;
+    for (int i = 0; i < N; ++i) v(i) = normal();
+    return v;
+  }
+  /// N uniforms in [lo, hi), drawn in coefficient order.
+  template <int N>
+  Eigen::Matrix<double, N, 1> uniform_vector(double lo, double hi) {
+    Eigen::Matrix<double, N, 1> v;
+    for (int i = 0; i < N; ++i) v(i) = uniform(lo, hi);
+    return v;
+  }
 
  private:
   static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }

@@ -240,9 +240,9 @@ static_assert(model::is_effect_v<TankPlant<double>, double>, "TankPlant must be 
 /// left read every `sample_period_s` (a kitchen scale under the tank, noise
 /// 1-sigma `volume_sd_m3`) for `duration_s`. Writes up to `capacity` samples
 /// into t_s / liquid_m3 (t ascending, the first at t = 0) and returns how many.
-template <typename Scalar, typename Rng>
+template <typename Scalar, typename Random>
 Result<std::size_t> simulate_bench_test(const TankPlantParams<Scalar>& params, Scalar duration_s,
-                                        Scalar sample_period_s, Scalar volume_sd_m3, Rng& rng,
+                                        Scalar sample_period_s, Scalar volume_sd_m3, Random& rng,
                                         Scalar* t_s, Scalar* liquid_m3, std::size_t capacity) {
   using R = Result<std::size_t>;
   if (t_s == nullptr || liquid_m3 == nullptr) return R::failure(Status::kInvalidParameter);
