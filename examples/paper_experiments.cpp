@@ -54,6 +54,7 @@
 #include <vector>
 
 #include "pvcoat/pvcoat.hpp"
+#include "e5_vio.hpp"
 
 namespace {
 
@@ -138,7 +139,7 @@ Identified identify(bool low_heights) {
                            S(0.005), [&] { return rng.normal(); }, id.rho),
         "rho calibration");
   // Tank: bench test of the dispersion system (paper Sec. IV-C).
-  std::mt19937 bench_rng(7);
+  sim::Random bench_rng(7);
   static S t[128], v[128];
   const auto bench = sim::simulate_bench_test(world_tank(), S(90), S(1), S(1e-6), bench_rng, t, v,
                                               std::size_t(128));
@@ -457,6 +458,8 @@ struct Options {
   std::string csv_dir;
   int runs = 3;
   bool low_heights = false;
+  int e5_runs = 20;             // the issue: >= 20 seeded runs
+  double e5_duration_s = 720;   // the paper's 12-minute flight
 };
 
 // ---------------------------------------------------------------------------
@@ -610,6 +613,10 @@ int main(int argc, char** argv) {
         return 2;
       }
       o.low_heights = h == "low";
+    } else if (!std::strcmp(argv[i], "--e5-runs") && has_value) {
+      o.e5_runs = std::atoi(argv[++i]);
+    } else if (!std::strcmp(argv[i], "--e5-duration") && has_value) {
+      o.e5_duration_s = std::atof(argv[++i]);
     } else if (!std::strcmp(argv[i], "--runs") && has_value) {
       o.runs = std::atoi(argv[++i]);
       if (o.runs < 1) {
@@ -618,15 +625,17 @@ int main(int argc, char** argv) {
       }
     } else {
       std::fprintf(stderr,
-                   "usage: %s [--experiment E1|E2|E3|all] [--format table|csv] [--csv-dir DIR] "
-                   "[--runs N] [--rho-heights working|low]\n",
+                   "usage: %s [--experiment E1|E2|E3|E5|all] [--format table|csv] [--csv-dir DIR] "
+                   "[--runs N] [--rho-heights working|low] [--e5-runs N] [--e5-duration S]\n"
+                   "  all = E1-E3; E5 (VIO, minutes of CPU) runs only with --experiment E5\n",
                    argv[0]);
       return 2;
     }
   }
   const bool all = o.experiment == "all";
-  if (!all && o.experiment != "E1" && o.experiment != "E2" && o.experiment != "E3") {
-    std::fprintf(stderr, "unknown experiment %s (E1, E2, E3, all)\n", o.experiment.c_str());
+  if (!all && o.experiment != "E1" && o.experiment != "E2" && o.experiment != "E3" &&
+      o.experiment != "E5") {
+    std::fprintf(stderr, "unknown experiment %s (E1, E2, E3, E5, all)\n", o.experiment.c_str());
     return 2;
   }
 
@@ -639,8 +648,40 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
+  std::vector<Row> e1, e2, e3, e5;
+  // E5 (VIO, 20 x 12 simulated minutes, minutes of CPU) runs only when asked.
+  if (o.experiment == "E5") {
+    const pvcoat::examples::E5Result r = pvcoat::examples::run_e5(o.e5_runs, o.e5_duration_s);
+    const double none = std::nan("");
+    e5 = {{"E5", "msckf", "rmse_pos_cm", r.rmse_pos_cm, 4.4},
+          {"E5", "msckf", "rmse_att_deg", r.rmse_att_deg, 2.6},
+          {"E5", "msckf", "nees_pos", r.nees_pos, none},
+          {"E5", "msckf", "nees_ori", r.nees_ori, none}};
+    if (o.csv) {
+      std::printf("experiment,condition,metric,value,paper_value\n");
+      for (const Row& row : e5) {
+        std::printf("%s,%s,%s,%.2f,%s\n", row.experiment.c_str(), row.condition.c_str(),
+                    row.metric.c_str(), row.value,
+                    std::isnan(row.paper) ? "" : std::to_string(row.paper).substr(0, 3).c_str());
+      }
+    } else {
+      std::printf("E5  square flight, %d runs x %.0f s, stereo MSCKF (11 clones, 250 tracks, 1 px, "
+                  "EuRoC-class IMU) vs truth; %d runs failed; worst run %.2f cm\n",
+                  r.runs, o.e5_duration_s, r.failed_runs, r.worst_rmse_pos_cm);
+      std::printf("  %-28s %-20s %10s %10s\n", "condition", "metric", "simulated", "paper");
+      for (const Row& row : e5) {
+        if (std::isnan(row.paper)) {
+          std::printf("  %-28s %-20s %10.2f %10s\n", row.condition.c_str(), row.metric.c_str(),
+                      row.value, "-");
+        } else {
+          std::printf("  %-28s %-20s %10.2f %10.1f\n", row.condition.c_str(), row.metric.c_str(),
+                      row.value, row.paper);
+        }
+      }
+    }
+    return 0;
+  }
   const Identified id = identify(o.low_heights);
-  std::vector<Row> e1, e2, e3;
   if (all || o.experiment == "E1") e1 = run_e1(o, id);
   if (all || o.experiment == "E2") e2 = run_e2(o, id);
   if (all || o.experiment == "E3") e3 = run_e3(o, id);

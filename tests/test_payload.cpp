@@ -339,7 +339,7 @@ struct Bench {
 template <typename S>
 Bench<S> run_bench(const sim::TankPlantParams<S>& p, unsigned seed, S duration = S(90)) {
   Bench<S> b;
-  std::mt19937 rng(seed);
+  sim::Random rng(seed);
   // Kitchen scale every second, 1 g (= 1 ml) 1-sigma.
   const auto r = sim::simulate_bench_test(p, duration, S(1), S(1e-6), rng, b.t, b.v, kBenchCap);
   EXPECT_TRUE(r.ok());
@@ -825,7 +825,7 @@ TYPED_TEST(PayloadTest, UpdatesDoNotAllocate) {
   EXPECT_LT(blow.mass_kg(), payload::TankSpec<S>{}.initial_mass_kg());
   // The bench-test fit and the simulated bench test do not allocate either.
   static S t[100], v[100];
-  std::mt19937 rng(1);
+  sim::Random rng(1);
   Status fit_status = Status::kNotInitialized;
   const std::size_t n_fit = pvcoat::testing::allocations_in([&] {
     const auto b = sim::simulate_bench_test(sim::TankPlantParams<S>{}, S(80), S(1), S(1e-6), rng, t, v, 100);

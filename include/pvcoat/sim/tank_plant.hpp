@@ -38,7 +38,6 @@
 
 #include <cmath>
 #include <cstddef>
-#include <random>
 
 #include "pvcoat/core/finite.hpp"
 #include "pvcoat/core/scalar.hpp"
@@ -46,6 +45,7 @@
 #include "pvcoat/core/types.hpp"
 #include "pvcoat/model/external_wrench.hpp"
 #include "pvcoat/model/quadrotor_state.hpp"
+#include "pvcoat/sim/random.hpp"
 
 namespace pvcoat::sim {
 
@@ -240,7 +240,8 @@ static_assert(model::is_effect_v<TankPlant<double>, double>, "TankPlant must be 
 /// left read every `sample_period_s` (a kitchen scale under the tank, noise
 /// 1-sigma `volume_sd_m3`) for `duration_s`. Writes up to `capacity` samples
 /// into t_s / liquid_m3 (t ascending, the first at t = 0) and returns how many.
-template <typename Scalar, typename Random>
+/// Noise comes from sim::Random so the samples are the same on every platform.
+template <typename Scalar>
 Result<std::size_t> simulate_bench_test(const TankPlantParams<Scalar>& params, Scalar duration_s,
                                         Scalar sample_period_s, Scalar volume_sd_m3, Random& rng,
                                         Scalar* t_s, Scalar* liquid_m3, std::size_t capacity) {
@@ -255,7 +256,6 @@ Result<std::size_t> simulate_bench_test(const TankPlantParams<Scalar>& params, S
   TankPlant<Scalar> tank;
   const Status s = tank.configure(params);
   if (s != Status::kOk) return R::failure(s);
-  std::normal_distribution<double> noise(0.0, static_cast<double>(volume_sd_m3));
   tank.command_valve(true);
   std::size_t n = 0;
   for (; n < capacity; ++n) {
@@ -263,7 +263,7 @@ Result<std::size_t> simulate_bench_test(const TankPlantParams<Scalar>& params, S
     if (t > duration_s) break;
     if (n > 0) tank.step(sample_period_s);
     t_s[n] = t;
-    liquid_m3[n] = tank.liquid_m3() + static_cast<Scalar>(noise(rng));
+    liquid_m3[n] = tank.liquid_m3() + static_cast<Scalar>(rng.normal(0.0, static_cast<double>(volume_sd_m3)));
   }
   return R::success(n);
 }
