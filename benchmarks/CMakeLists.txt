@@ -9,3 +9,6 @@ add_executable(pvcoat_bench
   bench_payload.cpp
 )
 target_link_libraries(pvcoat_bench PRIVATE pvcoat::pvcoat pvcoat_warnings benchmark::benchmark benchmark::benchmark_main)
+# Timed as a flight stack builds: the ci preset keeps asserts on for the tests
+# (-O2 without NDEBUG); benchmarks turn them off, as a release autopilot would.
+target_compile_definitions(pvcoat_bench PRIVATE NDEBUG)
