@@ -2,6 +2,7 @@
 // projection, gating, the MSCKF on simulated flights (accuracy, consistency,
 // outliers, dropouts), allocation-freedom and bad input.
 #include <cmath>
+#include <limits>
 #include <map>
 #include <memory>
 #include <vector>
@@ -626,7 +627,7 @@ TEST(Msckf, BadInputIsRejectedAndLeavesStateUnchanged) {
   const Mat15 P_before = f->imu_covariance();
   const double nan = std::numeric_limits<double>::quiet_NaN();
   EXPECT_EQ(f->propagate(0.004, Eigen::Vector3d(nan, 0, 0), g), Status::kNonFinite);
-  EXPECT_EQ(f->propagate(0.004, Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, INFINITY)), Status::kNonFinite);
+  EXPECT_EQ(f->propagate(0.004, Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, std::numeric_limits<double>::infinity())), Status::kNonFinite);
   EXPECT_EQ(f->propagate(0.002, Eigen::Vector3d::Zero(), g), Status::kOutOfOrder);  // duplicate
   EXPECT_EQ(f->propagate(0.001, Eigen::Vector3d::Zero(), g), Status::kOutOfOrder);  // backwards
   EXPECT_EQ(f->propagate(nan, Eigen::Vector3d::Zero(), g), Status::kNonFinite);
@@ -697,7 +698,7 @@ TYPED_TEST(EstimationTyped, StaticInitializerRecoversTiltAndGyroBias) {
   const Eigen::Vector3d z_est = out.q_wb.template cast<double>().toRotationMatrix().transpose() * Eigen::Vector3d::UnitZ();
   EXPECT_LT(std::acos(std::min(1.0, z_true.dot(z_est))), 1e-3);
   EXPECT_TRUE(near(out.bg_b.template cast<double>(), bg, 1e-3));
-  EXPECT_EQ(init.add(Vector3<S>(S(NAN), S(0), S(0)), Vector3<S>::Zero()), Status::kNonFinite);
+  EXPECT_EQ(init.add(Vector3<S>(std::numeric_limits<S>::quiet_NaN(), S(0), S(0)), Vector3<S>::Zero()), Status::kNonFinite);
 }
 
 }  // namespace
