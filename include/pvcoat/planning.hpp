@@ -1,0 +1,6 @@
+// pvcoat/planning.hpp — the coating flight over a panel: boustrophedon sweeps,
+// trapezoidal time parametrisation, valve schedule, and the cascade setpoint.
+#pragma once
+#include "pvcoat/planning/cascade_setpoint.hpp"
+#include "pvcoat/planning/coverage_path.hpp"
+#include "pvcoat/planning/trapezoidal_profile.hpp"

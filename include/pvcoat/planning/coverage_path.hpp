@@ -1,0 +1,361 @@
+// pvcoat/planning/coverage_path.hpp — the coating flight over one panel:
+// boustrophedon sweeps along the panel's short side, stepped along its long
+// side, at a fixed distance from the fitted plane, with approach and exit
+// legs, a trapezoidal speed profile per leg and the valve schedule.
+//
+// Paper Sec. III (Control): "a simple coverage trajectory based on the corner
+// positions of the PV panel", "waypoints at a fixed distance from the fitted
+// panel plane"; Sec. V-D / Fig. 11: sweeps along the short side (x), the long
+// side coordinate (y) increases monotonically "to avoid recoating of
+// previously coated areas", and on a sloped panel the height increases
+// monotonically, i.e. the sweeps start at the lower edge.
+//
+// Geometry (world frame, z up). The panel's in-plane frame is u along the
+// short side (sweep direction), v along the long side (step direction, uphill
+// on a sloped panel), n its normal; (u, v, n) right-handed. With the long side
+// L split into N = ceil(L / swath) strips of width L / N <= swath, sweep k
+// runs along v_k = (k + 1/2) L / N, so every point of the panel is within half
+// a strip, hence within half a swath, of a sweep line. A sweep runs across the
+// panel's u-interval at v_k plus `overrun_m` at both ends, so the turns happen
+// off the panel and the valve can open before the edge.
+//
+// Jet: the nozzle points down the body z axis and the vehicle flies nearly
+// level, so the jet lands straight below it (JetDirection::kWorldVertical):
+// the setpoint over the impact point q is q + (standoff / n_z) z_w, which is
+// still `standoff_m` from the plane along its normal. kPanelNormal puts the
+// setpoint at q + standoff n instead (a nozzle tilted with the panel).
+//
+// Valve (paper Sec. II-B: a solenoid valve to the nozzle): the command opens
+// `open_lead_s` before the impact point crosses onto the panel and closes
+// `close_lead_s` before it leaves, so that the valve's opening delay and the
+// jet's flight time (payload/valve_timer.hpp models the former) put liquid
+// exactly over the panel. The valve is closed on every turn, approach and exit
+// leg; a lead too long for the overrun is rejected (kOutOfRange).
+//
+// Timing: every leg is rest to rest (trapezoidal_profile.hpp), so velocity is
+// continuous and zero at the corners and |a| <= a_max everywhere.
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+
+#include "pvcoat/core/finite.hpp"
+#include "pvcoat/core/scalar.hpp"
+#include "pvcoat/core/status.hpp"
+#include "pvcoat/core/types.hpp"
+#include "pvcoat/geometry/panel.hpp"
+#include "pvcoat/planning/trapezoidal_profile.hpp"
+
+namespace pvcoat::planning {
+
+enum class JetDirection : std::uint8_t { kWorldVertical, kPanelNormal };
+enum class LegKind : std::uint8_t { kApproach, kSweep, kTurn, kExit };
+
+template <typename Scalar>
+struct CoverageOptions {
+  Scalar swath_m = Scalar(0.07);        // paper Sec. V-D: 7 cm between sweeps
+  Scalar standoff_m = Scalar(0.25);     // paper Sec. V-B: 25 cm reference height
+  Scalar overrun_m = Scalar(0.15);      // sweep extension past each panel edge
+  Scalar approach_height_m = Scalar(0.5);  // extra height of the approach transit over the first sweep start
+  Scalar exit_climb_m = Scalar(0.5);    // vertical climb after the last sweep
+  Scalar sweep_speed_m_s = Scalar(0.3);
+  Scalar transit_speed_m_s = Scalar(0.5);
+  Scalar max_accel_m_s2 = Scalar(1.0);
+  Scalar open_lead_s = Scalar(0.05);
+  Scalar close_lead_s = Scalar(0.05);
+  Scalar yaw_rad = Scalar(0);           // constant heading along the path
+  JetDirection jet = JetDirection::kWorldVertical;
+
+  Status validate() const {
+    const Scalar v[] = {swath_m, standoff_m, overrun_m, approach_height_m, exit_climb_m,
+                        sweep_speed_m_s, transit_speed_m_s, max_accel_m_s2, open_lead_s,
+                        close_lead_s, yaw_rad};
+    for (Scalar x : v) {
+      if (!is_finite(x)) return Status::kNonFinite;
+    }
+    if (!(swath_m > Scalar(0)) || !(standoff_m > Scalar(0)) || overrun_m < Scalar(0) ||
+        approach_height_m < Scalar(0) || exit_climb_m < Scalar(0) || !(sweep_speed_m_s > Scalar(0)) ||
+        !(transit_speed_m_s > Scalar(0)) || !(max_accel_m_s2 > Scalar(0)) || open_lead_s < Scalar(0) ||
+        close_lead_s < Scalar(0) || open_lead_s > Scalar(1) || close_lead_s > Scalar(1)) {
+      return Status::kInvalidParameter;
+    }
+    return Status::kOk;
+  }
+};
+
+template <typename Scalar>
+struct Leg {
+  Vector3<Scalar> start_w = Vector3<Scalar>::Zero();
+  Vector3<Scalar> dir_w = Vector3<Scalar>::UnitX();  // unit
+  TrapezoidalProfile<Scalar> profile{};
+  Scalar t0_s = Scalar(0);
+  LegKind kind = LegKind::kApproach;
+  int sweep = -1;  // sweep index for kSweep legs
+};
+
+/// A valve command interval [open_cmd_s, close_cmd_s) for one sweep.
+template <typename Scalar>
+struct ValveWindow {
+  Scalar open_cmd_s = Scalar(0);
+  Scalar close_cmd_s = Scalar(0);
+};
+
+/// What the controller and the valve get at time t.
+template <typename Scalar>
+struct CoverageSample {
+  Vector3<Scalar> p_w = Vector3<Scalar>::Zero();
+  Vector3<Scalar> v_w = Vector3<Scalar>::Zero();
+  Vector3<Scalar> a_w = Vector3<Scalar>::Zero();
+  Scalar yaw_rad = Scalar(0);
+  Scalar yaw_rate_rad_s = Scalar(0);
+  bool valve_open = false;
+  bool finished = false;   // t at or past the end (holding the exit point)
+  int leg = 0;
+  LegKind kind = LegKind::kApproach;
+};
+
+template <typename Scalar, int MaxLegs = 256>
+class CoveragePath {
+  static_assert(MaxLegs >= 4, "a coverage path needs room for approach, one sweep and exit");
+  static constexpr std::size_t kCap = static_cast<std::size_t>(MaxLegs);
+
+ public:
+  using Sample = CoverageSample<Scalar>;
+
+  /// Plans the coverage of `panel` starting from start_w. kNotInitialized for
+  /// an invalid panel; kNonFinite; kInvalidParameter for bad options;
+  /// kCapacityFull when the sweeps need more than MaxLegs legs; kOutOfRange
+  /// when a valve lead does not fit in the overrun. The previous plan is kept
+  /// on failure.
+  Status plan(const geometry::Panel<Scalar>& panel, const Vector3<Scalar>& start_w,
+              const CoverageOptions<Scalar>& opt) {
+    if (!panel.valid()) return Status::kNotInitialized;
+    if (!all_finite(start_w)) return Status::kNonFinite;
+    const Status os = opt.validate();
+    if (os != Status::kOk) return os;
+
+    // In-plane frame from the corners: the shorter pair of opposite edges is u.
+    const auto& c = panel.corners_w();
+    const Vector3<Scalar> n = panel.plane().normal_w;
+    const Vector3<Scalar> ea = Scalar(0.5) * ((c[1] - c[0]) - (c[3] - c[2]));
+    const Vector3<Scalar> eb = Scalar(0.5) * ((c[2] - c[1]) - (c[0] - c[3]));
+    Vector3<Scalar> u = ea.norm() <= eb.norm() ? ea : eb;
+    u = (u - n * n.dot(u)).normalized();
+    Vector3<Scalar> v = n.cross(u);
+    const Vector3<Scalar> origin = Scalar(0.25) * (c[0] + c[1] + c[2] + c[3]);
+    std::array<Vector2<Scalar>, 4> q;
+    auto to_uv = [&](const Vector3<Scalar>& p) {
+      return Vector2<Scalar>((p - origin).dot(u), (p - origin).dot(v));
+    };
+    for (std::size_t k = 0; k < 4; ++k) q[k] = to_uv(c[k]);
+    Scalar v_lo = q[0].y(), v_hi = q[0].y();
+    for (const auto& x : q) {
+      v_lo = x.y() < v_lo ? x.y() : v_lo;
+      v_hi = x.y() > v_hi ? x.y() : v_hi;
+    }
+    // Step uphill (paper Fig. 11); on a level panel away from the start.
+    const Scalar rise = v.z() * (v_hi - v_lo);
+    const bool flip_v = std::abs(rise) > Scalar(0.01) ? rise < Scalar(0)
+                                                      : to_uv(start_w).y() > Scalar(0.5) * (v_lo + v_hi);
+    if (flip_v) {  // rotate the frame by 180 deg about n: (u, v) -> (-u, -v)
+      u = -u;
+      v = -v;
+      for (auto& x : q) x = -x;
+      const Scalar t = v_lo;
+      v_lo = -v_hi;
+      v_hi = -t;
+    }
+    const Scalar length = v_hi - v_lo;
+    const int n_sweeps_needed = static_cast<int>(std::ceil(length / opt.swath_m - Scalar(1e-4)));
+    const int n_sweeps = n_sweeps_needed > 1 ? n_sweeps_needed : 1;
+    // Legs: up to 2 approach, n sweeps, n - 1 turns, 1 exit.
+    if (2 * n_sweeps + 2 > MaxLegs) return Status::kCapacityFull;
+    const Scalar spacing = length / static_cast<Scalar>(n_sweeps);
+
+    const Scalar lift = opt.jet == JetDirection::kWorldVertical ? opt.standoff_m / n.z() : opt.standoff_m;
+    const Vector3<Scalar> offset =
+        opt.jet == JetDirection::kWorldVertical ? Vector3<Scalar>(lift * Vector3<Scalar>::UnitZ())
+                                                : Vector3<Scalar>(lift * n);
+    auto setpoint_at = [&](Scalar uu, Scalar vv) -> Vector3<Scalar> {
+      return origin + uu * u + vv * v + offset;
+    };
+    // The first sweep starts at the u end nearer the start.
+    bool forward = to_uv(start_w).x() <= Scalar(0);
+
+    std::array<Leg<Scalar>, kCap> legs;
+    std::array<ValveWindow<Scalar>, kCap> valve;
+    int nl = 0, nv = 0;
+    Scalar t = Scalar(0);
+    Status st = Status::kOk;
+    auto add_leg = [&](const Vector3<Scalar>& a, const Vector3<Scalar>& b, LegKind kind, int sweep) {
+      const Vector3<Scalar> d = b - a;
+      const Scalar len = d.norm();
+      if (!(len > Scalar(1e-6))) return;  // nothing to fly
+      Leg<Scalar>& leg = legs[static_cast<std::size_t>(nl++)];
+      leg.start_w = a;
+      leg.dir_w = d / len;
+      leg.kind = kind;
+      leg.sweep = sweep;
+      leg.t0_s = t;
+      const Scalar vmax = kind == LegKind::kSweep ? opt.sweep_speed_m_s : opt.transit_speed_m_s;
+      const Status ps = leg.profile.plan(len, vmax, opt.max_accel_m_s2);
+      if (ps != Status::kOk) st = ps;
+      t += leg.profile.duration_s;
+    };
+
+    Vector3<Scalar> prev = start_w;
+    for (int k = 0; k < n_sweeps; ++k) {
+      const Scalar vk = v_lo + (static_cast<Scalar>(k) + Scalar(0.5)) * spacing;
+      Scalar u_lo, u_hi;
+      if (!interval_at(q, vk, u_lo, u_hi)) return Status::kDegenerate;
+      const Scalar ua = forward ? u_lo - opt.overrun_m : u_hi + opt.overrun_m;
+      const Scalar ub = forward ? u_hi + opt.overrun_m : u_lo - opt.overrun_m;
+      const Vector3<Scalar> a = setpoint_at(ua, vk), b = setpoint_at(ub, vk);
+      if (k == 0) {
+        const Vector3<Scalar> above = a + opt.approach_height_m * Vector3<Scalar>::UnitZ();
+        add_leg(prev, above, LegKind::kApproach, -1);
+        add_leg(above, a, LegKind::kApproach, -1);
+      } else {
+        add_leg(prev, a, LegKind::kTurn, -1);
+      }
+      add_leg(a, b, LegKind::kSweep, k);
+      const Leg<Scalar>& sw = legs[static_cast<std::size_t>(nl - 1)];
+      // Arc length where the impact point crosses onto and off the panel.
+      const Scalar s_on = opt.overrun_m, s_off = opt.overrun_m + (u_hi - u_lo);
+      ValveWindow<Scalar> w;
+      w.open_cmd_s = sw.t0_s + sw.profile.time_at(s_on) - opt.open_lead_s;
+      w.close_cmd_s = sw.t0_s + sw.profile.time_at(s_off) - opt.close_lead_s;
+      if (w.open_cmd_s < sw.t0_s || w.close_cmd_s > sw.t0_s + sw.profile.duration_s ||
+          !(w.close_cmd_s > w.open_cmd_s)) {
+        return Status::kOutOfRange;
+      }
+      valve[static_cast<std::size_t>(nv++)] = w;
+      prev = b;
+      forward = !forward;
+    }
+    add_leg(prev, prev + opt.exit_climb_m * Vector3<Scalar>::UnitZ(), LegKind::kExit, -1);
+    if (st != Status::kOk) return st;
+    if (nl == 0) return Status::kDegenerate;
+
+    legs_ = legs;
+    valve_ = valve;
+    n_legs_ = nl;
+    n_valve_ = nv;
+    n_sweeps_ = n_sweeps;
+    spacing_m_ = spacing;
+    duration_s_ = t;
+    u_w_ = u;
+    v_w_ = v;
+    end_w_ = prev + opt.exit_climb_m * Vector3<Scalar>::UnitZ();
+    start_w_ = start_w;
+    yaw_rad_ = opt.yaw_rad;
+    valid_ = true;
+    return Status::kOk;
+  }
+
+  /// Setpoint and valve state at t (s from the path start). Before 0 the start
+  /// point, after the end the exit point (finished). kNotInitialized before a
+  /// plan, kNonFinite for a bad t; `out` is written only on kOk.
+  Status sample(Scalar t_s, Sample& out) const {
+    if (!valid_) return Status::kNotInitialized;
+    if (!is_finite(t_s)) return Status::kNonFinite;
+    Sample smp;
+    smp.yaw_rad = yaw_rad_;
+    if (t_s <= Scalar(0)) {
+      smp.p_w = start_w_;
+      smp.kind = legs_[0].kind;
+      out = smp;
+      return Status::kOk;
+    }
+    if (t_s >= duration_s_) {
+      smp.p_w = end_w_;
+      smp.finished = true;
+      smp.leg = n_legs_ - 1;
+      smp.kind = LegKind::kExit;
+      out = smp;
+      return Status::kOk;
+    }
+    // Last leg with t0 <= t (binary search).
+    int lo = 0, hi = n_legs_ - 1;
+    while (lo < hi) {
+      const int mid = (lo + hi + 1) / 2;
+      if (legs_[idx(mid)].t0_s <= t_s) lo = mid; else hi = mid - 1;
+    }
+    const Leg<Scalar>& leg = legs_[idx(lo)];
+    Scalar s, sd, sdd;
+    leg.profile.sample(t_s - leg.t0_s, s, sd, sdd);
+    smp.p_w = leg.start_w + s * leg.dir_w;
+    smp.v_w = sd * leg.dir_w;
+    smp.a_w = sdd * leg.dir_w;
+    smp.leg = lo;
+    smp.kind = leg.kind;
+    smp.valve_open = valve_open(t_s);
+    out = smp;
+    return Status::kOk;
+  }
+
+  /// Commanded valve state at t: inside one of the sweep windows.
+  bool valve_open(Scalar t_s) const {
+    int lo = 0, hi = n_valve_ - 1;
+    if (hi < 0 || !(t_s >= valve_[0].open_cmd_s)) return false;
+    while (lo < hi) {
+      const int mid = (lo + hi + 1) / 2;
+      if (valve_[idx(mid)].open_cmd_s <= t_s) lo = mid; else hi = mid - 1;
+    }
+    return t_s < valve_[idx(lo)].close_cmd_s;
+  }
+
+  bool valid() const { return valid_; }
+  Scalar duration_s() const { return duration_s_; }
+  int leg_count() const { return n_legs_; }
+  const Leg<Scalar>& leg(int i) const { return legs_[idx(i)]; }
+  int sweep_count() const { return n_sweeps_; }
+  /// Distance between neighbouring sweep lines (m), <= the swath.
+  Scalar sweep_spacing_m() const { return spacing_m_; }
+  const ValveWindow<Scalar>& valve_window(int k) const { return valve_[idx(k)]; }
+  /// In-plane unit axes: sweep direction (short side) and step direction (long side).
+  const Vector3<Scalar>& sweep_axis_w() const { return u_w_; }
+  const Vector3<Scalar>& step_axis_w() const { return v_w_; }
+  /// Time at which the approach legs end (the first sweep starts).
+  Scalar approach_end_s() const {
+    for (int i = 0; i < n_legs_; ++i) {
+      if (legs_[idx(i)].kind != LegKind::kApproach) return legs_[idx(i)].t0_s;
+    }
+    return duration_s_;
+  }
+
+ private:
+  static constexpr std::size_t idx(int i) { return static_cast<std::size_t>(i); }
+
+  /// u-interval of the quadrilateral q at v = vk (edges crossing the line).
+  static bool interval_at(const std::array<Vector2<Scalar>, 4>& q, Scalar vk, Scalar& u_lo, Scalar& u_hi) {
+    bool any = false;
+    for (std::size_t i = 0; i < 4; ++i) {
+      const Vector2<Scalar>& a = q[i];
+      const Vector2<Scalar>& b = q[(i + 1) % 4];
+      const Scalar lo = a.y() < b.y() ? a.y() : b.y(), hi = a.y() < b.y() ? b.y() : a.y();
+      if (vk < lo || vk > hi || !(hi > lo)) continue;
+      const Scalar uu = a.x() + (b.x() - a.x()) * (vk - a.y()) / (b.y() - a.y());
+      if (!any) {
+        u_lo = u_hi = uu;
+        any = true;
+      } else {
+        u_lo = uu < u_lo ? uu : u_lo;
+        u_hi = uu > u_hi ? uu : u_hi;
+      }
+    }
+    return any && u_hi > u_lo;
+  }
+
+  std::array<Leg<Scalar>, kCap> legs_{};
+  std::array<ValveWindow<Scalar>, kCap> valve_{};
+  int n_legs_ = 0, n_valve_ = 0, n_sweeps_ = 0;
+  Scalar spacing_m_ = Scalar(0), duration_s_ = Scalar(0), yaw_rad_ = Scalar(0);
+  Vector3<Scalar> u_w_ = Vector3<Scalar>::UnitX(), v_w_ = Vector3<Scalar>::UnitY();
+  Vector3<Scalar> start_w_ = Vector3<Scalar>::Zero(), end_w_ = Vector3<Scalar>::Zero();
+  bool valid_ = false;
+};
+
+}  // namespace pvcoat::planning
