@@ -13,8 +13,9 @@
 // `Directions` evenly spaced directions (at most that many points, so
 // geometry::convex_hull's fixed-size insertion sort stays cheap for any
 // cloud). The caliper rectangle of that hull fixes the orientation; its
-// extents are then recomputed over every inlier, so the rectangle encloses the
-// whole cloud exactly. Corners are returned in world coordinates on the
+// extents are then recomputed over every inlier (trimmed, see
+// PanelCornerOptions::trim), and a second pass repeats both on the points near
+// the first rectangle. Corners are returned in world coordinates on the
 // plane, counter-clockwise seen from above, the long side first.
 #pragma once
 
@@ -35,25 +36,35 @@
 namespace pvcoat::perception {
 
 template <typename Scalar>
-struct PanelSizeCheck {
+struct PanelCornerOptions {
   /// Expected panel sides (m); the paper's panel by default (Sec. II-B).
   Scalar expected_length_m = Scalar(2.3);
   Scalar expected_width_m = Scalar(1.1);
   /// Accepted absolute error of each side (m). A partly seen panel is shorter;
   /// a panel merged with a coplanar neighbour is far longer.
   Scalar tolerance_m = Scalar(0.2);
-  bool enabled = true;
+  bool check_size = true;
+  /// Robust outline: each side of the rectangle rests on the (trim + 1)-th
+  /// most extreme point, not the most extreme one, and a second pass keeps
+  /// only points within gate_margin_m of the first rectangle. A stray point
+  /// that happens to lie in the plane (an outlier depth on a ground ray, a
+  /// neighbouring object) then neither enlarges nor turns the rectangle: the
+  /// paper's "main connected component" by other means.
+  int trim = 2;
+  Scalar gate_margin_m = Scalar(0.05);
 
   Status validate() const {
-    if (!is_finite(expected_length_m) || !is_finite(expected_width_m) || !is_finite(tolerance_m)) {
+    if (!is_finite(expected_length_m) || !is_finite(expected_width_m) || !is_finite(tolerance_m) ||
+        !is_finite(gate_margin_m)) {
       return Status::kNonFinite;
     }
     if (!(expected_width_m > Scalar(0)) || !(expected_length_m >= expected_width_m) ||
-        !(tolerance_m >= Scalar(0))) {
+        !(tolerance_m >= Scalar(0)) || trim < 0 || trim > kMaxTrim || !(gate_margin_m > Scalar(0))) {
       return Status::kInvalidParameter;
     }
     return Status::kOk;
   }
+  static constexpr int kMaxTrim = 7;
 };
 
 template <typename Scalar>
@@ -65,6 +76,28 @@ struct PanelCorners {
   Scalar length_m = Scalar(0);  // long side
   Scalar width_m = Scalar(0);   // short side
   int hull_size = 0;
+};
+
+/// The (trim + 1)-th largest of the values pushed (the largest for trim 0; the
+/// smallest seen when fewer were pushed): a running top-k in a fixed array.
+template <typename Scalar>
+class TrimmedExtent {
+ public:
+  explicit TrimmedExtent(int trim) : k_(trim + 1) {}
+  void push(Scalar x) {
+    if (n_ == k_ && !(x > top_[static_cast<std::size_t>(n_ - 1)])) return;
+    int i = n_ < k_ ? n_++ : n_ - 1;
+    while (i > 0 && top_[static_cast<std::size_t>(i - 1)] < x) {
+      top_[static_cast<std::size_t>(i)] = top_[static_cast<std::size_t>(i - 1)];
+      --i;
+    }
+    top_[static_cast<std::size_t>(i)] = x;
+  }
+  Scalar value() const { return n_ > 0 ? top_[static_cast<std::size_t>(n_ - 1)] : Scalar(0); }
+
+ private:
+  std::array<Scalar, PanelCornerOptions<Scalar>::kMaxTrim + 1> top_{};
+  int k_ = 1, n_ = 0;
 };
 
 /// An orthonormal in-plane basis (u, v) with (u, v, normal) right-handed, u
@@ -83,13 +116,13 @@ inline void plane_basis(const Vector3<Scalar>& n, Vector3<Scalar>& u, Vector3<Sc
 /// rectangle's sides miss the expected size. `out` is written only on kOk.
 template <typename Scalar, int Directions = 64>
 inline Status extract_panel_corners(const geometry::Plane<Scalar>& plane, const Vector3<Scalar>* pts,
-                                    int n, const PanelSizeCheck<Scalar>& check,
+                                    int n, const PanelCornerOptions<Scalar>& opt,
                                     PanelCorners<Scalar>& out) {
   static_assert(Directions >= 8, "the support-point hull needs at least 8 directions");
   constexpr std::size_t kDir = static_cast<std::size_t>(Directions);
   if (pts == nullptr || n < 3) return Status::kDegenerate;
   if (!all_finite(plane.normal_w) || !is_finite(plane.offset_m)) return Status::kNonFinite;
-  const Status cs = check.validate();
+  const Status cs = opt.validate();
   if (cs != Status::kOk) return cs;
   const Vector3<Scalar> nrm = plane.normal_w.normalized();
   Vector3<Scalar> centroid = Vector3<Scalar>::Zero();
@@ -106,57 +139,77 @@ inline Status extract_panel_corners(const geometry::Plane<Scalar>& plane, const 
     return Vector2<Scalar>(d.dot(u), d.dot(v));
   };
 
-  // Support points: argmax_i q_i . d_k for K directions d_k.
-  std::array<Vector2<Scalar>, kDir> dirs, support;
-  std::array<Scalar, kDir> best;
-  for (std::size_t k = 0; k < kDir; ++k) {
-    const Scalar a = Scalar(2) * kPi<Scalar> * static_cast<Scalar>(k) / static_cast<Scalar>(kDir);
-    dirs[k] = Vector2<Scalar>(std::cos(a), std::sin(a));
-    best[k] = -std::numeric_limits<Scalar>::infinity();
-  }
-  for (int i = 0; i < n; ++i) {
-    const Vector2<Scalar> q = proj(pts[i]);
+  // One outline pass over the points inside `gate` (all points for nullptr):
+  // support points in K directions, their hull, the caliper rectangle's
+  // orientation, trimmed extents along it.
+  auto outline = [&](const Rectangle2<Scalar>* gate, Rectangle2<Scalar>& r, int& h) -> Status {
+    auto inside = [&](const Vector2<Scalar>& q) {
+      if (gate == nullptr) return true;
+      const Vector2<Scalar> d = q - gate->centre;
+      return std::abs(d.dot(gate->axis)) <= gate->half_a + opt.gate_margin_m &&
+             std::abs(d.dot(gate->perp())) <= gate->half_b + opt.gate_margin_m;
+    };
+    std::array<Vector2<Scalar>, kDir> dirs, support;
+    std::array<Scalar, kDir> best;
     for (std::size_t k = 0; k < kDir; ++k) {
-      const Scalar s = q.dot(dirs[k]);
-      if (s > best[k]) {
-        best[k] = s;
-        support[k] = q;
+      const Scalar ang = Scalar(2) * kPi<Scalar> * static_cast<Scalar>(k) / static_cast<Scalar>(kDir);
+      dirs[k] = Vector2<Scalar>(std::cos(ang), std::sin(ang));
+      best[k] = -std::numeric_limits<Scalar>::infinity();
+    }
+    int used = 0;
+    for (int i = 0; i < n; ++i) {
+      const Vector2<Scalar> q = proj(pts[i]);
+      if (!inside(q)) continue;
+      ++used;
+      for (std::size_t k = 0; k < kDir; ++k) {
+        const Scalar sc = q.dot(dirs[k]);
+        if (sc > best[k]) {
+          best[k] = sc;
+          support[k] = q;
+        }
       }
     }
-  }
-  std::array<Vector2<Scalar>, kDir> hull;
-  const int h = geometry::convex_hull(support, hull);
-  if (h < 3) return Status::kDegenerate;
-  Rectangle2<Scalar> rect;
-  const Status rs = min_area_rectangle(hull.data(), h, rect);
-  if (rs != Status::kOk) return rs;
-
-  // Exact extents of every inlier along the caliper orientation.
-  const Vector2<Scalar> a = rect.axis, b = rect.perp();
-  Scalar a_lo = std::numeric_limits<Scalar>::infinity(), a_hi = -a_lo, b_lo = a_lo, b_hi = -a_lo;
-  for (int i = 0; i < n; ++i) {
-    const Vector2<Scalar> q = proj(pts[i]);
-    const Scalar sa = q.dot(a), sb = q.dot(b);
-    a_lo = sa < a_lo ? sa : a_lo;
-    a_hi = sa > a_hi ? sa : a_hi;
-    b_lo = sb < b_lo ? sb : b_lo;
-    b_hi = sb > b_hi ? sb : b_hi;
-  }
-  Rectangle2<Scalar> r;
-  r.centre = Scalar(0.5) * (a_lo + a_hi) * a + Scalar(0.5) * (b_lo + b_hi) * b;
-  r.axis = a;
-  r.half_a = Scalar(0.5) * (a_hi - a_lo);
-  r.half_b = Scalar(0.5) * (b_hi - b_lo);
+    if (used < 3) return Status::kDegenerate;
+    std::array<Vector2<Scalar>, kDir> hull;
+    h = geometry::convex_hull(support, hull);
+    if (h < 3) return Status::kDegenerate;
+    Rectangle2<Scalar> rect;
+    const Status rs = min_area_rectangle(hull.data(), h, rect);
+    if (rs != Status::kOk) return rs;
+    const Vector2<Scalar> a = rect.axis, b = rect.perp();
+    TrimmedExtent<Scalar> ea_hi(opt.trim), ea_lo(opt.trim), eb_hi(opt.trim), eb_lo(opt.trim);
+    for (int i = 0; i < n; ++i) {
+      const Vector2<Scalar> q = proj(pts[i]);
+      if (!inside(q)) continue;
+      const Scalar sa = q.dot(a), sb = q.dot(b);
+      ea_hi.push(sa);
+      ea_lo.push(-sa);
+      eb_hi.push(sb);
+      eb_lo.push(-sb);
+    }
+    const Scalar a_hi = ea_hi.value(), a_lo = -ea_lo.value(), b_hi = eb_hi.value(), b_lo = -eb_lo.value();
+    r.centre = Scalar(0.5) * (a_lo + a_hi) * a + Scalar(0.5) * (b_lo + b_hi) * b;
+    r.axis = a;
+    r.half_a = Scalar(0.5) * (a_hi - a_lo);
+    r.half_b = Scalar(0.5) * (b_hi - b_lo);
+    return (r.half_a > Scalar(0) && r.half_b > Scalar(0)) ? Status::kOk : Status::kDegenerate;
+  };
+  Rectangle2<Scalar> first, r;
+  int h = 0;
+  Status st = outline(nullptr, first, h);
+  if (st != Status::kOk) return st;
+  st = outline(&first, r, h);
+  if (st != Status::kOk) return st;
   if (r.half_b > r.half_a) {  // long side first: rotate the frame by +90 deg (keeps CCW)
+    const Vector2<Scalar> b = r.perp();
     r.axis = b;
     const Scalar t = r.half_a;
     r.half_a = r.half_b;
     r.half_b = t;
   }
-  if (!(r.half_b > Scalar(0))) return Status::kDegenerate;
   const Scalar length = Scalar(2) * r.half_a, width = Scalar(2) * r.half_b;
-  if (check.enabled && (std::abs(length - check.expected_length_m) > check.tolerance_m ||
-                        std::abs(width - check.expected_width_m) > check.tolerance_m)) {
+  if (opt.check_size && (std::abs(length - opt.expected_length_m) > opt.tolerance_m ||
+                        std::abs(width - opt.expected_width_m) > opt.tolerance_m)) {
     return Status::kOutOfRange;
   }
   PanelCorners<Scalar> pc;

@@ -22,13 +22,13 @@ namespace pvcoat::perception {
 template <typename Scalar>
 struct PanelEstimatorConfig {
   RansacOptions<Scalar> ransac{};
-  PanelSizeCheck<Scalar> size{};
+  PanelCornerOptions<Scalar> corners{};
   PanelFusionOptions<Scalar> fusion{};
 
   Status validate() const {
     Status s = ransac.validate();
     if (s != Status::kOk) return s;
-    s = size.validate();
+    s = corners.validate();
     if (s != Status::kOk) return s;
     return fusion.validate();
   }
@@ -82,7 +82,7 @@ class PanelEstimator {
     Status s = fitter_.fit(cfg_.ransac, report.plane);
     if (s == Status::kOk) {
       s = extract_panel_corners(report.plane.plane, fitter_.points_w(), report.plane.inlier_count,
-                                cfg_.size, report.corners);
+                                cfg_.corners, report.corners);
     }
     if (s == Status::kOk) {
       s = fusion_.add(report.corners, report.plane.inlier_count, report.plane.rms_m, &report.outcome);
