@@ -14,6 +14,8 @@ add_executable(pvcoat_tests
   test_model.cpp
   test_mixer.cpp
   test_payload.cpp
+  test_perception.cpp
+  test_planning.cpp
   test_sim.cpp
   test_sim_ground_effect.cpp
 )

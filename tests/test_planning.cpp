@@ -1,0 +1,500 @@
+// Tests of pvcoat/planning (coverage sweeps, time parametrisation, valve
+// schedule), pvcoat/mission (the stage manager's transition table) and
+// sim::SprayDeposit: geometric coverage on panels of several sizes and tilts,
+// speed and acceleration bounds from numerical derivatives of the sampled
+// positions, the valve against the footprint, bad input, allocations.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include "pvcoat/mission.hpp"
+#include "pvcoat/planning.hpp"
+#include "pvcoat/sim/random.hpp"
+#include "pvcoat/sim/spray_deposit.hpp"
+#include "support/alloc_counter.hpp"
+#include "support/eigen_compare.hpp"
+
+namespace {
+
+using pvcoat::Status;
+using pvcoat::Vector2;
+using pvcoat::Vector3;
+using pvcoat::geometry::Panel;
+using pvcoat::mission::Reason;
+using pvcoat::mission::Stage;
+using pvcoat::planning::CoverageOptions;
+using pvcoat::planning::CoveragePath;
+using pvcoat::planning::CoverageSample;
+using pvcoat::planning::LegKind;
+using pvcoat::testing::allocations_in;
+constexpr double kPiD = 3.14159265358979323846;
+
+template <typename S>
+class PlanningTest : public ::testing::Test {};
+using Scalars = ::testing::Types<float, double>;
+TYPED_TEST_SUITE(PlanningTest, Scalars, );
+
+struct PanelCase {
+  double length, width, yaw, tilt;
+};
+const PanelCase kCases[] = {{2.3, 1.1, 0.3, 12.4 * kPiD / 180.0},
+                            {1.6, 1.0, 1.2, 25.0 * kPiD / 180.0},
+                            {3.0, 0.8, -0.5, 0.0},
+                            {1.0, 0.95, 2.5, 0.1}};
+
+/// Corners of a length x width panel centred at c: long side along yaw, tilted
+/// about it; returns the short-side unit axis too.
+template <typename S>
+Panel<S> make_panel(const PanelCase& pc, const Eigen::Vector3d& c, Eigen::Vector3d* short_axis = nullptr) {
+  const Eigen::Vector3d a(std::cos(pc.yaw), std::sin(pc.yaw), 0.0);
+  const Eigen::Vector3d b0(-std::sin(pc.yaw), std::cos(pc.yaw), 0.0);
+  const Eigen::Vector3d b = std::cos(pc.tilt) * b0 + std::sin(pc.tilt) * Eigen::Vector3d::UnitZ();
+  std::array<Vector3<S>, 4> k = {
+      (c - 0.5 * pc.length * a - 0.5 * pc.width * b).cast<S>(), (c + 0.5 * pc.length * a - 0.5 * pc.width * b).cast<S>(),
+      (c + 0.5 * pc.length * a + 0.5 * pc.width * b).cast<S>(), (c - 0.5 * pc.length * a + 0.5 * pc.width * b).cast<S>()};
+  Panel<S> p;
+  EXPECT_EQ(p.from_corners(k), Status::kOk);
+  if (short_axis != nullptr) *short_axis = b;
+  return p;
+}
+
+/// Distance from x to segment [p, q].
+double seg_dist(const Eigen::Vector3d& x, const Eigen::Vector3d& p, const Eigen::Vector3d& q) {
+  const Eigen::Vector3d d = q - p;
+  const double t = std::clamp((x - p).dot(d) / d.squaredNorm(), 0.0, 1.0);
+  return (x - p - t * d).norm();
+}
+
+TYPED_TEST(PlanningTest, SweepsAlongTheShortSideCoverEveryPointWithinHalfASwath) {
+  using S = TypeParam;
+  pvcoat::sim::Random rng(8);
+  const double tol = std::is_same<S, float>::value ? 2e-5 : 1e-9;  // rounding of metre-scale coordinates
+  for (const auto& pc : kCases) {
+    Eigen::Vector3d short_axis;
+    const Panel<S> panel = make_panel<S>(pc, Eigen::Vector3d(1.0, 2.0, 0.9), &short_axis);
+    auto path = std::make_unique<CoveragePath<S>>();
+    CoverageOptions<S> opt;
+    ASSERT_EQ(path->plan(panel, Vector3<S>(S(-2), S(0), S(0.2)), opt), Status::kOk);
+    const double swath = static_cast<double>(opt.swath_m);
+    EXPECT_EQ(path->sweep_count(), static_cast<int>(std::ceil(pc.length / swath)));
+    EXPECT_LE(static_cast<double>(path->sweep_spacing_m()), swath + tol);
+    // Impact lines: the vertical projection of each sweep leg onto the plane.
+    std::vector<std::array<Eigen::Vector3d, 2>> lines;
+    double last_z = -1e9;
+    for (int i = 0; i < path->leg_count(); ++i) {
+      const auto& leg = path->leg(i);
+      const Vector3<S> a = leg.start_w, b = leg.start_w + leg.profile.length_m * leg.dir_w;
+      if (leg.kind != LegKind::kSweep) {
+        if (leg.kind == LegKind::kTurn) {  // turns happen off the panel
+          const Vector3<S> mid = S(0.5) * (a + b);
+          EXPECT_FALSE(panel.footprint().contains(mid.template head<2>()));
+        }
+        continue;
+      }
+      // Along the short side, at the standoff along the normal.
+      EXPECT_NEAR(std::abs(leg.dir_w.template cast<double>().dot(short_axis)), 1.0, 1e-5);
+      EXPECT_NEAR(static_cast<double>(panel.plane().signed_distance_m(a)), static_cast<double>(opt.standoff_m), 1e-5);
+      const Eigen::Vector3d qa = panel.plane().point_below_w(a).template cast<double>();
+      const Eigen::Vector3d qb = panel.plane().point_below_w(b).template cast<double>();
+      // Sweeps step uphill (paper Fig. 11): non-decreasing height.
+      EXPECT_GE(qa.z() + qb.z(), last_z - 1e-5);
+      last_z = qa.z() + qb.z();
+      lines.push_back({qa, qb});
+    }
+    ASSERT_EQ(static_cast<int>(lines.size()), path->sweep_count());
+    // Every point of the panel within half a swath of an impact line.
+    const auto& c = panel.corners_w();
+    double worst = 0;
+    for (int k = 0; k < 4000; ++k) {
+      const double s = rng.uniform(), t = rng.uniform();
+      const Eigen::Vector3d x = (c[0] + S(s) * (c[1] - c[0]) + S(t) * (c[3] - c[0])).template cast<double>();
+      double d = 1e9;
+      for (const auto& l : lines) d = std::min(d, seg_dist(x, l[0], l[1]));
+      worst = std::max(worst, d);
+    }
+    EXPECT_LE(worst, 0.5 * swath + tol) << pc.length << " x " << pc.width;
+    // ... and not wastefully: with the strips at most a swath wide, the worst
+    // point (an edge between two lines) is close to half a strip away.
+    EXPECT_GT(worst, 0.4 * static_cast<double>(path->sweep_spacing_m()));
+  }
+}
+
+TYPED_TEST(PlanningTest, SampledPathRespectsSpeedAndAccelerationBounds) {
+  using S = TypeParam;
+  const Panel<S> panel = make_panel<S>(kCases[0], Eigen::Vector3d(0, 0, 0.8));
+  auto path = std::make_unique<CoveragePath<S>>();
+  CoverageOptions<S> opt;
+  opt.swath_m = S(0.2);  // fewer legs, same kinds of legs: a shorter test
+  const Vector3<S> start(S(-1.5), S(-1.0), S(0.3));
+  ASSERT_EQ(path->plan(panel, start, opt), Status::kOk);
+  const double T = static_cast<double>(path->duration_s());
+  const double h = 2e-3;
+  // Float: positions of ~2 m carry 1.2e-7 m of rounding; a difference
+  // quotient over h amplifies it to ~1e-4 m/s, a second one to ~0.1 m/s^2.
+  const bool fl = std::is_same<S, float>::value;
+  const double v_tol = fl ? 2e-3 : 1e-7, a_tol = fl ? 0.3 : 1e-4;
+  const double vmax = static_cast<double>(opt.transit_speed_m_s), amax = static_cast<double>(opt.max_accel_m_s2);
+  CoverageSample<S> s0, s1, s2;
+  ASSERT_EQ(path->sample(S(0), s0), Status::kOk);
+  EXPECT_TRUE(pvcoat::testing::near(s0.p_w, start, 1e-6));
+  double peak_sweep = 0;
+  for (double t = h; t < T - h; t += 3 * h) {
+    ASSERT_EQ(path->sample(S(t - h), s0), Status::kOk);
+    ASSERT_EQ(path->sample(S(t), s1), Status::kOk);
+    ASSERT_EQ(path->sample(S(t + h), s2), Status::kOk);
+    const Eigen::Vector3d p0 = s0.p_w.template cast<double>(), p1 = s1.p_w.template cast<double>(),
+                          p2 = s2.p_w.template cast<double>();
+    const Eigen::Vector3d vd = (p2 - p0) / (2 * h);
+    const Eigen::Vector3d ad = (p2 - 2 * p1 + p0) / (h * h);
+    EXPECT_LE((p1 - p0).norm() / h, vmax + v_tol) << "t " << t;
+    EXPECT_LE(ad.norm(), amax + a_tol) << "t " << t;
+    // The sampled velocity is the derivative of the sampled position: exact
+    // for a quadratic piece, off by at most a_max h across a piece boundary.
+    EXPECT_LE((vd - s1.v_w.template cast<double>()).norm(), amax * h + v_tol) << "t " << t;
+    EXPECT_LE(static_cast<double>(s1.a_w.norm()), amax * (1 + 1e-6));
+    if (s1.kind == LegKind::kSweep) {
+      EXPECT_LE(static_cast<double>(s1.v_w.norm()), static_cast<double>(opt.sweep_speed_m_s) * (1 + 1e-6));
+      peak_sweep = std::max(peak_sweep, static_cast<double>(s1.v_w.norm()));
+    }
+  }
+  EXPECT_NEAR(peak_sweep, static_cast<double>(opt.sweep_speed_m_s), 1e-3);  // the bound is used
+  ASSERT_EQ(path->sample(S(T + 1), s0), Status::kOk);
+  EXPECT_TRUE(s0.finished);
+  EXPECT_EQ(s0.v_w.norm(), S(0));
+  // The profile's inverse is the inverse.
+  pvcoat::planning::TrapezoidalProfile<S> pr;
+  for (double L : {0.07, 0.2, 1.3}) {
+    ASSERT_EQ(pr.plan(S(L), S(0.5), S(1)), Status::kOk);
+    for (double f : {0.01, 0.2, 0.5, 0.8, 0.99}) {
+      S s, sd, sdd;
+      pr.sample(pr.time_at(S(f * L)), s, sd, sdd);
+      EXPECT_NEAR(static_cast<double>(s), f * L, fl ? 1e-6 : 1e-12);
+    }
+  }
+}
+
+TYPED_TEST(PlanningTest, ValveIsOpenExactlyWhileTheJetWillBeOverThePanel) {
+  using S = TypeParam;
+  for (const auto& pc : kCases) {
+    const Panel<S> panel = make_panel<S>(pc, Eigen::Vector3d(-0.5, 0.4, 1.1));
+    auto path = std::make_unique<CoveragePath<S>>();
+    CoverageOptions<S> opt;
+    opt.swath_m = S(0.15);
+    const double lead = 0.08;
+    opt.open_lead_s = opt.close_lead_s = S(lead);
+    ASSERT_EQ(path->plan(panel, Vector3<S>(S(0), S(-3), S(0.2)), opt), Status::kOk);
+    const double T = static_cast<double>(path->duration_s()), dt = 1e-3;
+    // Open at t  <=>  the vertical jet's impact at t + lead is on the panel,
+    // except within one sample of a switch (the edge crossing itself).
+    int mismatches = 0, open_samples = 0;
+    CoverageSample<S> now, later;
+    for (double t = 0; t < T - lead; t += dt) {
+      ASSERT_EQ(path->sample(S(t), now), Status::kOk);
+      ASSERT_EQ(path->sample(S(t + lead), later), Status::kOk);
+      const Vector2<S> xy = later.p_w.template head<2>();
+      const bool over = panel.footprint().contains(xy);
+      const S edge = panel.footprint().max_edge_distance(xy);
+      const bool near_edge = std::abs(static_cast<double>(edge)) < 0.3 * dt + 1e-5;
+      // (The approach transit may pass high over the panel: closed there by design.)
+      if (now.kind == LegKind::kSweep && now.valve_open != over && !near_edge) ++mismatches;
+      if (now.kind != LegKind::kSweep) {
+        EXPECT_FALSE(now.valve_open);  // closed on turns, approach, exit
+      }
+      open_samples += now.valve_open ? 1 : 0;
+    }
+    EXPECT_EQ(mismatches, 0) << pc.length;
+    EXPECT_GT(open_samples, 0);
+    // Windows: lead before the edge crossing, the impact exactly on the edge.
+    const double edge_tol = std::is_same<S, float>::value ? 1e-4 : 1e-9;
+    for (int k = 0; k < path->sweep_count(); ++k) {
+      const auto& w = path->valve_window(k);
+      for (double tc : {static_cast<double>(w.open_cmd_s), static_cast<double>(w.close_cmd_s)}) {
+        ASSERT_EQ(path->sample(S(tc + lead), later), Status::kOk);
+        const Vector2<S> xy = later.p_w.template head<2>();
+        EXPECT_NEAR(static_cast<double>(panel.footprint().max_edge_distance(xy)), 0.0, edge_tol);
+      }
+    }
+  }
+}
+
+TYPED_TEST(PlanningTest, BadInputIsRefusedAndThePlanKept) {
+  using S = TypeParam;
+  const Panel<S> panel = make_panel<S>(kCases[0], Eigen::Vector3d(0, 0, 0.8));
+  auto path = std::make_unique<CoveragePath<S>>();
+  CoverageSample<S> smp;
+  EXPECT_EQ(path->sample(S(0), smp), Status::kNotInitialized);
+  CoverageOptions<S> opt;
+  const Vector3<S> start(S(-2), S(0), S(0.3));
+  EXPECT_EQ(path->plan(Panel<S>{}, start, opt), Status::kNotInitialized);
+  ASSERT_EQ(path->plan(panel, start, opt), Status::kOk);
+  const S duration = path->duration_s();
+  const int legs = path->leg_count();
+  EXPECT_EQ(path->plan(panel, Vector3<S>(std::numeric_limits<S>::quiet_NaN(), S(0), S(0)), opt), Status::kNonFinite);
+  CoverageOptions<S> bad = opt;
+  bad.swath_m = S(0);
+  EXPECT_EQ(path->plan(panel, start, bad), Status::kInvalidParameter);
+  bad = opt;
+  bad.max_accel_m_s2 = std::numeric_limits<S>::infinity();
+  EXPECT_EQ(path->plan(panel, start, bad), Status::kNonFinite);
+  bad = opt;
+  bad.overrun_m = S(0.01);  // a 50 ms lead needs more run-up than 1 cm from rest
+  EXPECT_EQ(path->plan(panel, start, bad), Status::kOutOfRange);
+  EXPECT_EQ(path->duration_s(), duration);
+  EXPECT_EQ(path->leg_count(), legs);
+  EXPECT_EQ(path->sample(std::numeric_limits<S>::quiet_NaN(), smp), Status::kNonFinite);
+  auto small = std::make_unique<CoveragePath<S, 16>>();  // 33 sweeps do not fit
+  EXPECT_EQ(small->plan(panel, start, opt), Status::kCapacityFull);
+  // The setpoint for control::Cascade carries the sample.
+  ASSERT_EQ(path->sample(S(3), smp), Status::kOk);
+  const auto sp = pvcoat::planning::to_position_setpoint(smp);
+  EXPECT_EQ(sp.p_w, smp.p_w);
+  EXPECT_EQ(sp.v_w, smp.v_w);
+  EXPECT_EQ(sp.a_w, smp.a_w);
+}
+
+TYPED_TEST(PlanningTest, PlanAndSampleDoNotAllocate) {
+  using S = TypeParam;
+  const Panel<S> panel = make_panel<S>(kCases[1], Eigen::Vector3d(0, 0, 0.8));
+  auto path = std::make_unique<CoveragePath<S>>();
+  CoverageSample<S> smp;
+  S sum = S(0);
+  const std::size_t n = allocations_in([&] {
+    (void)path->plan(panel, Vector3<S>(S(-2), S(0), S(0.3)), CoverageOptions<S>{});
+    for (int i = 0; i < 1000; ++i) {
+      (void)path->sample(S(0.05) * S(i), smp);
+      sum += smp.p_w.x();
+    }
+  });
+  EXPECT_EQ(n, 0u);
+  EXPECT_TRUE(std::isfinite(static_cast<double>(sum)));
+}
+
+// ---------------------------------------------------------------------------
+// Spray deposit of the planned flight
+
+TYPED_TEST(PlanningTest, IdealFlightWetsThePanelAndADriftUncoversAStrip) {
+  using S = TypeParam;
+  const Panel<S> panel = make_panel<S>(kCases[0], Eigen::Vector3d(0, 0, 0.8));
+  auto path = std::make_unique<CoveragePath<S>>();
+  CoverageOptions<S> opt;
+  const double lead = static_cast<double>(opt.open_lead_s);
+  ASSERT_EQ(path->plan(panel, Vector3<S>(S(-2), S(0), S(0.3)), opt), Status::kOk);
+  auto dep = std::make_unique<pvcoat::sim::SprayDeposit<S, 55, 115>>();  // 2 cm cells
+  ASSERT_EQ(dep->configure(panel, S(0.5) * opt.swath_m), Status::kOk);
+  const double T = static_cast<double>(path->duration_s());
+  // The valve passes liquid `lead` after the command (the delay the lead
+  // compensates); the nozzle moves 3 mm per 10 ms step, far below a cell.
+  auto fly = [&](const Vector3<S>& drift) {
+    dep->clear();
+    CoverageSample<S> smp;
+    for (double t = 0; t < T; t += 0.01) {
+      (void)path->sample(S(t), smp);
+      (void)dep->deposit(smp.p_w, path->valve_open(S(t - lead)), drift);
+    }
+    return static_cast<double>(dep->coverage_fraction());
+  };
+  // Ideal: every cell centre is within half a swath of a line and the valve
+  // runs edge to edge, so every cell is wetted.
+  EXPECT_GT(fly(Vector3<S>::Zero()), 0.999);
+  // A 10 cm drift along the long side leaves about 10 cm minus the half swath
+  // of the strip at the start uncovered (and puts the last strip off the panel).
+  const Vector3<S> drift = S(0.1) * path->step_axis_w();
+  const double expect = 1.0 - (0.1 - 0.5 * static_cast<double>(opt.swath_m)) / 2.3;
+  EXPECT_NEAR(fly(drift), expect, 0.02);
+  // Valve never opened: nothing.
+  dep->clear();
+  EXPECT_EQ(dep->deposit(Vector3<S>(S(0), S(0), S(1.1)), false), Status::kOk);
+  EXPECT_EQ(dep->coverage_fraction(), S(0));
+  EXPECT_EQ(dep->deposit(Vector3<S>::Constant(std::numeric_limits<S>::quiet_NaN()), true), Status::kNonFinite);
+}
+
+// ---------------------------------------------------------------------------
+// Mission stage manager
+
+template <typename S>
+struct Driver {
+  pvcoat::mission::StageManager<S> sm;
+  pvcoat::mission::StageInputs<S> in;
+  pvcoat::mission::StageOutput<S> out;
+  Status step(double dt = 0.1) {
+    in.t_s += S(dt);
+    return sm.step(in, out);
+  }
+  /// Flies the nominal sequence until `target` is the current stage.
+  void drive_to(Stage target) {
+    in.p_w = Vector3<S>(S(1), S(2), S(0));
+    (void)step();
+    auto until = [&](Stage s) { ASSERT_EQ(out.stage, s); };
+    if (target == Stage::kIdle) return until(Stage::kIdle);
+    in.start_command = true;
+    (void)step();
+    in.start_command = false;
+    if (target == Stage::kTakeoff) return until(Stage::kTakeoff);
+    in.p_w.z() = S(1.5);
+    (void)step();
+    if (target == Stage::kSearch) return until(Stage::kSearch);
+    in.panel_available = in.panel_converged = true;
+    (void)step();
+    if (target == Stage::kApproach) return until(Stage::kApproach);
+    in.approach_finished = true;
+    (void)step();
+    if (target == Stage::kCoat) return until(Stage::kCoat);
+    in.path_finished = true;
+    in.p_w = Vector3<S>(S(3), S(4), S(1.2));
+    (void)step();
+    if (target == Stage::kReturn) return until(Stage::kReturn);
+    in.p_w = Vector3<S>(S(1.05), S(2), S(1.5));
+    (void)step();
+    if (target == Stage::kLand) return until(Stage::kLand);
+    FAIL() << "no such target";
+  }
+};
+
+TYPED_TEST(PlanningTest, StageManagerFollowsTheNominalSequence) {
+  using S = TypeParam;
+  Driver<S> d;
+  ASSERT_EQ(d.sm.configure({}), Status::kOk);
+  d.in.p_w = Vector3<S>(S(1), S(2), S(0));
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kIdle);
+  d.in.estimator_healthy = false;  // no start without an estimate
+  d.in.start_command = true;
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kIdle);
+  d.in.estimator_healthy = true;
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kTakeoff);
+  EXPECT_EQ(d.out.reason, Reason::kStartCommand);
+  EXPECT_TRUE(d.out.changed);
+  EXPECT_EQ(d.out.home_w, d.in.p_w);
+  d.in.start_command = false;
+  // High enough but still climbing fast: not yet.
+  d.in.p_w.z() = S(1.5);
+  d.in.v_w = Vector3<S>(S(0), S(0), S(0.5));
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kTakeoff);
+  EXPECT_FALSE(d.out.changed);
+  d.in.v_w.setZero();
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kSearch);
+  d.in.panel_available = true;  // an estimate, not converged: keep searching
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kSearch);
+  d.in.panel_converged = true;
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kApproach);
+  EXPECT_TRUE(d.out.follow_path);
+  EXPECT_FALSE(d.out.spray_enabled);
+  d.in.approach_finished = true;
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kCoat);
+  EXPECT_TRUE(d.out.spray_enabled);
+  ASSERT_EQ(d.step(1.0), Status::kOk);
+  EXPECT_NEAR(static_cast<double>(d.out.time_in_stage_s), 1.0, 1e-5);
+  // Tank empty and path finished together: the tank is the reason.
+  d.in.tank_empty = d.in.path_finished = true;
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kReturn);
+  EXPECT_EQ(d.out.reason, Reason::kTankEmpty);
+  EXPECT_FALSE(d.out.spray_enabled);
+  d.in.p_w = Vector3<S>(S(1.3), S(2), S(1.5));  // 30 cm off home: not there
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kReturn);
+  d.in.p_w = Vector3<S>(S(1.1), S(2), S(1.5));
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kLand);
+  EXPECT_EQ(d.out.reason, Reason::kHomeReached);
+  d.in.p_w.z() = S(0.05);
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kIdle);
+  EXPECT_EQ(d.out.reason, Reason::kLanded);
+}
+
+TYPED_TEST(PlanningTest, StageManagerTransitionTableRows) {
+  using S = TypeParam;
+  struct Row {
+    Stage from;
+    void (*apply)(pvcoat::mission::StageInputs<S>&);
+    double dt;
+    Stage to;
+    Reason why;
+  };
+  using In = pvcoat::mission::StageInputs<S>;
+  const Row rows[] = {
+      {Stage::kCoat, [](In& i) { i.estimator_healthy = false; i.abort_command = true; }, 0.1, Stage::kAbort, Reason::kEstimatorFault},
+      {Stage::kTakeoff, [](In& i) { i.estimator_healthy = false; }, 0.1, Stage::kAbort, Reason::kEstimatorFault},
+      {Stage::kLand, [](In& i) { i.abort_command = true; }, 0.1, Stage::kAbort, Reason::kAbortCommand},
+      {Stage::kSearch, [](In& i) { i.hold_command = true; }, 0.1, Stage::kHold, Reason::kHoldCommand},
+      {Stage::kReturn, [](In& i) { i.hold_command = true; }, 0.1, Stage::kHold, Reason::kHoldCommand},
+      {Stage::kTakeoff, [](In&) {}, 25.0, Stage::kAbort, Reason::kTimeout},
+      {Stage::kSearch, [](In&) {}, 61.0, Stage::kReturn, Reason::kTimeout},
+      {Stage::kApproach, [](In&) {}, 61.0, Stage::kReturn, Reason::kTimeout},
+      {Stage::kCoat, [](In& i) { i.path_finished = true; }, 0.1, Stage::kReturn, Reason::kPathFinished},
+      {Stage::kCoat, [](In&) {}, 901.0, Stage::kReturn, Reason::kTimeout},
+      {Stage::kLand, [](In& i) { i.p_w.z() = S(0.05); }, 0.1, Stage::kIdle, Reason::kLanded},
+  };
+  for (const Row& r : rows) {
+    Driver<S> d;
+    ASSERT_EQ(d.sm.configure({}), Status::kOk);
+    d.drive_to(r.from);
+    r.apply(d.in);
+    ASSERT_EQ(d.step(r.dt), Status::kOk);
+    EXPECT_EQ(d.out.stage, r.to) << pvcoat::mission::to_string(r.from) << " -> " << pvcoat::mission::to_string(r.to);
+    EXPECT_EQ(d.out.reason, r.why) << pvcoat::mission::to_string(r.from);
+    EXPECT_EQ(d.out.previous, r.from);
+  }
+  // Hold resumes the interrupted stage, not before the hold is released.
+  Driver<S> d;
+  d.drive_to(Stage::kCoat);
+  d.in.hold_command = true;
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kHold);
+  EXPECT_FALSE(d.out.spray_enabled);
+  d.in.resume_command = true;
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kHold);
+  d.in.hold_command = false;
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kCoat);
+  EXPECT_EQ(d.out.reason, Reason::kResumeCommand);
+  // Abort lands: from Abort, on the ground, to Idle.
+  d.in.abort_command = true;
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kAbort);
+  d.in.p_w.z() = S(0.02);
+  ASSERT_EQ(d.step(), Status::kOk);
+  EXPECT_EQ(d.out.stage, Stage::kIdle);
+}
+
+TYPED_TEST(PlanningTest, StageManagerBadInputAndAllocations) {
+  using S = TypeParam;
+  Driver<S> d;
+  pvcoat::mission::StageConfig<S> cfg;
+  cfg.landed_height_m = S(2);  // above the take-off height
+  EXPECT_EQ(d.sm.configure(cfg), Status::kInvalidParameter);
+  cfg = {};
+  cfg.search_timeout_s = std::numeric_limits<S>::quiet_NaN();
+  EXPECT_EQ(d.sm.configure(cfg), Status::kNonFinite);
+  d.drive_to(Stage::kSearch);
+  const auto before = d.out;
+  d.in.p_w.x() = std::numeric_limits<S>::quiet_NaN();
+  d.in.panel_converged = true;
+  EXPECT_EQ(d.step(), Status::kNonFinite);
+  EXPECT_EQ(d.sm.stage(), Stage::kSearch);
+  EXPECT_EQ(d.out.stage, before.stage);
+  d.in.p_w.x() = S(1);
+  d.in.t_s -= S(5);
+  EXPECT_EQ(d.sm.step(d.in, d.out), Status::kOutOfOrder);
+  EXPECT_EQ(d.sm.stage(), Stage::kSearch);
+  d.in.t_s += S(10);
+  std::size_t n = allocations_in([&] {
+    for (int i = 0; i < 100; ++i) (void)d.step();
+  });
+  EXPECT_EQ(n, 0u);
+  EXPECT_EQ(d.sm.stage(), Stage::kApproach);  // converged; 10 s is within the approach timeout
+}
+
+}  // namespace
