@@ -33,6 +33,17 @@ template class pvcoat::payload::ConstantFlowMassEstimator<PVCOAT_NOEXCEPT_SCALAR
 template class pvcoat::payload::BlowdownMassEstimator<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::payload::ThrustCorrectedMassEstimator<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::sim::TankPlant<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::perception::RansacPlaneFitter<PVCOAT_NOEXCEPT_SCALAR, 1024>;
+template class pvcoat::perception::PanelFusion<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::perception::PanelEstimator<PVCOAT_NOEXCEPT_SCALAR, 1024>;
+template class pvcoat::planning::CoveragePath<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::mission::StageManager<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::sim::DepthCamera<PVCOAT_NOEXCEPT_SCALAR>;
+template class pvcoat::sim::SprayDeposit<PVCOAT_NOEXCEPT_SCALAR>;
+template pvcoat::Status pvcoat::perception::extract_panel_corners<PVCOAT_NOEXCEPT_SCALAR, 64>(
+    const pvcoat::geometry::Plane<PVCOAT_NOEXCEPT_SCALAR>&, const pvcoat::Vector3<PVCOAT_NOEXCEPT_SCALAR>*, int,
+    const pvcoat::perception::PanelCornerOptions<PVCOAT_NOEXCEPT_SCALAR>&,
+    pvcoat::perception::PanelCorners<PVCOAT_NOEXCEPT_SCALAR>&);
 template pvcoat::Result<pvcoat::payload::BlowdownFit<PVCOAT_NOEXCEPT_SCALAR>>
 pvcoat::payload::fit_blowdown<PVCOAT_NOEXCEPT_SCALAR, 512>(
     const pvcoat::payload::TankSpec<PVCOAT_NOEXCEPT_SCALAR>&, const PVCOAT_NOEXCEPT_SCALAR*,

@@ -208,7 +208,7 @@ class CoveragePath {
     Vector3<Scalar> prev = start_w;
     for (int k = 0; k < n_sweeps; ++k) {
       const Scalar vk = v_lo + (static_cast<Scalar>(k) + Scalar(0.5)) * spacing;
-      Scalar u_lo, u_hi;
+      Scalar u_lo = Scalar(0), u_hi = Scalar(0);
       if (!interval_at(q, vk, u_lo, u_hi)) return Status::kDegenerate;
       const Scalar ua = forward ? u_lo - opt.overrun_m : u_hi + opt.overrun_m;
       const Scalar ub = forward ? u_hi + opt.overrun_m : u_lo - opt.overrun_m;
