@@ -131,11 +131,14 @@ TYPED_TEST(PlanningTest, SampledPathRespectsSpeedAndAccelerationBounds) {
   const Vector3<S> start(S(-1.5), S(-1.0), S(0.3));
   ASSERT_EQ(path->plan(panel, start, opt), Status::kOk);
   const double T = static_cast<double>(path->duration_s());
-  const double h = 2e-3;
-  // Float: positions of ~2 m carry 1.2e-7 m of rounding; a difference
-  // quotient over h amplifies it to ~1e-4 m/s, a second one to ~0.1 m/s^2.
+  // Float: a float time of ~100 s is rounded by ~4e-6 s, the leg's local
+  // time and the position (~2 m, 1.2e-7 relative) likewise: ~2e-6 m of noise,
+  // which a second difference over h amplifies by 4 / h^2. h = 20 ms keeps it
+  // at ~0.02 m/s^2; the bounds hold for any h because a second difference is
+  // a weighted mean of p'' (p' is continuous).
   const bool fl = std::is_same<S, float>::value;
-  const double v_tol = fl ? 2e-3 : 1e-7, a_tol = fl ? 0.3 : 1e-4;
+  const double h = fl ? 2e-2 : 2e-3;
+  const double v_tol = fl ? 2e-3 : 1e-7, a_tol = fl ? 0.05 : 1e-4;
   const double vmax = static_cast<double>(opt.transit_speed_m_s), amax = static_cast<double>(opt.max_accel_m_s2);
   CoverageSample<S> s0, s1, s2;
   ASSERT_EQ(path->sample(S(0), s0), Status::kOk);
@@ -240,7 +243,7 @@ TYPED_TEST(PlanningTest, BadInputIsRefusedAndThePlanKept) {
   bad.max_accel_m_s2 = std::numeric_limits<S>::infinity();
   EXPECT_EQ(path->plan(panel, start, bad), Status::kNonFinite);
   bad = opt;
-  bad.overrun_m = S(0.01);  // a 50 ms lead needs more run-up than 1 cm from rest
+  bad.overrun_m = S(0.0005);  // from rest at 1 m/s^2, 0.5 mm take 32 ms: less than the 50 ms lead
   EXPECT_EQ(path->plan(panel, start, bad), Status::kOutOfRange);
   EXPECT_EQ(path->duration_s(), duration);
   EXPECT_EQ(path->leg_count(), legs);

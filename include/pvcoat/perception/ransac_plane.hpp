@@ -229,14 +229,17 @@ class RansacPlaneFitter {
       const int c = partition(plane, t2);
       if (c < opt.min_inliers) return Status::kNotConverged;
       geometry::Plane<Scalar> refined;
-      Scalar rr = Scalar(0);
-      if (geometry::fit_plane(pts_.data(), c, refined, &rr, fo) != Status::kOk) {
+      if (geometry::fit_plane(pts_.data(), c, refined, static_cast<Scalar*>(nullptr), fo) != Status::kOk) {
         return Status::kNotConverged;
       }
       plane = refined;
-      rms = rr;
-      count = c;
     }
+    // The reported inliers are those of the reported plane, and the RMS theirs.
+    count = partition(plane, t2);
+    if (count < opt.min_inliers) return Status::kNotConverged;
+    Scalar ss = Scalar(0);
+    for (int i = 0; i < count; ++i) ss += square(plane.signed_distance_m(pts_[idx(i)]));
+    rms = std::sqrt(ss / static_cast<Scalar>(count));
     out.plane = plane;
     out.inlier_count = count;
     out.point_count = n_;
