@@ -5,6 +5,7 @@ add_executable(pvcoat_bench
   bench_control.cpp
   bench_aero.cpp
   bench_estimation.cpp
+  bench_mission.cpp
   bench_model.cpp
   bench_payload.cpp
 )
