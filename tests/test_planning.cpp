@@ -10,8 +10,10 @@
 #include <memory>
 #include <vector>
 
+#include "pvcoat/control/cascade.hpp"
 #include "pvcoat/mission.hpp"
 #include "pvcoat/planning.hpp"
+#include "pvcoat/sim/plant.hpp"
 #include "pvcoat/sim/random.hpp"
 #include "pvcoat/sim/spray_deposit.hpp"
 #include "support/alloc_counter.hpp"
@@ -273,6 +275,53 @@ TYPED_TEST(PlanningTest, PlanAndSampleDoNotAllocate) {
   });
   EXPECT_EQ(n, 0u);
   EXPECT_TRUE(std::isfinite(static_cast<double>(sum)));
+}
+
+TYPED_TEST(PlanningTest, CascadeTracksTheSweepsWithinHalfASwath) {
+  using S = TypeParam;
+  // Panel high above the ground (no ground effect in this plant): the test is
+  // about the setpoints being flyable, not about the compensation.
+  const Panel<S> panel = make_panel<S>(kCases[0], Eigen::Vector3d(0, 0, 5.0));
+  auto path = std::make_unique<CoveragePath<S>>();
+  CoverageOptions<S> opt;
+  const Vector3<S> start(S(-1.5), S(-1.5), S(5.3));
+  ASSERT_EQ(path->plan(panel, start, opt), Status::kOk);
+  pvcoat::sim::Plant<S> plant;
+  pvcoat::model::QuadrotorState<S> x0;
+  x0.p_w = start;
+  const auto& prm = plant.model().params();
+  x0.rotor_speed_rad_s.setConstant(prm.hover_omega_rad_s(prm.mass_kg));
+  ASSERT_EQ(plant.reset(x0), Status::kOk);
+  pvcoat::control::Cascade<S> cascade;
+  pvcoat::Vector4<S> cmd = x0.rotor_speed_rad_s;
+  const double dt = 1e-3;  // 1 kHz plant, 500 Hz cascade
+  const double t_sweeps = static_cast<double>(path->approach_end_s());
+  const double t_end = t_sweeps + 25.0;  // the first few sweeps and turns
+  double worst_cross = 0, worst_normal = 0;
+  const Vector3<S> n = panel.plane().normal_w, v_axis = path->step_axis_w();
+  CoverageSample<S> smp;
+  for (int k = 0; k * dt < t_end; ++k) {
+    const double t = k * dt;
+    if (k % 2 == 0) {
+      ASSERT_EQ(path->sample(S(t), smp), Status::kOk);
+      pvcoat::control::CascadeOutput<S> o;
+      ASSERT_EQ(cascade.step(plant.state(), pvcoat::planning::to_position_setpoint(smp), S(2 * dt), o), Status::kOk);
+      cmd = o.omega_rad_s;
+      // Sweeping: across-track error (along the step axis) and height error.
+      if (t > t_sweeps + 2.0 && smp.kind == LegKind::kSweep) {
+        const Vector3<S> e = plant.state().p_w - smp.p_w;
+        worst_cross = std::max(worst_cross, std::abs(static_cast<double>(e.dot(v_axis))));
+        worst_normal = std::max(worst_normal, std::abs(static_cast<double>(e.dot(n))));
+      }
+    }
+    ASSERT_EQ(plant.step(S(dt), cmd, prm.mass_kg), Status::kOk);
+  }
+  // A sweep more than half a swath off its line leaves a gap (coverage test
+  // above); the height error must stay well below the 25 cm standoff (paper
+  // E1: 1.5 cm RMSE with compensation). The 2 s after the approach let the
+  // descent transient settle.
+  EXPECT_LT(worst_cross, 0.5 * static_cast<double>(opt.swath_m));
+  EXPECT_LT(worst_normal, 0.03);
 }
 
 // ---------------------------------------------------------------------------
