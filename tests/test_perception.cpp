@@ -449,6 +449,60 @@ TYPED_TEST(PerceptionTest, FusionRejectsOutliersConvergesAndRestarts) {
 }
 
 // ---------------------------------------------------------------------------
+// The depth simulator itself
+
+TYPED_TEST(PerceptionTest, DepthCameraNoiseDropoutsAndBoxAreAsSpecified) {
+  using S = TypeParam;
+  // A level panel at 1 m over the ground, the camera 2 m above the panel.
+  std::array<Vector3<S>, 4> k = {Vector3<S>(S(-1.15), S(-0.55), S(1)), Vector3<S>(S(1.15), S(-0.55), S(1)),
+                                 Vector3<S>(S(1.15), S(0.55), S(1)), Vector3<S>(S(-1.15), S(0.55), S(1))};
+  pvcoat::geometry::Panel<S> panel;
+  ASSERT_EQ(panel.from_corners(k), Status::kOk);
+  pvcoat::sim::DepthCameraOptions o;
+  o.outlier_fraction = 0.0;
+  o.dropout_fraction = 0.1;
+  using Cam = pvcoat::sim::DepthCamera<S, 160, 120>;
+  auto cam = std::make_unique<Cam>(o, 3);
+  auto cloud = std::make_unique<typename Cam::Cloud>();
+  pvcoat::sim::DetectorBox box;
+  const Vector3<S> p_wc(S(0), S(0), S(3));
+  ASSERT_EQ(cam->render(panel, pvcoat::sim::nadir_camera_rotation<S>(), p_wc, *cloud, box), Status::kOk);
+  int n_nan = 0, n_panel = 0, n_ground = 0;
+  double ss_panel = 0, ss_ground = 0;
+  for (const auto& p : *cloud) {
+    if (!p.allFinite()) {
+      ++n_nan;
+      continue;
+    }
+    const double z = static_cast<double>(p.z());  // depth along the optical axis
+    if (std::abs(z - 2.0) < 0.3) {
+      ++n_panel;
+      ss_panel += (z - 2.0) * (z - 2.0);
+    } else {
+      ++n_ground;
+      ss_ground += (z - 3.0) * (z - 3.0);
+    }
+  }
+  const int n = 160 * 120;
+  // Dropouts: binomial(n, 0.1), sd 42: within 5 sd.
+  EXPECT_NEAR(n_nan, 0.1 * n, 210);
+  // Depth sd = 5 mm * z^2 (Keselman 2017 eq. 1): 2 cm at 2 m, 4.5 cm at 3 m;
+  // the sample sd of > 1000 points is within 10 %.
+  ASSERT_GT(n_panel, 1000);
+  ASSERT_GT(n_ground, 1000);
+  EXPECT_NEAR(std::sqrt(ss_panel / n_panel), 0.005 * 4.0, 0.1 * 0.02);
+  EXPECT_NEAR(std::sqrt(ss_ground / n_ground), 0.005 * 9.0, 0.1 * 0.045);
+  // The panel spans 2.3 m at 2 m range: 2.3 / (2 * 2 tan(43.5 deg)) of 160 px.
+  const double f = 80.0 / std::tan(0.5 * 87.0 * kPiD / 180.0);
+  const double w_px = f * 2.3 / 2.0, h_px = f * 1.1 / 2.0;
+  EXPECT_NEAR(box.u_max - box.u_min, w_px + 2 * 2 + 1, 4.0);  // + margins, rounding, jitter
+  EXPECT_NEAR(box.v_max - box.v_min, h_px + 2 * 2 + 1, 4.0);
+  // Looking away: the detector cannot see a whole panel.
+  EXPECT_EQ(cam->render(panel, pvcoat::sim::nadir_camera_rotation<S>(), Vector3<S>(S(3), S(0), S(3)), *cloud, box),
+            Status::kOutOfRange);
+}
+
+// ---------------------------------------------------------------------------
 // The whole estimator on simulated depth frames
 
 TYPED_TEST(PerceptionTest, EstimatorFindsTheSimulatedPanelAndDoesNotAllocate) {
