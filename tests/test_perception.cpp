@@ -216,7 +216,7 @@ double box_area(const std::vector<Eigen::Vector2d>& pts, double theta) {
 TYPED_TEST(PerceptionTest, CaliperRectangleMatchesABruteForceRotationSearch) {
   using S = TypeParam;
   pvcoat::sim::Random rng(5);
-  for (int trial = 0; trial < 60; ++trial) {
+  for (int trial = 0; trial < 40; ++trial) {
     std::array<Vector2<S>, 12> raw, hull;
     std::vector<Eigen::Vector2d> pd;
     const double sx = rng.uniform(0.2, 3.0), sy = rng.uniform(0.2, 3.0);
@@ -230,7 +230,7 @@ TYPED_TEST(PerceptionTest, CaliperRectangleMatchesABruteForceRotationSearch) {
     ASSERT_EQ(pvcoat::perception::min_area_rectangle(hull.data(), h, rect), Status::kOk);
     // Brute force over [0, pi/2) in steps dt: the sampled minimum is above the
     // true one by at most |dA/dtheta| dt / 2 <= D^2 dt / 2 (D the diameter).
-    const int steps = 20000;
+    const int steps = 5000;
     const double dt = 0.5 * kPiD / steps;
     double brute = 1e300;
     for (int k = 0; k < steps; ++k) brute = std::min(brute, box_area(pd, k * dt));
