@@ -7,4 +7,5 @@
 #include "pvcoat/payload/mass_policy.hpp"
 #include "pvcoat/payload/tank_spec.hpp"
 #include "pvcoat/payload/thrust_corrected_mass_estimator.hpp"
+#include "pvcoat/payload/valve_clock.hpp"
 #include "pvcoat/payload/valve_timer.hpp"

@@ -4,7 +4,7 @@
 // where the paper's eq. (7) keeps it at its initial value.
 //
 // The tank state changes only while liquid flows, so the model is advanced by
-// the increment of cumulative open time between updates (ValveTimer). The
+// the increment of cumulative open time between updates (ValveClock). The
 // isothermal advance is a closed form, so the result does not depend on how
 // the pulses fall between updates; the polytropic RK4 one does to O(h^4).
 //
@@ -17,6 +17,7 @@
 #include "pvcoat/payload/blowdown_model.hpp"
 #include "pvcoat/payload/mass_policy.hpp"
 #include "pvcoat/payload/tank_spec.hpp"
+#include "pvcoat/payload/valve_clock.hpp"
 #include "pvcoat/payload/valve_timer.hpp"
 
 namespace pvcoat::payload {
@@ -35,68 +36,51 @@ class BlowdownMassEstimator {
     BlowdownModel<Scalar> model;
     Status s = model.configure(tank, params);
     if (s != Status::kOk) return s;
-    ValveTimer<Scalar> timer;
-    s = timer.configure(latency, t0_s);
+    ValveClock<Scalar> clock;
+    s = clock.configure(latency, t0_s);
     if (s != Status::kOk) return s;
     model_ = model;
-    timer_ = timer;
+    clock_ = clock;
     x_ = model_.initial_state();
-    t_s_ = t0_s;
-    open_s_ = Scalar(0);
     return Status::kOk;
   }
 
   /// Valve command (true = open) at t_s >= the last input time.
-  Status command_valve(Scalar t_s, bool open) {
-    if (!std::isfinite(t_s)) return Status::kNonFinite;
-    if (t_s < t_s_) return Status::kOutOfOrder;
-    const Status s = timer_.command(t_s, open);
-    if (s == Status::kOk) t_s_ = t_s;
-    return s;
-  }
+  Status command_valve(Scalar t_s, bool open) { return clock_.command(t_s, open); }
 
   /// Brings the tank state to time t_s >= the last input time.
   Status update(Scalar t_s) {
-    if (!std::isfinite(t_s)) return Status::kNonFinite;
-    if (t_s < t_s_) return Status::kOutOfOrder;
     Scalar open_s;
-    const Status s = timer_.open_time_s(t_s, open_s);
+    const Status s = clock_.open_time_at(t_s, open_s);
     if (s != Status::kOk) return s;
-    const State x = model_.advance(x_, open_s - open_s_);
+    const State x = model_.advance(x_, open_s - clock_.open_time_s());
     if (!std::isfinite(x.gas_m3) || !std::isfinite(x.pressure_pa)) return Status::kNonFinite;
     x_ = x;
-    open_s_ = open_s;
-    t_s_ = t_s;
+    clock_.advance(t_s, open_s);
     return Status::kOk;
   }
 
-  Scalar mass_kg() const {
-    return model_.tank().dry_mass_kg + model_.tank().fluid_density_kg_m3 * model_.liquid_m3(x_);
-  }
+  Scalar mass_kg() const { return model_.tank().mass_with_liquid_kg(model_.liquid_m3(x_)); }
   Scalar remaining_liquid_m3() const { return model_.liquid_m3(x_); }
   bool empty() const { return model_.empty(x_); }
   Scalar gauge_pressure_pa() const { return model_.gauge_pressure_pa(x_); }
   /// Flow and jet force the model predicts if the valve is (or were) open now.
   Scalar flow_m3_s() const { return model_.flow_m3_s(x_); }
   Scalar jet_force_n() const { return model_.jet_force_n(x_); }
-  bool flowing() const { return timer_.flowing(t_s_) && !model_.exhausted(x_); }
-  Scalar open_time_s() const { return open_s_; }
-  Scalar time_s() const { return t_s_; }
+  bool flowing() const { return clock_.flowing() && !model_.exhausted(x_); }
+  Scalar open_time_s() const { return clock_.open_time_s(); }
+  Scalar time_s() const { return clock_.time_s(); }
   const State& gas_state() const { return x_; }
   const BlowdownModel<Scalar>& model() const { return model_; }
-  const ValveTimer<Scalar>& valve() const { return timer_; }
+  const ValveTimer<Scalar>& valve() const { return clock_.timer(); }
 
  private:
   BlowdownModel<Scalar> model_{};
-  ValveTimer<Scalar> timer_{};
+  ValveClock<Scalar> clock_{};
   State x_{};
-  Scalar t_s_ = Scalar(0);
-  Scalar open_s_ = Scalar(0);
 };
 
-static_assert(is_mass_policy_v<BlowdownMassEstimator<float>, float>,
-              "BlowdownMassEstimator must provide S mass_kg() const");
-static_assert(is_mass_policy_v<BlowdownMassEstimator<double>, double>,
+static_assert(is_mass_policy_template_v<BlowdownMassEstimator>,
               "BlowdownMassEstimator must provide S mass_kg() const");
 
 }  // namespace pvcoat::payload

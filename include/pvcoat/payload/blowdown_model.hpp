@@ -115,10 +115,7 @@ class BlowdownModel {
     return p0_ * std::pow(u0_ / gas_m3, params_.polytropic_exponent);
   }
 
-  Scalar liquid_m3(const State& x) const {
-    const Scalar v = vc_ - x.gas_m3;
-    return v > Scalar(0) ? v : Scalar(0);
-  }
+  Scalar liquid_m3(const State& x) const { return held_liquid_m3(vc_ - x.gas_m3); }
   Scalar gauge_pressure_pa(const State& x) const { return x.pressure_pa - pa_; }
   /// True once the liquid is gone or the overpressure with it.
   bool exhausted(const State& x) const { return !(x.gas_m3 < u_end_); }

@@ -13,6 +13,7 @@
 #include "pvcoat/core/status.hpp"
 #include "pvcoat/payload/mass_policy.hpp"
 #include "pvcoat/payload/tank_spec.hpp"
+#include "pvcoat/payload/valve_clock.hpp"
 #include "pvcoat/payload/valve_timer.hpp"
 
 namespace pvcoat::payload {
@@ -35,63 +36,43 @@ class ConstantFlowMassEstimator {
     if (s != Status::kOk) return s;
     if (!std::isfinite(flow_rate_m3_s) || !std::isfinite(t0_s)) return Status::kNonFinite;
     if (!(flow_rate_m3_s >= Scalar(0))) return Status::kInvalidParameter;
-    ValveTimer<Scalar> timer;
-    s = timer.configure(latency, t0_s);
+    ValveClock<Scalar> clock;
+    s = clock.configure(latency, t0_s);
     if (s != Status::kOk) return s;
     tank_ = tank;
     flow_m3_s_ = flow_rate_m3_s;
-    timer_ = timer;
-    t_s_ = t0_s;
-    open_s_ = Scalar(0);
+    clock_ = clock;
     return Status::kOk;
   }
 
   /// Valve command (true = open) at t_s >= the last input time.
-  Status command_valve(Scalar t_s, bool open) {
-    if (!std::isfinite(t_s)) return Status::kNonFinite;
-    if (t_s < t_s_) return Status::kOutOfOrder;
-    const Status s = timer_.command(t_s, open);
-    if (s == Status::kOk) t_s_ = t_s;
-    return s;
-  }
+  Status command_valve(Scalar t_s, bool open) { return clock_.command(t_s, open); }
 
   /// Brings the estimate to time t_s >= the last input time.
-  Status update(Scalar t_s) {
-    if (!std::isfinite(t_s)) return Status::kNonFinite;
-    if (t_s < t_s_) return Status::kOutOfOrder;
-    Scalar open_s;
-    const Status s = timer_.open_time_s(t_s, open_s);
-    if (s != Status::kOk) return s;
-    open_s_ = open_s;
-    t_s_ = t_s;
-    return Status::kOk;
-  }
+  Status update(Scalar t_s) { return clock_.update(t_s); }
 
   /// Paper eq. (7), clamped at the dry mass.
-  Scalar mass_kg() const { return tank_.dry_mass_kg + tank_.fluid_density_kg_m3 * remaining_liquid_m3(); }
-  Scalar remaining_liquid_m3() const {
-    const Scalar v = tank_.initial_liquid_m3 - flow_m3_s_ * open_s_;
-    return v > Scalar(0) ? v : Scalar(0);
-  }
-  bool empty() const { return !(tank_.initial_liquid_m3 - flow_m3_s_ * open_s_ > Scalar(0)); }
+  Scalar mass_kg() const { return tank_.mass_with_liquid_kg(remaining_liquid_m3()); }
+  Scalar remaining_liquid_m3() const { return held_liquid_m3(unclamped_liquid_m3()); }
+  bool empty() const { return !(unclamped_liquid_m3() > Scalar(0)); }
   /// Delta t of eq. (7) at the last update.
-  Scalar open_time_s() const { return open_s_; }
-  Scalar time_s() const { return t_s_; }
+  Scalar open_time_s() const { return clock_.open_time_s(); }
+  Scalar time_s() const { return clock_.time_s(); }
   Scalar flow_rate_m3_s() const { return flow_m3_s_; }
   const TankSpec<Scalar>& tank() const { return tank_; }
-  const ValveTimer<Scalar>& valve() const { return timer_; }
+  const ValveTimer<Scalar>& valve() const { return clock_.timer(); }
 
  private:
+  Scalar unclamped_liquid_m3() const {
+    return tank_.initial_liquid_m3 - flow_m3_s_ * clock_.open_time_s();
+  }
+
   TankSpec<Scalar> tank_{};
   Scalar flow_m3_s_ = Scalar(0);
-  ValveTimer<Scalar> timer_{};
-  Scalar t_s_ = Scalar(0);
-  Scalar open_s_ = Scalar(0);
+  ValveClock<Scalar> clock_{};
 };
 
-static_assert(is_mass_policy_v<ConstantFlowMassEstimator<float>, float>,
-              "ConstantFlowMassEstimator must provide S mass_kg() const");
-static_assert(is_mass_policy_v<ConstantFlowMassEstimator<double>, double>,
+static_assert(is_mass_policy_template_v<ConstantFlowMassEstimator>,
               "ConstantFlowMassEstimator must provide S mass_kg() const");
 
 }  // namespace pvcoat::payload

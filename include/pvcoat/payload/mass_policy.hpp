@@ -7,7 +7,7 @@
 // made by the flight stack; the cascade only reads mass_kg().
 // Policies: ConstantMass (below, "none"), ConstantFlowMassEstimator (paper
 // eq. (7)), BlowdownMassEstimator, ThrustCorrectedMassEstimator; each header
-// static_asserts is_mass_policy_v for float and double.
+// static_asserts is_mass_policy_template_v (float and double).
 #pragma once
 
 #include <cmath>
@@ -30,6 +30,11 @@ struct is_mass_policy<
 template <typename M, typename S>
 constexpr bool is_mass_policy_v = detail::is_mass_policy<M, S>::value;
 
+/// is_mass_policy_v for both scalars every component is instantiated with.
+template <template <typename> class M>
+constexpr bool is_mass_policy_template_v =
+    is_mass_policy_v<M<float>, float> && is_mass_policy_v<M<double>, double>;
+
 /// Mass compensation off: the mass stays what it was set to (take-off mass).
 template <typename Scalar>
 class ConstantMass {
@@ -50,7 +55,6 @@ class ConstantMass {
   Scalar mass_kg_ = Scalar(1.56);
 };
 
-static_assert(is_mass_policy_v<ConstantMass<float>, float>, "");
-static_assert(is_mass_policy_v<ConstantMass<double>, double>, "");
+static_assert(is_mass_policy_template_v<ConstantMass>, "ConstantMass must provide S mass_kg() const");
 
 }  // namespace pvcoat::payload

@@ -13,6 +13,13 @@
 
 namespace pvcoat::payload {
 
+/// A liquid volume is never negative: a tank cannot give more liquid than it
+/// holds, so no estimate of the mass falls below the dry mass.
+template <typename Scalar>
+constexpr Scalar held_liquid_m3(Scalar liquid_m3) {
+  return liquid_m3 > Scalar(0) ? liquid_m3 : Scalar(0);
+}
+
 template <typename Scalar>
 struct TankSpec {
   Scalar container_volume_m3 = Scalar(250e-6);
@@ -29,6 +36,10 @@ struct TankSpec {
   /// m_0 of paper eq. (7).
   Scalar initial_mass_kg() const { return dry_mass_kg + initial_liquid_mass_kg(); }
   Scalar initial_gas_m3() const { return container_volume_m3 - initial_liquid_m3; }
+  /// Total mass holding `liquid_m3` of liquid (clamped: >= the dry mass).
+  Scalar mass_with_liquid_kg(Scalar liquid_m3) const {
+    return dry_mass_kg + fluid_density_kg_m3 * held_liquid_m3(liquid_m3);
+  }
 
   Status validate() const {
     if (!std::isfinite(container_volume_m3) || !std::isfinite(initial_liquid_m3) ||

@@ -54,6 +54,7 @@
 #include "pvcoat/payload/blowdown_model.hpp"
 #include "pvcoat/payload/mass_policy.hpp"
 #include "pvcoat/payload/tank_spec.hpp"
+#include "pvcoat/payload/valve_clock.hpp"
 #include "pvcoat/payload/valve_timer.hpp"
 
 namespace pvcoat::payload {
@@ -135,11 +136,11 @@ class ThrustCorrectedMassEstimator {
     if (s != Status::kOk) return s;
     s = p.validate();
     if (s != Status::kOk) return s;
-    ValveTimer<Scalar> timer;
-    s = timer.configure(latency, t0_s);
+    ValveClock<Scalar> clock;
+    s = clock.configure(latency, t0_s);
     if (s != Status::kOk) return s;
     model_ = model;
-    timer_ = timer;
+    clock_ = clock;
     params_ = p;
     m_dry_ = tank.dry_mass_kg;
     m_full_ = tank.initial_mass_kg();
@@ -150,8 +151,6 @@ class ThrustCorrectedMassEstimator {
     P_ = Vec(square(p.mass_sd_kg), square(p.flow_scale_sd), square(p.thrust_scale_sd),
              square(p.ge_error_sd))
              .asDiagonal();
-    t_s_ = t0_s;
-    open_s_ = Scalar(0);
     t_meas_s_ = t0_s;
     have_thrust_ = false;
     thrust_lag_n_ = Scalar(0);
@@ -165,31 +164,25 @@ class ThrustCorrectedMassEstimator {
 
   /// Valve command (true = open) at t_s >= the last input time.
   Status command_valve(Scalar t_s, bool open) {
-    if (!std::isfinite(t_s)) return Status::kNonFinite;
-    if (t_s < t_s_) return Status::kOutOfOrder;
-    // Bring the tank to the command time first, so the flow before it uses
-    // the old valve state.
+    // Bring the tank to the command time first (predict() checks t_s), so
+    // the flow before it uses the old valve state.
     const Status s0 = predict(t_s);
     if (s0 != Status::kOk) return s0;
-    return timer_.command(t_s, open);
+    return clock_.command(t_s, open);
   }
 
   /// Model-only step to t_s >= the last input time.
   Status predict(Scalar t_s) {
-    if (!std::isfinite(t_s)) return Status::kNonFinite;
-    if (t_s < t_s_) return Status::kOutOfOrder;
     Scalar open_s;
-    const Status s = timer_.open_time_s(t_s, open_s);
-    if (s != Status::kOk) return s;
-    Vec x = x_;
-    Mat P = P_;
+    Vec x;
+    Mat P;
     GasState<Scalar> g;
-    propagate(open_s - open_s_, t_s - t_s_, x, P, g);
+    const Status s = predicted(t_s, open_s, x, P, g);
+    if (s != Status::kOk) return s;
     if (!finite(x, P)) return Status::kNonFinite;
     x_ = x;
     P_ = P;
-    open_s_ = open_s;
-    t_s_ = t_s;
+    clock_.advance(t_s, open_s);
     return Status::kOk;
   }
 
@@ -200,19 +193,17 @@ class ThrustCorrectedMassEstimator {
         !z.q_wb.coeffs().allFinite() || !std::isfinite(z.accel_z_w_m_s2)) {
       return Status::kNonFinite;
     }
-    if (t_s < t_s_) return Status::kOutOfOrder;
+    if (t_s < clock_.time_s()) return Status::kOutOfOrder;
     if (z.thrust_cmd_n < Scalar(0) || !(z.ge_ratio >= Scalar(0.5)) || !(z.ge_ratio <= Scalar(2)) ||
         std::abs(z.q_wb.squaredNorm() - Scalar(1)) > Scalar(2e-3)) {
       return Status::kOutOfRange;
     }
     Scalar open_s;
-    Status s = timer_.open_time_s(t_s, open_s);
-    if (s != Status::kOk) return s;
-
-    Vec x = x_;
-    Mat P = P_;
+    Vec x;
+    Mat P;
     GasState<Scalar> g;
-    propagate(open_s - open_s_, t_s - t_s_, x, P, g);
+    const Status s = predicted(t_s, open_s, x, P, g);
+    if (s != Status::kOk) return s;
 
     // Thrust through the believed motor lag, the previous command held (ZOH).
     const Scalar gap = t_s - t_meas_s_;
@@ -239,7 +230,7 @@ class ThrustCorrectedMassEstimator {
       const Scalar ge = Scalar(1) + (Scalar(1) + c) * (z.ge_ratio - Scalar(1));
       // Jet (B4) if the valve passes liquid now.
       Scalar jet = Scalar(0), djet_dk = Scalar(0), djet_dm = Scalar(0);
-      if (timer_.flowing(t_s) && !model_.exhausted(g)) {
+      if (clock_.timer().flowing(t_s) && !model_.exhausted(g)) {
         const Scalar j1 = model_.jet_force_n(g);  // at k = 1
         jet = k * j1;
         djet_dk = j1;
@@ -274,8 +265,7 @@ class ThrustCorrectedMassEstimator {
 
     x_ = x;
     P_ = P;
-    open_s_ = open_s;
-    t_s_ = t_s;
+    clock_.advance(t_s, open_s);
     t_meas_s_ = t_s;
     thrust_lag_n_ = thrust_lag;
     thrust_prev_n_ = z.thrust_cmd_n;
@@ -304,14 +294,22 @@ class ThrustCorrectedMassEstimator {
   int gated_count() const { return gated_; }
   /// Normalised innovation squared of the last measurement.
   Scalar last_nis() const { return last_nis_; }
-  Scalar time_s() const { return t_s_; }
+  Scalar time_s() const { return clock_.time_s(); }
   const BlowdownModel<Scalar>& model() const { return model_; }
-  const ValveTimer<Scalar>& valve() const { return timer_; }
+  const ValveTimer<Scalar>& valve() const { return clock_.timer(); }
 
  private:
-  Scalar liquid_of(Scalar m) const {
-    const Scalar v = (m - m_dry_) * inv_rho_;
-    return v > Scalar(0) ? v : Scalar(0);
+  Scalar liquid_of(Scalar m) const { return held_liquid_m3((m - m_dry_) * inv_rho_); }
+
+  /// The prediction from the last input to t_s (checked), not committed:
+  /// cumulative open time at t_s, state, covariance and tank state.
+  Status predicted(Scalar t_s, Scalar& open_s, Vec& x, Mat& P, GasState<Scalar>& g) const {
+    const Status s = clock_.open_time_at(t_s, open_s);
+    if (s != Status::kOk) return s;
+    x = x_;
+    P = P_;
+    propagate(open_s - clock_.open_time_s(), t_s - clock_.time_s(), x, P, g);
+    return Status::kOk;
   }
 
   /// Prediction over dt_s of which open_s with liquid flowing; `g` returns the
@@ -364,12 +362,10 @@ class ThrustCorrectedMassEstimator {
   }
 
   BlowdownModel<Scalar> model_{};
-  ValveTimer<Scalar> timer_{};
+  ValveClock<Scalar> clock_{};
   ThrustCorrectionParams<Scalar> params_{};
   Vec x_ = Vec::Zero();
   Mat P_ = Mat::Identity();
-  Scalar t_s_ = Scalar(0);
-  Scalar open_s_ = Scalar(0);
   Scalar t_meas_s_ = Scalar(0);
   bool have_thrust_ = false;
   Scalar thrust_lag_n_ = Scalar(0);
@@ -382,9 +378,7 @@ class ThrustCorrectedMassEstimator {
   Scalar last_nis_ = Scalar(0);
 };
 
-static_assert(is_mass_policy_v<ThrustCorrectedMassEstimator<float>, float>,
-              "ThrustCorrectedMassEstimator must provide S mass_kg() const");
-static_assert(is_mass_policy_v<ThrustCorrectedMassEstimator<double>, double>,
+static_assert(is_mass_policy_template_v<ThrustCorrectedMassEstimator>,
               "ThrustCorrectedMassEstimator must provide S mass_kg() const");
 
 }  // namespace pvcoat::payload
