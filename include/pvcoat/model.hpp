@@ -5,4 +5,5 @@
 #include "pvcoat/model/quadrotor_params.hpp"
 #include "pvcoat/model/quadrotor_state.hpp"
 #include "pvcoat/model/rk4.hpp"
+#include "pvcoat/model/rotor_layout.hpp"
 #include "pvcoat/model/rotor_wrench.hpp"

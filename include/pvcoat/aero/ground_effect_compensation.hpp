@@ -34,6 +34,7 @@
 #include "pvcoat/geometry/panel_array.hpp"
 #include "pvcoat/geometry/surface.hpp"
 #include "pvcoat/model/quadrotor_params.hpp"
+#include "pvcoat/model/rotor_layout.hpp"
 
 namespace pvcoat::aero {
 
@@ -110,10 +111,9 @@ class GroundEffectCompensation {
   using Scalar = typename Surface::Scalar;
   using Params = GroundEffectCompensationParams<Scalar>;
 
-  GroundEffectCompensation() { set_vehicle(model::paper_vehicle<Scalar>()); }
-  explicit GroundEffectCompensation(const Surface& surface) : surface_(surface) {
-    set_vehicle(model::paper_vehicle<Scalar>());
-  }
+  /// Rotors of the paper's vehicle (model::RotorLayout).
+  GroundEffectCompensation() = default;
+  explicit GroundEffectCompensation(const Surface& surface) : surface_(surface) {}
 
   /// Adopts compensation parameters (validated; unchanged on failure).
   Status configure(const Params& p) {
@@ -124,10 +124,7 @@ class GroundEffectCompensation {
   }
   /// Takes the rotor positions from the vehicle (validated; unchanged on failure).
   Status set_vehicle(const model::QuadrotorParams<Scalar>& vehicle) {
-    const Status s = vehicle.validate();
-    if (s != Status::kOk) return s;
-    for (int i = 0; i < 4; ++i) rotor_b_[static_cast<std::size_t>(i)] = vehicle.rotor_position_b(i);
-    return Status::kOk;
+    return rotors_.set_vehicle(vehicle);
   }
   const Params& params() const { return params_; }
 
@@ -153,7 +150,7 @@ class GroundEffectCompensation {
     const int n = surface_.panel_count();
     Vector4<Scalar> out;
     for (int i = 0; i < 4; ++i) {
-      const Vector3<Scalar> arm_w = R_wb * rotor_b_[static_cast<std::size_t>(i)];
+      const Vector3<Scalar> arm_w = R_wb * rotors_.position_b(static_cast<std::size_t>(i));
       const Vector3<Scalar> p_i = p_w + arm_w;
       const Vector3<Scalar> p_des_i = p_des_w + arm_w;
       Scalar sum_alpha = Scalar(0), weight = Scalar(0);
@@ -177,7 +174,7 @@ class GroundEffectCompensation {
  private:
   Surface surface_{};
   Params params_{};
-  std::array<Vector3<Scalar>, 4> rotor_b_{};
+  model::RotorLayout<Scalar> rotors_{};
   bool enabled_ = true;
 };
 

@@ -49,6 +49,7 @@
 #include "pvcoat/model/external_wrench.hpp"
 #include "pvcoat/model/quadrotor_params.hpp"
 #include "pvcoat/model/quadrotor_state.hpp"
+#include "pvcoat/model/rotor_layout.hpp"
 
 namespace pvcoat::sim {
 
@@ -85,10 +86,9 @@ class MultirotorGroundEffect {
   using Scalar = typename Surface::Scalar;
   using Params = MultirotorGroundEffectParams<Scalar>;
 
-  MultirotorGroundEffect() { set_vehicle(model::paper_vehicle<Scalar>()); }
-  explicit MultirotorGroundEffect(const Surface& s) : surface_(s) {
-    set_vehicle(model::paper_vehicle<Scalar>());
-  }
+  /// Rotors of the paper's vehicle (model::RotorLayout).
+  MultirotorGroundEffect() = default;
+  explicit MultirotorGroundEffect(const Surface& s) : surface_(s) {}
 
   Status configure(const Params& p) {
     const Status s = p.validate();
@@ -97,12 +97,7 @@ class MultirotorGroundEffect {
     return Status::kOk;
   }
   /// Rotor positions from the vehicle (validated; unchanged on failure).
-  Status set_vehicle(const model::QuadrotorParams<Scalar>& v) {
-    const Status s = v.validate();
-    if (s != Status::kOk) return s;
-    for (int i = 0; i < 4; ++i) rotor_b_[static_cast<std::size_t>(i)] = v.rotor_position_b(i);
-    return Status::kOk;
-  }
+  Status set_vehicle(const model::QuadrotorParams<Scalar>& v) { return rotors_.set_vehicle(v); }
   const Params& params() const { return params_; }
   Surface& surface() { return surface_; }
   const Surface& surface() const { return surface_; }
@@ -112,7 +107,7 @@ class MultirotorGroundEffect {
     const Matrix3<Scalar> R_wb = q_wb.toRotationMatrix();
     const Vector3<Scalar> axis_w = R_wb.col(2);
     std::array<Vector3<Scalar>, 4> p;
-    for (std::size_t j = 0; j < 4; ++j) p[j] = p_w + R_wb * rotor_b_[j];
+    for (std::size_t j = 0; j < 4; ++j) p[j] = p_w + R_wb * rotors_.position_b(j);
     const Scalar R = params_.rotor_radius_m;
     const Scalar R2 = R * R;
     const Scalar b2 = square(params_.body_distance_m);
@@ -169,7 +164,7 @@ class MultirotorGroundEffect {
  private:
   Surface surface_{};
   Params params_{};
-  std::array<Vector3<Scalar>, 4> rotor_b_{};
+  model::RotorLayout<Scalar> rotors_{};
 };
 
 static_assert(model::is_effect_v<MultirotorGroundEffect<geometry::PanelArray<double, 4>>, double>,
