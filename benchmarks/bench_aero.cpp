@@ -28,46 +28,41 @@ std::array<Vector3<S>, 4> panel_corners(int k) {
   return {Vector3<S>(x0, 0, 0), Vector3<S>(x1, 0, 0), Vector3<S>(x1, c, z), Vector3<S>(x0, c, z)};
 }
 
+/// 16 poses on a circle of `radius_m` around the first panel's corner (1.1, 0)
+/// at 25 cm: with 0.15 m inside, across both edges and outside.
 template <typename S>
-std::array<Vector3<S>, 16> poses() {
+std::array<Vector3<S>, 16> poses(S radius_m = S(0.15)) {
   std::array<Vector3<S>, 16> p;
   for (std::size_t i = 0; i < 16; ++i) {
     const S a = S(2 * 3.14159265358979 / 16.0) * S(i);
-    // Around the first panel's corner (1.1, 0): inside, across both edges, outside.
-    p[i] = Vector3<S>(S(1.1) + S(0.15) * std::cos(a), S(0.15) * std::sin(a), S(0.25));
+    p[i] = Vector3<S>(S(1.1) + radius_m * std::cos(a), radius_m * std::sin(a), S(0.25));
   }
   return p;
 }
 
+/// One rotor's overlap with the first panel, cycling through poses(radius_m).
 template <typename S>
-void BM_AeroOverlapOneRotor(benchmark::State& state) {
+void overlap_one_rotor(benchmark::State& state, S radius_m) {
   pvcoat::geometry::Panel<S> panel;
   (void)panel.from_corners(panel_corners<S>(0));
-  const auto p = poses<S>();
+  const auto p = poses<S>(radius_m);
   std::size_t i = 0;
   for (auto _ : state) {
     S alpha = panel.overlap_fraction(p[i], S(0.1));
     benchmark::DoNotOptimize(alpha);
     i = (i + 1) & 15u;
   }
+}
+
+template <typename S>
+void BM_AeroOverlapOneRotor(benchmark::State& state) {
+  overlap_one_rotor<S>(state, S(0.15));
 }
 
 // The general (corner) path: the panel corner lies inside every disc.
 template <typename S>
 void BM_AeroOverlapOneRotorCorner(benchmark::State& state) {
-  pvcoat::geometry::Panel<S> panel;
-  (void)panel.from_corners(panel_corners<S>(0));
-  std::array<Vector3<S>, 16> p;
-  for (std::size_t k = 0; k < 16; ++k) {
-    const S a = S(2 * 3.14159265358979 / 16.0) * S(k);
-    p[k] = Vector3<S>(S(1.1) + S(0.05) * std::cos(a), S(0.05) * std::sin(a), S(0.25));
-  }
-  std::size_t i = 0;
-  for (auto _ : state) {
-    S alpha = panel.overlap_fraction(p[i], S(0.1));
-    benchmark::DoNotOptimize(alpha);
-    i = (i + 1) & 15u;
-  }
+  overlap_one_rotor<S>(state, S(0.05));
 }
 
 template <typename S, int N>

@@ -107,6 +107,17 @@ std::unique_ptr<Filter<S>> make_filter() {
   return f;
 }
 
+/// A recorded frame's observations in the filter's scalar (obs holds >= as many).
+template <typename Frame, typename S>
+void to_filter_observations(const Frame& fr, std::vector<estimation::FeatureObservation<S>>& obs) {
+  for (std::size_t j = 0; j < fr.obs.size(); ++j) {
+    obs[j].id = fr.obs[j].id;
+    obs[j].cam = fr.obs[j].cam;
+    obs[j].u = S(fr.obs[j].u);
+    obs[j].v = S(fr.obs[j].v);
+  }
+}
+
 template <typename S>
 void BM_MsckfFrame(benchmark::State& state) {
   const Streams& st = streams();
@@ -122,12 +133,7 @@ void BM_MsckfFrame(benchmark::State& state) {
     }
     const auto& fr = st.frames[k++];
     for (const auto& m : fr.imu_before) f->propagate(m.t, m.w.cast<S>(), m.a.cast<S>());
-    for (std::size_t j = 0; j < fr.obs.size(); ++j) {
-      obs[j].id = fr.obs[j].id;
-      obs[j].cam = fr.obs[j].cam;
-      obs[j].u = S(fr.obs[j].u);
-      obs[j].v = S(fr.obs[j].v);
-    }
+    to_filter_observations(fr, obs);
     estimation::MsckfFrameStats stats;
     const double c0 = cpu_now();
     const auto t0 = std::chrono::steady_clock::now();
@@ -163,12 +169,7 @@ void BM_MsckfImuSample(benchmark::State& state) {
   for (std::size_t k = 0; k < 30; ++k) {
     const auto& fr = st.frames[k];
     for (const auto& m : fr.imu_before) f->propagate(m.t, m.w.cast<S>(), m.a.cast<S>());
-    for (std::size_t j = 0; j < fr.obs.size(); ++j) {
-      obs[j].id = fr.obs[j].id;
-      obs[j].cam = fr.obs[j].cam;
-      obs[j].u = S(fr.obs[j].u);
-      obs[j].v = S(fr.obs[j].v);
-    }
+    to_filter_observations(fr, obs);
     f->update(fr.t, obs.data(), static_cast<int>(fr.obs.size()));
   }
   const Vector3<S> w(S(0.01), S(-0.02), S(0.03)), a(S(0.1), S(0.05), S(9.81));

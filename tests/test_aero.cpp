@@ -13,6 +13,7 @@
 #include "support/alloc_counter.hpp"
 #include "support/eigen_compare.hpp"
 #include "support/ge_reference.hpp"
+#include "support/panel_fixtures.hpp"
 
 namespace {
 
@@ -29,13 +30,9 @@ using pvcoat::geometry::Panel;
 using pvcoat::geometry::PanelArray;
 using pvcoat::testing::hand_segment;
 using pvcoat::testing::kPiD;
+using pvcoat::testing::rect;
 using pvcoat::testing::SplitMix;
 using Corners = std::array<Vector3<double>, 4>;
-
-Corners rect(double x0, double x1, double y0, double y1, double z = 0.0) {
-  return {Vector3<double>(x0, y0, z), Vector3<double>(x1, y0, z), Vector3<double>(x1, y1, z),
-          Vector3<double>(x0, y1, z)};
-}
 
 // ---------------------------------------------------------------------------
 // Paper eq. (5)

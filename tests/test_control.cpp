@@ -382,28 +382,42 @@ template <typename S>
 class StepTest : public ::testing::Test {};
 TYPED_TEST_SUITE(StepTest, Scalars, );
 
+/// The rig of the rate and attitude step tests: the plant hovering at 5 m
+/// with the rate loop and mixer of the vehicle at `mass_kg`.
+template <typename S>
+struct InnerLoopRig {
+  model::QuadrotorParams<S> p;
+  sim::Plant<S> plant;
+  RateController<S> rate;
+  allocation::Mixer<S> mixer;
+
+  explicit InnerLoopRig(double mass_kg) : p(vehicle<S>(mass_kg)) {
+    EXPECT_EQ(plant.configure(p), Status::kOk);
+    EXPECT_EQ(plant.reset(hover_state<S>(p, Vector3<S>(S(0), S(0), S(5)))), Status::kOk);
+    EXPECT_EQ(rate.set_inertia(p.inertia_kgm2), Status::kOk);
+    EXPECT_EQ(mixer.configure(p), Status::kOk);
+  }
+
+  /// Rate loop at hover thrust through the mixer: rotor speeds for w_des.
+  Vector4<S> rotor_speeds(const Vector3<S>& omega_b, const Vector3<S>& w_des) {
+    Vector3<S> tau;
+    EXPECT_EQ(rate.update(omega_b, w_des, S(kControlDivider * kPhysicsDt), tau), Status::kOk);
+    allocation::MixerOutput<S> m;
+    EXPECT_EQ(mixer.mix(p.mass_kg * kGravity<S>, tau, m), Status::kOk);
+    return m.omega_rad_s;
+  }
+};
+
 TYPED_TEST(StepTest, RateLoopStepAtFullAndDryMass) {
   using S = TypeParam;
   for (double mass : {1.56, 1.41}) {
-    const auto p = vehicle<S>(mass);
-    sim::Plant<S> plant;
-    ASSERT_EQ(plant.configure(p), Status::kOk);
-    ASSERT_EQ(plant.reset(hover_state<S>(p, Vector3<S>(S(0), S(0), S(5)))), Status::kOk);
-    RateController<S> rate;
-    ASSERT_EQ(rate.set_inertia(p.inertia_kgm2), Status::kOk);
-    allocation::Mixer<S> mixer;
-    ASSERT_EQ(mixer.configure(p), Status::kOk);
+    InnerLoopRig<S> rig(mass);
+    ASSERT_FALSE(::testing::Test::HasFailure());
     const Vector3<S> w_des(S(1), S(0), S(0));
     std::vector<double> t, y;
     run_closed_loop<S>(
-        plant, p.mass_kg, 0.4,
-        [&](const model::QuadrotorState<S>& x) {
-          Vector3<S> tau;
-          EXPECT_EQ(rate.update(x.omega_b, w_des, S(kControlDivider * kPhysicsDt), tau), Status::kOk);
-          allocation::MixerOutput<S> m;
-          EXPECT_EQ(mixer.mix(p.mass_kg * kGravity<S>, tau, m), Status::kOk);
-          return m.omega_rad_s;
-        },
+        rig.plant, rig.p.mass_kg, 0.4,
+        [&](const model::QuadrotorState<S>& x) { return rig.rotor_speeds(x.omega_b, w_des); },
         [&](double tt, const model::QuadrotorState<S>& x) {
           t.push_back(tt);
           y.push_back(double(x.omega_b.x()));
@@ -425,28 +439,19 @@ TYPED_TEST(StepTest, AttitudeLoopRollAndYawStepsAtFullAndDryMass) {
   const double deg = kPi<double> / 180.0;
   for (double mass : {1.56, 1.41}) {
     for (int axis : {0, 2}) {  // roll 10 deg, yaw 30 deg
-      const auto p = vehicle<S>(mass);
-      sim::Plant<S> plant;
-      ASSERT_EQ(plant.configure(p), Status::kOk);
-      ASSERT_EQ(plant.reset(hover_state<S>(p, Vector3<S>(S(0), S(0), S(5)))), Status::kOk);
+      InnerLoopRig<S> rig(mass);
+      ASSERT_FALSE(::testing::Test::HasFailure());
       AttitudeController<S> att;
-      RateController<S> rate;
-      ASSERT_EQ(rate.set_inertia(p.inertia_kgm2), Status::kOk);
-      allocation::Mixer<S> mixer;
-      ASSERT_EQ(mixer.configure(p), Status::kOk);
       const double step = axis == 0 ? 10 * deg : 30 * deg;
       const Quaternion<S> q_des =
           axis_angle<S>(step, axis == 0 ? Eigen::Vector3d(1, 0, 0) : Eigen::Vector3d(0, 0, 1));
       std::vector<double> t, y;
       run_closed_loop<S>(
-          plant, p.mass_kg, 2.0,
+          rig.plant, rig.p.mass_kg, 2.0,
           [&](const model::QuadrotorState<S>& x) {
-            Vector3<S> w_des, tau;
+            Vector3<S> w_des;
             EXPECT_EQ(att.update(x.q_wb, q_des, Vector3<S>::Zero(), w_des), Status::kOk);
-            EXPECT_EQ(rate.update(x.omega_b, w_des, S(kControlDivider * kPhysicsDt), tau), Status::kOk);
-            allocation::MixerOutput<S> m;
-            EXPECT_EQ(mixer.mix(p.mass_kg * kGravity<S>, tau, m), Status::kOk);
-            return m.omega_rad_s;
+            return rig.rotor_speeds(x.omega_b, w_des);
           },
           [&](double tt, const model::QuadrotorState<S>& x) {
             t.push_back(tt);

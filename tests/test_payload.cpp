@@ -744,51 +744,57 @@ double naive_difference(Flight<S> with, Flight<S> without, double t_a, double t_
   return twin_difference(with.t, with.m_corr, without.m_corr, t_a, t_b);
 }
 
+/// check_manoeuvre() over 9.9-18 s and, with the valve open during the
+/// manoeuvre (double only), the negative control: the same twins with the
+/// input `hidden` kept from the filter.
+template <typename S>
+void check_manoeuvre_with_control(Flight<S> with, Flight<S> without, const char* name,
+                                  bool Flight<S>::*hidden, const char* label, const char* what) {
+  check_manoeuvre(with, without, name, 9.9, 18.0);
+  if (without.spray_stop > S(10) && !kIsFloat<S>) {
+    with.*hidden = without.*hidden = true;
+    const double naive = naive_difference(with, without, 9.9, 18.0);
+    std::printf("[%s, valve open] without %s: moved %.1f g\n", label, what, naive * 1e3);
+    EXPECT_GT(naive, 0.005);
+  }
+}
+
+/// The 18 s hover of the manoeuvre tests: spraying from 3 s to spray_stop, no sweeps.
+template <typename S>
+Flight<S> manoeuvre_hover(S z0, S spray_stop, unsigned seed) {
+  Flight<S> f;
+  f.z0 = z0;
+  f.spray_start = S(3);
+  f.spray_stop = spray_stop;
+  f.sweep_on = S(100);
+  f.duration = S(18);
+  f.seed = seed;
+  return f;
+}
+
 TYPED_TEST(PayloadTest, VerticalStepDoesNotMoveTheMassEstimate) {
   using S = TypeParam;
   for (const S spray_stop : {S(4), S(1e9)}) {  // valve closed / open during the step
-    Flight<S> f;
-    f.z0 = S(1.0);
-    f.spray_start = S(3);
-    f.spray_stop = spray_stop;
-    f.sweep_on = S(100);
-    f.duration = S(18);
-    f.seed = 3;
+    Flight<S> f = manoeuvre_hover(S(1.0), spray_stop, 3);
     Flight<S> step = f;
     step.step_time = S(10);
     step.step_m = S(0.3);
-    check_manoeuvre(step, f, "0.3 m step", 9.9, 18.0);
-    if (spray_stop > S(10) && !kIsFloat<S>) {
-      step.hide_accel = f.hide_accel = true;
-      const double naive = naive_difference(step, f, 9.9, 18.0);
-      std::printf("[0.3 m step, valve open] without a_z in the model: moved %.1f g\n", naive * 1e3);
-      EXPECT_GT(naive, 0.005);
-    }
+    check_manoeuvre_with_control(step, f, "0.3 m step", &Flight<S>::hide_accel, "0.3 m step",
+                                 "a_z in the model");
   }
 }
 
 TYPED_TEST(PayloadTest, EnteringGroundEffectDoesNotMoveTheMassEstimate) {
   using S = TypeParam;
   for (const S spray_stop : {S(4), S(1e9)}) {
-    Flight<S> f;
-    f.z0 = S(0.25);  // the coating height (paper Sec. V-B)
-    f.spray_start = S(3);
-    f.spray_stop = spray_stop;
-    f.sweep_on = S(100);
-    f.duration = S(18);
-    f.seed = 4;
+    Flight<S> f = manoeuvre_hover(S(0.25), spray_stop, 4);  // the coating height (paper Sec. V-B)
     f.ge_t0 = S(1e3);  // twin: the surface never arrives
     f.ge_t1 = S(1e3 + 1);
     Flight<S> enter = f;
     enter.ge_t0 = S(10);  // the panel edge passes under the vehicle in 0.7 s
     enter.ge_t1 = S(10.7);
-    check_manoeuvre(enter, f, "entering GE at 25 cm", 9.9, 18.0);
-    if (spray_stop > S(10) && !kIsFloat<S>) {
-      enter.hide_ge = f.hide_ge = true;
-      const double naive = naive_difference(enter, f, 9.9, 18.0);
-      std::printf("[entering GE, valve open] without the GE ratio: moved %.1f g\n", naive * 1e3);
-      EXPECT_GT(naive, 0.005);
-    }
+    check_manoeuvre_with_control(enter, f, "entering GE at 25 cm", &Flight<S>::hide_ge,
+                                 "entering GE", "the GE ratio");
   }
 }
 

@@ -12,6 +12,7 @@
 #include "support/alloc_counter.hpp"
 #include "support/eigen_compare.hpp"
 #include "support/ge_reference.hpp"
+#include "support/panel_fixtures.hpp"
 
 namespace {
 
@@ -22,14 +23,10 @@ using pvcoat::Vector3;
 using pvcoat::Vector4;
 using pvcoat::geometry::Panel;
 using pvcoat::testing::kPiD;
+using pvcoat::testing::rect;
 using pvcoat::testing::SplitMix;
 using World = pvcoat::sim::MultirotorGroundEffect<Panel<double>>;
 using Corners = std::array<Vector3<double>, 4>;
-
-Corners rect(double x0, double x1, double y0, double y1, double z = 0.0) {
-  return {Vector3<double>(x0, y0, z), Vector3<double>(x1, y0, z), Vector3<double>(x1, y1, z),
-          Vector3<double>(x0, y1, z)};
-}
 
 /// Sanchez-Cuevas et al. 2017, level quadrotor over infinite ground, written
 /// out by hand: T_out / T_in = 1 / (1 - (R/4z)^2 - R^2 z/(d^2+4z^2)^1.5
