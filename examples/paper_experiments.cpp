@@ -589,41 +589,58 @@ void print_table(const char* title, const std::vector<Row>& rows) {
   }
 }
 
-}  // namespace
+/// The command line, one row per flag: a flag takes one value, which its row
+/// stores in Options or rejects with the message to print (exit status 2).
+struct Flag {
+  const char* name;
+  const char* (*apply)(Options& o, const char* value);
+};
 
-int main(int argc, char** argv) {
-  Options o;
+const Flag kFlags[] = {
+    {"--experiment", [](Options& o, const char* v) -> const char* {
+       o.experiment = v;
+       return nullptr;
+     }},
+    {"--format", [](Options& o, const char* v) -> const char* {
+       const std::string f = v;
+       if (f != "csv" && f != "table") return "--format must be table or csv";
+       o.csv = f == "csv";
+       return nullptr;
+     }},
+    {"--csv-dir", [](Options& o, const char* v) -> const char* {
+       o.csv_dir = v;
+       return nullptr;
+     }},
+    {"--rho-heights", [](Options& o, const char* v) -> const char* {
+       const std::string h = v;
+       if (h != "working" && h != "low") return "--rho-heights must be working or low";
+       o.low_heights = h == "low";
+       return nullptr;
+     }},
+    {"--e5-runs", [](Options& o, const char* v) -> const char* {
+       o.e5_runs = std::atoi(v);
+       return nullptr;
+     }},
+    {"--e5-duration", [](Options& o, const char* v) -> const char* {
+       o.e5_duration_s = std::atof(v);
+       return nullptr;
+     }},
+    {"--runs", [](Options& o, const char* v) -> const char* {
+       o.runs = std::atoi(v);
+       return o.runs < 1 ? "--runs must be >= 1" : nullptr;
+     }},
+};
+
+/// 0, or the exit status after printing why the command line is refused.
+int parse_options(int argc, char** argv, Options& o) {
   for (int i = 1; i < argc; ++i) {
-    const bool has_value = i + 1 < argc;
-    if (!std::strcmp(argv[i], "--experiment") && has_value) {
-      o.experiment = argv[++i];
-    } else if (!std::strcmp(argv[i], "--format") && has_value) {
-      const std::string f = argv[++i];
-      if (f != "csv" && f != "table") {
-        std::fprintf(stderr, "--format must be table or csv\n");
-        return 2;
+    const Flag* flag = nullptr;
+    if (i + 1 < argc) {
+      for (const Flag& f : kFlags) {
+        if (!std::strcmp(argv[i], f.name)) flag = &f;
       }
-      o.csv = f == "csv";
-    } else if (!std::strcmp(argv[i], "--csv-dir") && has_value) {
-      o.csv_dir = argv[++i];
-    } else if (!std::strcmp(argv[i], "--rho-heights") && has_value) {
-      const std::string h = argv[++i];
-      if (h != "working" && h != "low") {
-        std::fprintf(stderr, "--rho-heights must be working or low\n");
-        return 2;
-      }
-      o.low_heights = h == "low";
-    } else if (!std::strcmp(argv[i], "--e5-runs") && has_value) {
-      o.e5_runs = std::atoi(argv[++i]);
-    } else if (!std::strcmp(argv[i], "--e5-duration") && has_value) {
-      o.e5_duration_s = std::atof(argv[++i]);
-    } else if (!std::strcmp(argv[i], "--runs") && has_value) {
-      o.runs = std::atoi(argv[++i]);
-      if (o.runs < 1) {
-        std::fprintf(stderr, "--runs must be >= 1\n");
-        return 2;
-      }
-    } else {
+    }
+    if (!flag) {
       std::fprintf(stderr,
                    "usage: %s [--experiment E1|E2|E3|E5|all] [--format table|csv] [--csv-dir DIR] "
                    "[--runs N] [--rho-heights working|low] [--e5-runs N] [--e5-duration S]\n"
@@ -631,7 +648,21 @@ int main(int argc, char** argv) {
                    argv[0]);
       return 2;
     }
+    const char* error = flag->apply(o, argv[++i]);
+    if (error) {
+      std::fprintf(stderr, "%s\n", error);
+      return 2;
+    }
   }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  const int refused = parse_options(argc, argv, o);
+  if (refused) return refused;
   const bool all = o.experiment == "all";
   if (!all && o.experiment != "E1" && o.experiment != "E2" && o.experiment != "E3" &&
       o.experiment != "E5") {
