@@ -13,6 +13,7 @@ add_executable(pvcoat_tests
   test_estimation.cpp
   test_model.cpp
   test_mixer.cpp
+  test_msckf_theory.cpp
   test_payload.cpp
   test_sim.cpp
   test_sim_ground_effect.cpp
