@@ -13,6 +13,7 @@ add_executable(pvcoat_tests
   test_estimation.cpp
   test_model.cpp
   test_mixer.cpp
+  test_msckf_theory.cpp
   test_payload.cpp
   test_perception.cpp
   test_planning.cpp
