@@ -97,6 +97,50 @@ TEST(ImuPropagation, TransitionMatrixMatchesNumericalDerivative) {
   }
 }
 
+TEST(ImuPropagation, SparseCovarianceNoiseAndCompositionMatchDenseForms) {
+  // The filter's fast paths against the textbook dense formulas they replace.
+  sim::Random rng(8);
+  const ImuNoise<double> noise;
+  for (int trial = 0; trial < 20; ++trial) {
+    const ImuState<double> x = random_state<double>(rng);
+    const Eigen::Vector3d w(rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(-2, 2));
+    const Eigen::Vector3d a(rng.uniform(-3, 3), rng.uniform(-3, 3), 9.81 + rng.uniform(-3, 3));
+    const double dt = 0.002 + 0.004 * rng.uniform(0, 1);
+    ImuState<double> y;
+    TransitionBlocks<double> F1, F2;
+    ProcessNoise<double> Q;
+    propagate_imu(x, w, a, dt, noise, x.p_w, x.v_w, y, F1, Q);
+    Mat15 Qd;
+    ImuState<double> y2;
+    propagate_imu(y, Eigen::Vector3d(-w), a, dt, noise, y.p_w, y.v_w, y2, F2, Qd);
+    // Q = sum over white-noise inputs of G q G^T with G the gyro/accel columns of Phi.
+    Eigen::Matrix<double, 9, 3> Gg, Ga;
+    Gg << F2.th_bg, F2.p_bg, F2.v_bg;
+    Ga << Eigen::Matrix3d::Zero(), F2.p_ba, F2.v_ba;
+    const double qg = noise.gyro_noise_density * noise.gyro_noise_density / dt;
+    const double qa = noise.accel_noise_density * noise.accel_noise_density / dt;
+    Mat15 Qref = Mat15::Zero();
+    Qref.topLeftCorner<9, 9>() = qg * Gg * Gg.transpose() + qa * Ga * Ga.transpose();
+    Qref.block<3, 3>(9, 9).diagonal().setConstant(noise.gyro_random_walk * noise.gyro_random_walk * dt);
+    Qref.block<3, 3>(12, 12).diagonal().setConstant(noise.accel_random_walk * noise.accel_random_walk * dt);
+    // Rounding only: entries ~1e-9 computed in a different order.
+    EXPECT_TRUE(near(Qd, Qref, 1e-20, 1e-12)) << trial;
+    // P <- Phi P Phi^T + Q (sparse, lower blocks mirrored) vs dense products.
+    const Mat15 A = Mat15::Random();
+    Mat15 P = A * A.transpose() + Mat15::Identity();
+    const Mat15 Pref = F1.dense() * P * F1.dense().transpose() + Q.dense();
+    propagate_imu_covariance(F1, Q, P);
+    EXPECT_TRUE(near(P, Pref, 1e-12, 1e-12)) << trial;
+    EXPECT_EQ((P - P.transpose()).cwiseAbs().maxCoeff(), 0.0);
+    // A run of transitions keeps the sparsity: compose == dense product.
+    TransitionBlocks<double> acc;
+    acc.set_identity();
+    acc.compose_left(F1);
+    acc.compose_left(F2);
+    EXPECT_TRUE(near(acc.dense(), Mat15(F2.dense() * F1.dense()), 1e-13, 1e-12)) << trial;
+  }
+}
+
 TYPED_TEST(EstimationTyped, ConstantAccelerationMatchesClosedForm) {
   using S = TypeParam;
   // omega = 0: R constant, p(t) = p0 + v0 t + (R a + g) t^2 / 2 exactly.

@@ -123,7 +123,10 @@ class Msckf {
     std::uint32_t seq = 0;  // 0 = empty slot
   };
 
-  Msckf() { P_.setZero(); }
+  Msckf() {
+    P_.setZero();
+    Phi_acc_.set_identity();
+  }
 
   Status configure(const MsckfOptions<Scalar>& opt) {
     const Status s = opt.validate();
@@ -155,7 +158,7 @@ class Msckf {
     v_fej_ = x_.v_w;
     P_.setZero();
     P_.template topLeftCorner<15, 15>() = P_imu;
-    Phi_acc_.setIdentity();
+    Phi_acc_.set_identity();
     phi_pending_ = false;
     for (auto& c : clones_) c.seq = 0;
     tracks_.clear();
@@ -301,13 +304,10 @@ class Msckf {
     const bool fej = opt_.first_estimate_jacobians;
     propagate_imu(x_, w, a, dt, opt_.imu, fej ? p_fej_ : x_.p_w, fej ? v_fej_ : x_.v_w, next, F_, Q_);
     // P_II <- Phi P_II Phi^T + Q with the sparse Phi; Phi_acc <- Phi Phi_acc
-    // carries the cross-covariance with the clones until flush().
-    A15_ = P_.template topLeftCorner<15, 15>();
-    F_.apply_left(A15_);
-    B15_ = A15_.transpose();
-    F_.apply_left(B15_);
-    P_.template topLeftCorner<15, 15>() = Scalar(0.5) * (B15_ + B15_.transpose()) + Q_;
-    F_.apply_left(Phi_acc_);
+    // (same sparsity) carries the cross-covariance with the clones until flush().
+    auto P_ii = P_.template topLeftCorner<15, 15>();
+    propagate_imu_covariance(F_, Q_, P_ii);
+    Phi_acc_.compose_left(F_);
     phi_pending_ = true;
     x_ = next;
     p_fej_ = x_.p_w;
@@ -316,10 +316,10 @@ class Msckf {
 
   void flush() {
     if (!phi_pending_) return;
-    Cross_.noalias() = Phi_acc_ * P_.template topRightCorner<15, kCloneCols>();
-    P_.template topRightCorner<15, kCloneCols>() = Cross_;
-    P_.template bottomLeftCorner<kCloneCols, 15>() = Cross_.transpose();
-    Phi_acc_.setIdentity();
+    auto cross = P_.template topRightCorner<15, kCloneCols>();
+    Phi_acc_.apply_left(cross);
+    P_.template bottomLeftCorner<kCloneCols, 15>() = cross.transpose();
+    Phi_acc_.set_identity();
     phi_pending_ = false;
   }
 
@@ -724,10 +724,9 @@ class Msckf {
   Covariance P_;
   Covariance P_backup_;
   Covariance Mfull_;
-  Matrix15 Phi_acc_ = Matrix15::Identity();
-  Matrix15 A15_, B15_, Q_;
+  TransitionBlocks<Scalar> Phi_acc_{};  // product of the transitions since the last flush()
   TransitionBlocks<Scalar> F_{};
-  Eigen::Matrix<Scalar, 15, kCloneCols> Cross_;
+  ProcessNoise<Scalar> Q_{};
   std::array<Clone, static_cast<std::size_t>(MaxClones)> clones_{};
   TrackTable<Scalar, MaxClones, MaxTracks> tracks_;
 
