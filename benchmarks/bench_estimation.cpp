@@ -77,12 +77,12 @@ double cpu_now() {
   return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
 }
 
-template <typename S>
-using Filter = estimation::Msckf<S, 11, 512, 40>;
+template <typename S, typename Calib = estimation::NoOnlineCalibration>
+using Filter = estimation::Msckf<S, 11, 512, 40, Calib>;
 
-template <typename S>
-std::unique_ptr<Filter<S>> make_filter() {
-  auto f = std::make_unique<Filter<S>>();
+template <typename S, typename Calib = estimation::NoOnlineCalibration>
+std::unique_ptr<Filter<S, Calib>> make_filter() {
+  auto f = std::make_unique<Filter<S, Calib>>();
   estimation::MsckfOptions<S> o;
   const auto rig = estimation::StereoRig<double>::d455_like();
   for (int c = 0; c < 2; ++c) {
@@ -107,10 +107,10 @@ std::unique_ptr<Filter<S>> make_filter() {
   return f;
 }
 
-template <typename S>
+template <typename S, typename Calib = estimation::NoOnlineCalibration>
 void BM_MsckfFrame(benchmark::State& state) {
   const Streams& st = streams();
-  auto f = make_filter<S>();
+  auto f = make_filter<S, Calib>();
   std::vector<estimation::FeatureObservation<S>> obs(512);
   std::size_t k = 0;
   double max_s = 0.0, sum_s = 0.0, sum_feat = 0.0, sum_obs = 0.0, cpu_max = 0.0, cpu_sum = 0.0;
@@ -118,7 +118,7 @@ void BM_MsckfFrame(benchmark::State& state) {
   for (auto _ : state) {
     if (k == st.frames.size()) {
       k = 0;
-      f = make_filter<S>();
+      f = make_filter<S, Calib>();
     }
     const auto& fr = st.frames[k++];
     for (const auto& m : fr.imu_before) f->propagate(m.t, m.w.cast<S>(), m.a.cast<S>());
@@ -181,6 +181,8 @@ void BM_MsckfImuSample(benchmark::State& state) {
 
 BENCHMARK_TEMPLATE(BM_MsckfFrame, double)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_MsckfFrame, float)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMillisecond);
+// Online extrinsics (2 x 6) and time offset estimated: 13 more states.
+BENCHMARK_TEMPLATE(BM_MsckfFrame, double, estimation::FullOnlineCalibration)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_MsckfImuSample, double)->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_MsckfImuSample, float)->Unit(benchmark::kMicrosecond);
 

@@ -273,6 +273,43 @@ TYPED_TEST(EstimationTyped, PointJacobiansMatchNumericalDerivative) {
   }
 }
 
+TEST(PointMeasurement, ExtrinsicJacobianMatchesNumericalDerivative) {
+  // Perturb the extrinsic in the measurement model: R_ci = Exp(d) R_ci, t_ci + d.
+  sim::Random rng(12);
+  const auto rig = StereoRig<double>::d455_like();
+  for (int trial = 0; trial < 50; ++trial) {
+    const Eigen::Matrix3d R = so3::exp_mat(Eigen::Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-3, 3)));
+    const Eigen::Vector3d p(rng.uniform(-2, 2), rng.uniform(-2, 2), rng.uniform(0, 2));
+    const int c = trial % 2;
+    const Eigen::Matrix3d R_ci = so3::exp_mat(Eigen::Vector3d(0.1 * rng.normal_vector<3>())) * rig.R_ci[c];
+    const Eigen::Vector3d t_ci = rig.t_ci[c] + 0.05 * rng.normal_vector<3>();
+    const Eigen::Matrix3d R_wc = R * R_ci.transpose();
+    const Eigen::Vector3d p_wc = p - R_wc * t_ci;
+    const Eigen::Vector3d pf = p_wc + R_wc * Eigen::Vector3d(rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(1, 5));
+    PointMeasurement<double> m, m0;
+    ASSERT_EQ(predict_point_extrinsic(R, p, R_ci, t_ci, pf, 0.01, m), Status::kOk);
+    ASSERT_EQ(predict_point(R, p, R_ci, t_ci, pf, 0.01, m0), Status::kOk);
+    Eigen::Matrix<double, 2, 6> J;
+    const double h = 1e-6;
+    for (int j = 0; j < 6; ++j) {
+      Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+      d(j) = h;
+      auto eval = [&](const Eigen::Matrix<double, 6, 1>& e) {
+        PointMeasurement<double> mm;
+        predict_point(R, p, Eigen::Matrix3d(so3::exp_mat(Eigen::Vector3d(e.head<3>())) * R_ci),
+                      Eigen::Vector3d(t_ci + e.tail<3>()), pf, 0.01, mm);
+        return mm.z_hat;
+      };
+      J.col(j) = (eval(d) - eval(-d)) / (2 * h);
+    }
+    // Central differences, |H| ~ 1: O(h^2) + eps/h ~ 1e-10.
+    EXPECT_TRUE(near(m.H_extrinsic, J, 1e-7)) << trial;
+    // The other outputs are predict_point()'s.
+    EXPECT_TRUE(near(m.H_clone, m0.H_clone, 0.0));
+    EXPECT_TRUE(near(m.z_hat, m0.z_hat, 0.0));
+  }
+}
+
 TEST(PointMeasurement, BehindCameraIsRejected) {
   const auto rig = StereoRig<double>::d455_like();
   PointMeasurement<double> m;
@@ -516,6 +553,151 @@ TEST(Msckf, CloneAugmentationIsTheIdentityOnThePoseBlock) {
   EXPECT_EQ(f->num_clones(), 1);
 }
 
+using CalibFilter = Msckf<double, 6, 256, 15, FullOnlineCalibration>;
+
+TEST(Msckf, TimeOffsetCloneJacobianMatchesNumericalDerivative) {
+  // The clone is the pose at IMU time t_cam + t_d. d(clone)/dt_d by central
+  // differences of the filter's own clone over its initial t_d, against the
+  // filter's covariance column P(clone, t_d) / P(t_d, t_d) (t_d starts
+  // uncorrelated with the IMU state, so that column is the Jacobian). Frame
+  // times after the last sample (propagated) and before it (extrapolated).
+  sim::Random rng(4);
+  const ImuState<double> x = random_state<double>(rng);
+  const Eigen::Vector3d w(0.4, -0.3, 0.8), a(0.5, -0.2, 9.9);
+  for (const double t_cam : {0.0105, 0.0095}) {
+    auto run = [&](double td, Eigen::Matrix<double, 6, 1>* col) {
+      auto f = std::make_unique<CalibFilter>();
+      auto o = filter_options();
+      o.time_offset_s = td;
+      EXPECT_EQ(f->configure(o), Status::kOk);
+      EXPECT_EQ(f->initialize(0.0, x), Status::kOk);
+      for (int i = 1; i <= 5; ++i) EXPECT_EQ(f->propagate(0.002 * i, w, a), Status::kOk);
+      EXPECT_EQ(f->update(t_cam, nullptr, 0), Status::kOk);
+      EXPECT_EQ(f->num_clones(), 1);
+      if (col) {
+        const auto& P = f->covariance();
+        const int k = CalibFilter::kTimeOffsetCol;
+        *col = P.block<6, 1>(CalibFilter::kCloneCol, k) / P(k, k);
+        // the calibration block is where the accessor says
+        EXPECT_EQ(f->calibration_covariance()(12, 12), P(k, k));
+      }
+      const int slot = [&] {
+        for (int s = 0; s < CalibFilter::kClones; ++s) {
+          if (f->clone(s).seq != 0) return s;
+        }
+        return 0;
+      }();
+      return std::make_pair(f->clone(slot).q_wb, f->clone(slot).p_w);
+    };
+    Eigen::Matrix<double, 6, 1> col;
+    run(0.0, &col);
+    const double h = 1e-5;
+    const auto cp = run(h, nullptr), cm = run(-h, nullptr);
+    Eigen::Matrix<double, 6, 1> num;
+    num.head<3>() = so3::log(Eigen::Quaterniond(cp.first * cm.first.conjugate())) / (2 * h);
+    num.tail<3>() = (cp.second - cm.second) / (2 * h);
+    // Smooth in t_d with |d2/dt2| ~ |a|, |dw/dt| ~ 10: O(h^2) ~ 1e-9, rounding eps|p|/h ~ 1e-10.
+    EXPECT_TRUE(near(col, num, 1e-7, 1e-7)) << "t_cam " << t_cam;
+    EXPECT_GT(num.tail<3>().norm(), 0.5);  // the velocity column is really exercised
+  }
+}
+
+TEST(Msckf, CalibrationBadInputIsRejectedAndLeavesStateUnchanged) {
+  auto f = std::make_unique<CalibFilter>();
+  auto bad = filter_options();
+  bad.init_sigma_time_offset_s = 0.0;
+  EXPECT_EQ(f->configure(bad), Status::kInvalidParameter);
+  bad = filter_options();
+  bad.init_sigma_extrinsic_pos_m = -1.0;
+  EXPECT_EQ(f->configure(bad), Status::kInvalidParameter);
+  bad = filter_options();
+  bad.time_offset_s = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(f->configure(bad), Status::kNonFinite);
+  ASSERT_EQ(f->configure(filter_options()), Status::kOk);
+  ASSERT_EQ(f->initialize(0.0, ImuState<double>{}), Status::kOk);
+  const Eigen::Vector3d g(0, 0, 9.81);
+  for (int i = 1; i <= 50; ++i) ASSERT_EQ(f->propagate(0.002 * i, Eigen::Vector3d::Zero(), g), Status::kOk);
+  const ImuState<double> x_before = f->imu_state();
+  const auto P_before = f->covariance();
+  // A frame more than kMaxCloneExtrapolation_s before the latest sample.
+  EXPECT_EQ(f->update(0.1 - 0.06, nullptr, 0), Status::kOutOfOrder);
+  EXPECT_EQ(f->num_clones(), 0);
+  EXPECT_TRUE(near(f->covariance(), P_before, 0.0));
+  EXPECT_TRUE(near(f->imu_state().p_w, x_before.p_w, 0.0));
+  // Within the bound it is cloned (extrapolated); without the time-offset
+  // switch the same frame is out of order, as before.
+  EXPECT_EQ(f->update(0.1 - 0.004, nullptr, 0), Status::kOk);
+  EXPECT_EQ(f->num_clones(), 1);
+  auto plain = std::make_unique<SmallFilter>();
+  ASSERT_EQ(plain->configure(filter_options()), Status::kOk);
+  ASSERT_EQ(plain->initialize(0.0, ImuState<double>{}), Status::kOk);
+  ASSERT_EQ(plain->propagate(0.002, Eigen::Vector3d::Zero(), g), Status::kOk);
+  EXPECT_EQ(plain->update(0.001, nullptr, 0), Status::kOutOfOrder);
+}
+
+template <typename S>
+MsckfOptions<S> filter_options_t() {
+  MsckfOptions<S> o;
+  o.rig = StereoRig<S>::d455_like();
+  return o;
+}
+
+TYPED_TEST(EstimationTyped, OnlineCalibrationConvergesFromWrongExtrinsicsAndTimeOffset) {
+  using S = TypeParam;
+  // The filter starts with both extrinsics off by 1 deg and 1 cm and t_d = 0
+  // while the camera stamps lag by 5 ms; priors 0.02 rad, 0.02 m, 10 ms.
+  auto o = short_flight(21, 8.0);
+  o.true_time_offset_s = 0.005;
+  o.extrinsic_rot_error_rad = 1.0 * 3.141592653589793 / 180.0;
+  o.extrinsic_pos_error_m = 0.01;
+  const auto true_rig = StereoRig<double>::d455_like();
+  CameraImuCalibration<S> cal;
+  Eigen::Matrix<S, 13, 13> Pc = Eigen::Matrix<S, 13, 13>::Zero();
+  const auto r = sim::run_vio_scenario<S, 6, 256, 15, FullOnlineCalibration>(
+      o, filter_options_t<S>(), [&](double, auto& f, const auto&) {
+        cal = f.calibration();
+        Pc = f.calibration_covariance();
+      });
+  ASSERT_TRUE(r.ok);
+  EXPECT_EQ(r.failed_updates, 0);
+  const double td_err = double(cal.time_offset_s) - o.true_time_offset_s;
+  const double td_sigma = std::sqrt(double(Pc(12, 12)));
+  EXPECT_LT(std::abs(td_err), 3 * td_sigma);
+  EXPECT_LT(std::abs(td_err), 0.2 * o.true_time_offset_s) << "t_d did not converge";
+  for (int c = 0; c < 2; ++c) {
+    // R_true = Exp(e) R_hat (the filter's convention); per-axis 3 sigma.
+    const Eigen::Vector3d e_rot = so3::log(Eigen::Matrix3d(true_rig.R_ci[c] * cal.R_ci[c].template cast<double>().transpose()));
+    const Eigen::Vector3d e_pos = true_rig.t_ci[c] - cal.t_ci[c].template cast<double>();
+    for (int i = 0; i < 3; ++i) {
+      EXPECT_LT(std::abs(e_rot(i)), 3 * std::sqrt(double(Pc(6 * c + i, 6 * c + i)))) << c << " " << i;
+      EXPECT_LT(std::abs(e_pos(i)), 3 * std::sqrt(double(Pc(6 * c + 3 + i, 6 * c + 3 + i)))) << c << " " << i;
+    }
+    EXPECT_LT(e_rot.norm(), 0.5 * o.extrinsic_rot_error_rad) << "camera " << c;
+    EXPECT_LT(e_pos.norm(), o.extrinsic_pos_error_m) << "camera " << c;
+  }
+  EXPECT_LT(r.rmse_pos_m, 0.05);
+}
+
+TEST(Msckf, CalibrationWithNegligiblePriorMatchesTheFixedCalibrationFilter) {
+  // Switches on with a 1e-6 prior and the true calibration: the calibration
+  // columns then move the residuals by ~1e-6 rad / 1e-6 s x 1 m/s, i.e.
+  // <1e-3 of the pixel noise (2.6e-3 rad), so the run must match the plain
+  // filter to well within 1 %; a wrong column offset would not.
+  const auto o = short_flight(6, 3.0);
+  auto fo = filter_options();
+  fo.init_sigma_extrinsic_rot_rad = 1e-6;
+  fo.init_sigma_extrinsic_pos_m = 1e-6;
+  fo.init_sigma_time_offset_s = 1e-6;
+  const auto ra = sim::run_vio_scenario<double, 6, 256, 15>(o, fo, [](double, auto&, const auto&) {});
+  const auto rb = sim::run_vio_scenario<double, 6, 256, 15, FullOnlineCalibration>(o, fo, [](double, auto&, const auto&) {});
+  ASSERT_TRUE(ra.ok);
+  ASSERT_TRUE(rb.ok);
+  EXPECT_EQ(rb.failed_updates, 0);
+  EXPECT_NEAR(double(rb.totals.features_used) / double(ra.totals.features_used), 1.0, 1e-2);
+  EXPECT_NEAR(rb.rmse_pos_m / ra.rmse_pos_m, 1.0, 1e-2);
+  EXPECT_NEAR(rb.rmse_att_deg / ra.rmse_att_deg, 1.0, 1e-2);
+}
+
 TEST(Msckf, ShortFlightIsAccurateInDoubleAndFloat) {
   const auto o = short_flight(3, 5.0);
   const auto rd = sim::run_vio_scenario<double, 6, 256, 15>(o, filter_options(), [](double, auto&, const auto&) {});
@@ -614,8 +796,9 @@ TEST(Msckf, CameraDropoutGrowsCovarianceAndRecovers) {
   EXPECT_LT(err_after, 0.10);
 }
 
-TEST(Msckf, PropagateAndUpdateDoNotAllocate) {
-  auto f = std::make_unique<Msckf<double, 11, 512, 40>>();
+template <typename Filter>
+void expect_no_allocations() {
+  auto f = std::make_unique<Filter>();
   ASSERT_EQ(f->configure(filter_options()), Status::kOk);
   const auto traj = sim::square_flight();
   auto field = std::make_unique<sim::LandmarkField<4096>>();
@@ -648,6 +831,11 @@ TEST(Msckf, PropagateAndUpdateDoNotAllocate) {
   }
   EXPECT_EQ(allocs, 0u);
   EXPECT_GT(used, 50);  // the update path really ran
+}
+
+TEST(Msckf, PropagateAndUpdateDoNotAllocate) {
+  expect_no_allocations<Msckf<double, 11, 512, 40>>();
+  expect_no_allocations<Msckf<double, 11, 512, 40, FullOnlineCalibration>>();
 }
 
 TEST(Msckf, BadInputIsRejectedAndLeavesStateUnchanged) {

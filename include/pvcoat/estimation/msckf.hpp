@@ -3,7 +3,18 @@
 // capacities and no allocation after construction.
 //
 // State and error convention: imu_state.hpp. Error-state vector:
-//   [ IMU (15) | clone slot 0 (6) | ... | clone slot C-1 (6) ]
+//   [ IMU (15) | calibration (0, 1, 12 or 13) | clone slot 0 (6) | ... | clone slot C-1 (6) ]
+// with named column offsets (kCalibCol, kCloneCol, ...). The optional online
+// calibration (template policy OnlineCalibration<Extrinsics, TimeOffset>):
+//   extrinsics  [dtheta_c0, dt_c0, dtheta_c1, dt_c1] with R_ci = Exp(dtheta) R_hat_ci,
+//               t_ci = t_hat_ci + dt (point_measurement.hpp);
+//   time offset t_d with camera time + t_d = IMU time: a frame stamped t is
+//               cloned at IMU time t + t_hat_d, and the augmentation Jacobian
+//               gains the column d(clone)/dt_d = [R_wb omega_b; v_w] (Li &
+//               Mourikis, "Online temporal calibration for camera-assisted
+//               inertial navigation", IJRR 2014, Sec. 4: the clone is the pose at
+//               t + t_d, expanded to first order in the offset error; OpenVINS
+//               StateHelper::augment_clone does the same in its convention).
 // Clones live in a ring of slots; an empty slot has zero covariance rows.
 // Per stereo frame (update()):
 //   1. propagate to the frame time, clone the IMU pose (augmentation
@@ -32,6 +43,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <type_traits>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -63,6 +75,14 @@ struct MsckfOptions {
   /// false: P - W W^T with W = P H^T L^-T, S = L L^T (symmetric by
   /// construction, about half the cost). Both are followed by the PD check.
   bool joseph_form = false;
+  /// Camera time + time_offset_s = IMU time: the initial estimate when the
+  /// filter estimates it, a fixed known offset otherwise.
+  Scalar time_offset_s = Scalar(0);
+  // Initial standard deviations of the online calibration (used only by a
+  // filter whose OnlineCalibration policy enables the block).
+  Scalar init_sigma_extrinsic_rot_rad = Scalar(0.02);
+  Scalar init_sigma_extrinsic_pos_m = Scalar(0.02);
+  Scalar init_sigma_time_offset_s = Scalar(0.01);
   // Initial standard deviations used by initialize(t, state).
   Scalar init_sigma_tilt_rad = Scalar(0.02);
   Scalar init_sigma_yaw_rad = Scalar(1e-3);
@@ -76,9 +96,11 @@ struct MsckfOptions {
     if (s != Status::kOk) return s;
     s = rig.validate();
     if (s != Status::kOk) return s;
-    const Scalar v[8] = {pixel_sigma,         chi2_multiplier,    init_sigma_tilt_rad,
-                         init_sigma_yaw_rad,  init_sigma_pos_m,   init_sigma_vel_mps,
-                         init_sigma_bg_rad_s, init_sigma_ba_mps2};
+    if (!std::isfinite(time_offset_s)) return Status::kNonFinite;
+    const Scalar v[11] = {pixel_sigma,         chi2_multiplier,    init_sigma_tilt_rad,
+                          init_sigma_yaw_rad,  init_sigma_pos_m,   init_sigma_vel_mps,
+                          init_sigma_bg_rad_s, init_sigma_ba_mps2, init_sigma_extrinsic_rot_rad,
+                          init_sigma_extrinsic_pos_m, init_sigma_time_offset_s};
     for (Scalar x : v) {
       if (!std::isfinite(x)) return Status::kNonFinite;
       if (!(x > Scalar(0))) return Status::kInvalidParameter;
@@ -98,20 +120,60 @@ struct MsckfFrameStats {
   int compressed_rows = 0;        // rank of the stacked information
 };
 
-template <typename Scalar, int MaxClones = 11, int MaxTracks = 512, int MaxFeaturesPerUpdate = 40>
+/// Online calibration switches, a compile-time flags policy. A policy must
+/// provide `static constexpr bool kExtrinsics` (estimate R_ci, t_ci of both
+/// cameras, 12 states) and `static constexpr bool kTimeOffset` (estimate the
+/// camera-IMU time offset, 1 state). NoOnlineCalibration is the "none" policy:
+/// the filter then has no calibration columns and runs exactly as without it.
+template <bool Extrinsics, bool TimeOffset>
+struct OnlineCalibration {
+  static constexpr bool kExtrinsics = Extrinsics;
+  static constexpr bool kTimeOffset = TimeOffset;
+};
+using NoOnlineCalibration = OnlineCalibration<false, false>;
+using FullOnlineCalibration = OnlineCalibration<true, true>;
+
+/// The camera-IMU calibration the filter uses (estimated or fixed).
+template <typename Scalar>
+struct CameraImuCalibration {
+  Matrix3<Scalar> R_ci[2] = {Matrix3<Scalar>::Identity(), Matrix3<Scalar>::Identity()};
+  Vector3<Scalar> t_ci[2] = {Vector3<Scalar>::Zero(), Vector3<Scalar>::Zero()};
+  Scalar time_offset_s = Scalar(0);  // camera time + t_d = IMU time
+};
+
+template <typename Scalar, int MaxClones = 11, int MaxTracks = 512, int MaxFeaturesPerUpdate = 40,
+          typename Calibration = NoOnlineCalibration>
 class Msckf {
   static_assert(MaxClones >= 2 && MaxClones <= 30, "MaxClones in [2, 30]");
   static_assert(MaxFeaturesPerUpdate >= 1, "MaxFeaturesPerUpdate >= 1");
+  static_assert(std::is_same<decltype(Calibration::kExtrinsics), const bool>::value &&
+                    std::is_same<decltype(Calibration::kTimeOffset), const bool>::value,
+                "Calibration must provide static constexpr bool kExtrinsics, kTimeOffset");
 
  public:
+  static constexpr bool kEstimateExtrinsics = Calibration::kExtrinsics;
+  static constexpr bool kEstimateTimeOffset = Calibration::kTimeOffset;
   static constexpr int kClones = MaxClones;
+  static constexpr int kExtrinsicDim = kEstimateExtrinsics ? 12 : 0;  // 6 per camera
+  static constexpr int kCalibDim = kExtrinsicDim + (kEstimateTimeOffset ? 1 : 0);
+  static constexpr int kCalibCol = layout::kImuDim;              // first calibration column
+  static constexpr int kExtrinsicCol = kCalibCol;                // camera c at + 6 c
+  static constexpr int kTimeOffsetCol = kCalibCol + kExtrinsicDim;
+  static constexpr int kCloneCol = kCalibCol + kCalibDim;        // first clone column
   static constexpr int kCloneCols = layout::kCloneDim * MaxClones;
-  static constexpr int kDim = layout::kImuDim + kCloneCols;
+  /// Columns a camera update spans (the compressed measurement's support).
+  static constexpr int kUpdCol = kCalibCol;
+  static constexpr int kUpdCols = kCalibDim + kCloneCols;
+  static constexpr int kDim = kCloneCol + kCloneCols;
+  /// Largest backward step (s) by which a clone is extrapolated when the
+  /// estimated time offset puts a frame before the latest IMU sample.
+  static constexpr double kMaxCloneExtrapolation_s = 0.05;
   static constexpr int kMaxViews = 2 * MaxClones;   // per feature
   static constexpr int kMaxRows = 2 * kMaxViews;    // per feature
   using State = ImuState<Scalar>;
   using Covariance = Eigen::Matrix<Scalar, kDim, kDim>;
   using Matrix15 = Eigen::Matrix<Scalar, 15, 15>;
+  using CalibCovariance = Eigen::Matrix<Scalar, kCalibDim, kCalibDim>;
   using Observation = FeatureObservation<Scalar>;
 
   struct Clone {
@@ -135,6 +197,7 @@ class Msckf {
     for (int c = 0; c < 2; ++c) {
       sigma_n_[c] = opt.pixel_sigma / std::sqrt(opt.rig.cam[c].fx * opt.rig.cam[c].fy);
     }
+    reset_calibration();
     return Status::kOk;
   }
   const MsckfOptions<Scalar>& options() const { return opt_; }
@@ -158,6 +221,14 @@ class Msckf {
     v_fej_ = x_.v_w;
     P_.setZero();
     P_.template topLeftCorner<15, 15>() = P_imu;
+    reset_calibration();
+    if constexpr (kEstimateExtrinsics) {
+      for (int c = 0; c < 2; ++c) {
+        P_.diagonal().template segment<3>(kExtrinsicCol + 6 * c).setConstant(square(opt_.init_sigma_extrinsic_rot_rad));
+        P_.diagonal().template segment<3>(kExtrinsicCol + 6 * c + 3).setConstant(square(opt_.init_sigma_extrinsic_pos_m));
+      }
+    }
+    if constexpr (kEstimateTimeOffset) P_(kTimeOffsetCol, kTimeOffsetCol) = square(opt_.init_sigma_time_offset_s);
     Phi_acc_.set_identity();
     phi_pending_ = false;
     for (auto& c : clones_) c.seq = 0;
@@ -202,6 +273,18 @@ class Msckf {
     return n;
   }
   const Clone& clone(int slot) const { return clones_[ui(slot)]; }
+  /// Current extrinsics and time offset (the options' values for the parts
+  /// that are not estimated).
+  const CameraImuCalibration<Scalar>& calibration() const { return cal_; }
+  /// Covariance of the calibration block [extrinsics (12) | t_d (1)] as enabled
+  /// (always current: calibration states have identity transitions).
+  CalibCovariance calibration_covariance() const {
+    if constexpr (kCalibDim > 0) {
+      return P_.template block<kCalibDim, kCalibDim>(kCalibCol, kCalibCol);
+    } else {
+      return CalibCovariance();
+    }
+  }
   int num_tracks() const { return tracks_.size(); }
 
   /// One IMU sample at t_s (strictly after the previous one). The interval
@@ -261,19 +344,27 @@ class Msckf {
     MsckfFrameStats stats;
     if (!initialized_ || !have_meas_) return Status::kNotInitialized;
     if (!std::isfinite(t_s)) return Status::kNonFinite;
-    if (t_s < t_s_ || !(t_s > last_frame_t_s_)) return Status::kOutOfOrder;
+    // IMU time of the exposure; with an estimated offset a small negative gap
+    // to the latest sample is bridged by extrapolating the clone (augment()).
+    const double t_clone = t_s + static_cast<double>(cal_.time_offset_s);
+    Scalar back_s = Scalar(0);
+    if (!(t_s > last_frame_t_s_)) return Status::kOutOfOrder;
+    if (t_clone < t_s_) {
+      if (!kEstimateTimeOffset || t_s_ - t_clone > kMaxCloneExtrapolation_s) return Status::kOutOfOrder;
+      back_s = static_cast<Scalar>(t_s_ - t_clone);
+    }
     if (n_obs < 0 || (n_obs > 0 && obs == nullptr)) return Status::kInvalidParameter;
     for (int i = 0; i < n_obs; ++i) {
       if (!std::isfinite(obs[i].u) || !std::isfinite(obs[i].v)) return Status::kNonFinite;
       if (obs[i].cam > 1) return Status::kInvalidParameter;
     }
-    if (t_s > t_s_) {
-      step(static_cast<Scalar>(t_s - t_s_), omega_last_, accel_last_);
-      t_s_ = t_s;
+    if (t_clone > t_s_) {
+      step(static_cast<Scalar>(t_clone - t_s_), omega_last_, accel_last_);
+      t_s_ = t_clone;
     }
     flush();
     last_frame_t_s_ = t_s;
-    const int slot = augment(t_s);
+    const int slot = augment(t_clone, back_s);
     ingest(obs, n_obs, slot, stats);
     const int n_sel = select_candidates(stats);
     Lambda_.setZero();
@@ -296,7 +387,19 @@ class Msckf {
 
  private:
   static constexpr std::size_t ui(int i) { return static_cast<std::size_t>(i); }
-  static constexpr int clone_col(int slot) { return layout::kImuDim + layout::kCloneDim * slot; }
+  static constexpr int clone_col(int slot) { return kCloneCol + layout::kCloneDim * slot; }
+  // Offsets inside the update block (Lambda_, g_).
+  static constexpr int lam_clone(int slot) { return kCloneCol - kUpdCol + layout::kCloneDim * slot; }
+  static constexpr int lam_ext(int cam) { return kExtrinsicCol - kUpdCol + 6 * cam; }
+  static constexpr int ext_col(int cam) { return kExtrinsicCol + 6 * cam; }
+
+  void reset_calibration() {
+    for (int c = 0; c < 2; ++c) {
+      cal_.R_ci[c] = opt_.rig.R_ci[c];
+      cal_.t_ci[c] = opt_.rig.t_ci[c];
+    }
+    cal_.time_offset_s = opt_.time_offset_s;
+  }
 
   // --- propagation -------------------------------------------------------
   void step(Scalar dt, const Vector3<Scalar>& w, const Vector3<Scalar>& a) {
@@ -316,9 +419,9 @@ class Msckf {
 
   void flush() {
     if (!phi_pending_) return;
-    auto cross = P_.template topRightCorner<15, kCloneCols>();
+    auto cross = P_.template topRightCorner<15, kDim - 15>();
     Phi_acc_.apply_left(cross);
-    P_.template bottomLeftCorner<kCloneCols, 15>() = cross.transpose();
+    P_.template bottomLeftCorner<kDim - 15, 15>() = cross.transpose();
     Phi_acc_.set_identity();
     phi_pending_ = false;
   }
@@ -350,7 +453,10 @@ class Msckf {
 
   /// Clone the IMU pose into a free slot: x_c = [theta, p] of the IMU, so the
   /// augmentation Jacobian is [I_6 0] and P gains J P, P J^T, J P J^T.
-  int augment(double t_s) {
+  /// With the time offset estimated, J gains the column [R omega_b; v_w] at
+  /// t_d, and a clone `back_s` before the latest sample is extrapolated at
+  /// constant rate and velocity (dp_c gains -back_s dv).
+  int augment(double t_s, Scalar back_s) {
     int slot = -1;
     for (int s = 0; s < MaxClones; ++s) {
       if (clones_[ui(s)].seq == 0) {
@@ -363,16 +469,36 @@ class Msckf {
       marginalize_slot(slot);
     }
     Clone& c = clones_[ui(slot)];
-    c.q_wb = x_.q_wb;
-    c.p_w = x_.p_w;
-    c.q_fej = x_.q_wb;
-    c.p_fej = x_.p_w;
     c.t_s = t_s;
     c.seq = ++seq_;
     const int col = clone_col(slot);
-    P_.template middleRows<6>(col) = P_.template topRows<6>();
-    P_.template middleCols<6>(col) = P_.template leftCols<6>();
-    P_.template block<6, 6>(col, col) = P_.template topLeftCorner<6, 6>();
+    if constexpr (kEstimateTimeOffset) {
+      using namespace layout;
+      const Vector3<Scalar> w_w = x_.q_wb * omega_b();
+      c.q_wb = so3::exp_quat(Vector3<Scalar>(-back_s * w_w)) * x_.q_wb;
+      c.q_wb.normalize();
+      c.p_w = x_.p_w - back_s * x_.v_w;
+      Eigen::Matrix<Scalar, 6, 1> j_td;
+      j_td << w_w, x_.v_w;
+      Aug_ = P_.template topRows<6>();  // J P; the slot's own columns are zero
+      Aug_.template middleRows<3>(3) -= back_s * P_.template middleRows<3>(kVel);
+      Aug_.noalias() += j_td * P_.row(kTimeOffsetCol);
+      Eigen::Matrix<Scalar, 6, 6> cc = Aug_.template leftCols<6>();  // J P J^T
+      cc.template rightCols<3>() -= back_s * Aug_.template middleCols<3>(kVel);
+      cc.noalias() += Aug_.col(kTimeOffsetCol) * j_td.transpose();
+      P_.template middleRows<6>(col) = Aug_;
+      P_.template middleCols<6>(col) = Aug_.transpose();
+      P_.template block<6, 6>(col, col) = Scalar(0.5) * (cc + cc.transpose());
+    } else {
+      (void)back_s;
+      c.q_wb = x_.q_wb;
+      c.p_w = x_.p_w;
+      P_.template middleRows<6>(col) = P_.template topRows<6>();
+      P_.template middleCols<6>(col) = P_.template leftCols<6>();
+      P_.template block<6, 6>(col, col) = P_.template topLeftCorner<6, 6>();
+    }
+    c.q_fej = c.q_wb;
+    c.p_fej = c.p_w;
     return slot;
   }
 
@@ -463,8 +589,8 @@ class Msckf {
       for (int c = 0; c < 2; ++c) {
         if (t.obs[ui(s)][ui(c)].seq != cl.seq) continue;
         CameraView<Scalar>& v = views_[ui(nv)];
-        v.R_wc = R_wi * opt_.rig.R_ci[c].transpose();
-        v.p_wc = cl.p_w - v.R_wc * opt_.rig.t_ci[c];
+        v.R_wc = R_wi * cal_.R_ci[c].transpose();
+        v.p_wc = cl.p_w - v.R_wc * cal_.t_ci[c];
         v.xn = t.obs[ui(s)][ui(c)].xn;
         view_slot_[ui(nv)] = s;
         view_cam_[ui(nv)] = c;
@@ -482,22 +608,28 @@ class Msckf {
       const Clone& cl = clones_[ui(view_slot_[ui(k)])];
       const int c = view_cam_[ui(k)];
       PointMeasurement<Scalar> m;
-      if (predict_point(cl.q_wb.toRotationMatrix(), cl.p_w, opt_.rig.R_ci[c], opt_.rig.t_ci[c], p_f,
-                        opt_.triangulation.min_depth_m, m) != Status::kOk) {
+      const auto predict = [&](const Matrix3<Scalar>& R_wi, const Vector3<Scalar>& p_wi, Scalar min_depth) {
+        if constexpr (kEstimateExtrinsics) {
+          return predict_point_extrinsic(R_wi, p_wi, cal_.R_ci[c], cal_.t_ci[c], p_f, min_depth, m);
+        } else {
+          return predict_point(R_wi, p_wi, cal_.R_ci[c], cal_.t_ci[c], p_f, min_depth, m);
+        }
+      };
+      if (predict(cl.q_wb.toRotationMatrix(), cl.p_w, opt_.triangulation.min_depth_m) != Status::kOk) {
         ++stats.triangulation_failed;
         return Status::kOutOfRange;
       }
       const Scalar iw = Scalar(1) / sigma_n_[c];
       r_[ui(k)] = (views_[ui(k)].xn - m.z_hat) * iw;
       if (fej) {
-        if (predict_point(cl.q_fej.toRotationMatrix(), cl.p_fej, opt_.rig.R_ci[c], opt_.rig.t_ci[c],
-                          p_f, Scalar(0), m) != Status::kOk) {
+        if (predict(cl.q_fej.toRotationMatrix(), cl.p_fej, Scalar(0)) != Status::kOk) {
           ++stats.triangulation_failed;
           return Status::kOutOfRange;
         }
       }
       Hc_[ui(k)] = m.H_clone * iw;
       Hf_[ui(k)] = m.H_point * iw;
+      if constexpr (kEstimateExtrinsics) He_[ui(k)] = m.H_extrinsic * iw;
     }
     if (!gate_feature(nv)) {
       ++stats.gated_out;
@@ -522,8 +654,15 @@ class Msckf {
       const int ca = clone_col(view_slot_[ui(a)]);
       for (int b = a; b < nv; ++b) {
         const int cb = clone_col(view_slot_[ui(b)]);
-        const Eigen::Matrix<Scalar, 2, 2> Sab =
+        Eigen::Matrix<Scalar, 2, 2> Sab =
             Hc_[ui(a)] * P_.template block<6, 6>(ca, cb) * Hc_[ui(b)].transpose();
+        if constexpr (kEstimateExtrinsics) {
+          // each view also touches its camera's extrinsic block
+          const int ea = ext_col(view_cam_[ui(a)]), eb = ext_col(view_cam_[ui(b)]);
+          Sab.noalias() += Hc_[ui(a)] * P_.template block<6, 6>(ca, eb) * He_[ui(b)].transpose();
+          Sab.noalias() += He_[ui(a)] * P_.template block<6, 6>(ea, cb) * Hc_[ui(b)].transpose();
+          Sab.noalias() += He_[ui(a)] * P_.template block<6, 6>(ea, eb) * He_[ui(b)].transpose();
+        }
         S_.template block<2, 2>(2 * a, 2 * b) = Sab;
         S_.template block<2, 2>(2 * b, 2 * a) = Sab.transpose();
       }
@@ -549,7 +688,8 @@ class Msckf {
   }
 
   /// Lambda += H_x^T (I - H_f (H_f^T H_f)^-1 H_f^T) H_x, g likewise with r,
-  /// using H_x's block structure (each view touches one clone).
+  /// using H_x's block structure (each view touches one clone and, with online
+  /// extrinsics, its camera's extrinsic block).
   void accumulate_information(int nv) {
     Matrix3<Scalar> FtF = Matrix3<Scalar>::Zero();
     Vector3<Scalar> Ftr = Vector3<Scalar>::Zero();
@@ -559,6 +699,7 @@ class Msckf {
     }
     // Per touched slot: B_s = sum H_c^T H_f, diagonal block and gradient.
     for (int s = 0; s < MaxClones; ++s) slot_touched_[ui(s)] = false;
+    ext_touched_[0] = ext_touched_[1] = false;
     for (int k = 0; k < nv; ++k) {
       const int s = view_slot_[ui(k)];
       if (!slot_touched_[ui(s)]) {
@@ -566,21 +707,54 @@ class Msckf {
         B_[ui(s)].setZero();
       }
       B_[ui(s)].noalias() += Hc_[ui(k)].transpose() * Hf_[ui(k)];
-      const int c = layout::kCloneDim * s;
+      const int c = lam_clone(s);
       Lambda_.template block<6, 6>(c, c).noalias() += Hc_[ui(k)].transpose() * Hc_[ui(k)];
       g_.template segment<6>(c).noalias() += Hc_[ui(k)].transpose() * r_[ui(k)];
+      if constexpr (kEstimateExtrinsics) {
+        const int cam = view_cam_[ui(k)];
+        if (!ext_touched_[ui(cam)]) {
+          ext_touched_[ui(cam)] = true;
+          Be_[ui(cam)].setZero();
+        }
+        Be_[ui(cam)].noalias() += He_[ui(k)].transpose() * Hf_[ui(k)];
+        const int e = lam_ext(cam);
+        Lambda_.template block<6, 6>(e, e).noalias() += He_[ui(k)].transpose() * He_[ui(k)];
+        g_.template segment<6>(e).noalias() += He_[ui(k)].transpose() * r_[ui(k)];
+        const Eigen::Matrix<Scalar, 6, 6> ce = Hc_[ui(k)].transpose() * He_[ui(k)];
+        Lambda_.template block<6, 6>(c, e) += ce;
+        Lambda_.template block<6, 6>(e, c) += ce.transpose();
+      }
     }
     const Matrix3<Scalar> Minv = FtF.inverse();  // conditioning checked by triangulation
     const Vector3<Scalar> Mr = Minv * Ftr;
     for (int s = 0; s < MaxClones; ++s) {
       if (!slot_touched_[ui(s)]) continue;
-      const int cs = layout::kCloneDim * s;
+      const int cs = lam_clone(s);
       const Eigen::Matrix<Scalar, 6, 3> BM = B_[ui(s)] * Minv;
       g_.template segment<6>(cs).noalias() -= B_[ui(s)] * Mr;
       for (int q = 0; q < MaxClones; ++q) {
         if (!slot_touched_[ui(q)]) continue;
-        const int cq = layout::kCloneDim * q;
+        const int cq = lam_clone(q);
         Lambda_.template block<6, 6>(cs, cq).noalias() -= BM * B_[ui(q)].transpose();
+      }
+    }
+    if constexpr (kEstimateExtrinsics) {
+      for (int e = 0; e < 2; ++e) {
+        if (!ext_touched_[ui(e)]) continue;
+        const int ce = lam_ext(e);
+        const Eigen::Matrix<Scalar, 6, 3> BM = Be_[ui(e)] * Minv;
+        g_.template segment<6>(ce).noalias() -= Be_[ui(e)] * Mr;
+        for (int e2 = 0; e2 < 2; ++e2) {
+          if (!ext_touched_[ui(e2)]) continue;
+          Lambda_.template block<6, 6>(ce, lam_ext(e2)).noalias() -= BM * Be_[ui(e2)].transpose();
+        }
+        for (int q = 0; q < MaxClones; ++q) {
+          if (!slot_touched_[ui(q)]) continue;
+          const int cq = lam_clone(q);
+          const Eigen::Matrix<Scalar, 6, 6> X = BM * B_[ui(q)].transpose();
+          Lambda_.template block<6, 6>(ce, cq) -= X;
+          Lambda_.template block<6, 6>(cq, ce) -= X.transpose();
+        }
       }
     }
   }
@@ -588,18 +762,18 @@ class Msckf {
   // --- the EKF update --------------------------------------------------------
   /// Lambda = U U^T by Cholesky with diagonal pivoting (Higham, "Accuracy and
   /// Stability of Numerical Algorithms", 2nd ed., Sec. 10.3), stopping at the
-  /// numerical rank; returns the rank r, U in U_ (kCloneCols x r) and the
+  /// numerical rank; returns the rank r, U in U_ (kUpdCols x r) and the
   /// compressed residual rc_ with U rc = g.
   int compress() {
     W_ = Lambda_;
-    for (int i = 0; i < kCloneCols; ++i) perm_[ui(i)] = i;
+    for (int i = 0; i < kUpdCols; ++i) perm_[ui(i)] = i;
     const Scalar max_diag = W_.diagonal().maxCoeff();
     if (!(max_diag > Scalar(0))) return 0;
     const Scalar tol = max_diag * (std::is_same<Scalar, float>::value ? Scalar(1e-6) : Scalar(1e-12));
     int rank = 0;
-    for (int k = 0; k < kCloneCols; ++k) {
+    for (int k = 0; k < kUpdCols; ++k) {
       Eigen::Index j;
-      const Scalar piv = W_.diagonal().tail(kCloneCols - k).maxCoeff(&j);
+      const Scalar piv = W_.diagonal().tail(kUpdCols - k).maxCoeff(&j);
       if (!(piv > tol)) break;
       const int jj = k + static_cast<int>(j);
       if (jj != k) {
@@ -609,7 +783,7 @@ class Msckf {
       }
       const Scalar d = std::sqrt(W_(k, k));
       W_(k, k) = d;
-      const int rest = kCloneCols - k - 1;
+      const int rest = kUpdCols - k - 1;
       if (rest > 0) {
         W_.col(k).tail(rest) /= d;
         W_.bottomRightCorner(rest, rest).noalias() -=
@@ -618,8 +792,8 @@ class Msckf {
       ++rank;
     }
     if (rank == 0) return 0;
-    U_.resize(kCloneCols, rank);
-    for (int i = 0; i < kCloneCols; ++i) {
+    U_.resize(kUpdCols, rank);
+    for (int i = 0; i < kUpdCols; ++i) {
       for (int k = 0; k < rank; ++k) {
         U_(perm_[ui(i)], k) = (k <= i) ? W_(i, k) : Scalar(0);
       }
@@ -635,11 +809,11 @@ class Msckf {
     stats.compressed_rows = rank;
     if (rank == 0) return Status::kOk;
     P_backup_ = P_;
-    // H = U^T E^T (E selects the clone columns), R = I.
+    // H = U^T E^T (E selects the update block's columns), R = I.
     PHt_.resize(kDim, rank);
-    PHt_.noalias() = P_.template rightCols<kCloneCols>() * U_;                 // P H^T
+    PHt_.noalias() = P_.template middleCols<kUpdCols>(kUpdCol) * U_;                 // P H^T
     Sup_.resize(rank, rank);
-    Sup_.noalias() = U_.transpose() * PHt_.template bottomRows<kCloneCols>();  // H P H^T
+    Sup_.noalias() = U_.transpose() * PHt_.template middleRows<kUpdCols>(kUpdCol);  // H P H^T
     Sup_.diagonal().array() += Scalar(1);
     llt_upd_.compute(Sup_);
     if (llt_upd_.info() != Eigen::Success) return Status::kDegenerate;
@@ -664,7 +838,7 @@ class Msckf {
     Mfull_ = P_;
     Mfull_.noalias() -= K_ * PHt_.transpose();
     MHt_.resize(kDim, rank);
-    MHt_.noalias() = Mfull_.template rightCols<kCloneCols>() * U_;
+    MHt_.noalias() = Mfull_.template middleCols<kUpdCols>(kUpdCol) * U_;
     MHt_ -= K_;
     P_ = Mfull_;
     P_.noalias() -= MHt_ * Kt_;  // - M H^T K^T + K K^T
@@ -676,8 +850,8 @@ class Msckf {
     P_ = Scalar(0.5) * (P_ + P_.transpose()).eval();
     bool good = all_finite(P_) && all_finite(dx_);
     for (int i = 0; good && i < kDim; ++i) {
-      const bool empty_slot = i >= layout::kImuDim &&
-                              clones_[ui((i - layout::kImuDim) / layout::kCloneDim)].seq == 0;
+      const bool empty_slot = i >= kCloneCol &&
+                              clones_[ui((i - kCloneCol) / layout::kCloneDim)].seq == 0;
       if (!empty_slot && !(P_(i, i) > Scalar(0))) good = false;
     }
     if (!good) {
@@ -691,6 +865,15 @@ class Msckf {
     x_.v_w += dx_.template segment<3>(kVel);
     x_.bg_b += dx_.template segment<3>(kBg);
     x_.ba_b += dx_.template segment<3>(kBa);
+    if constexpr (kEstimateExtrinsics) {
+      for (int c = 0; c < 2; ++c) {
+        Quaternion<Scalar> q(cal_.R_ci[c]);
+        q = so3::exp_quat(Vector3<Scalar>(dx_.template segment<3>(ext_col(c)))) * q;
+        cal_.R_ci[c] = q.normalized().toRotationMatrix();
+        cal_.t_ci[c] += dx_.template segment<3>(ext_col(c) + 3);
+      }
+    }
+    if constexpr (kEstimateTimeOffset) cal_.time_offset_s += dx_(kTimeOffsetCol);
     for (int s = 0; s < MaxClones; ++s) {
       Clone& c = clones_[ui(s)];
       if (c.seq == 0) continue;
@@ -728,6 +911,8 @@ class Msckf {
   TransitionBlocks<Scalar> F_{};
   ProcessNoise<Scalar> Q_{};
   std::array<Clone, static_cast<std::size_t>(MaxClones)> clones_{};
+  CameraImuCalibration<Scalar> cal_{};
+  Eigen::Matrix<Scalar, 6, kDim> Aug_;  // clone augmentation J P (time offset)
   TrackTable<Scalar, MaxClones, MaxTracks> tracks_;
 
   std::array<Cand, static_cast<std::size_t>(MaxTracks)> cand_{};
@@ -741,6 +926,9 @@ class Msckf {
   std::array<Eigen::Matrix<Scalar, 2, 3>, static_cast<std::size_t>(kMaxViews)> Hf_{};
   std::array<Vector2<Scalar>, static_cast<std::size_t>(kMaxViews)> r_{};
   std::array<Eigen::Matrix<Scalar, 6, 3>, static_cast<std::size_t>(MaxClones)> B_{};
+  std::array<Eigen::Matrix<Scalar, 2, 6>, static_cast<std::size_t>(kEstimateExtrinsics ? kMaxViews : 1)> He_{};
+  std::array<Eigen::Matrix<Scalar, 6, 3>, 2> Be_{};
+  std::array<bool, 2> ext_touched_{};
   std::array<bool, static_cast<std::size_t>(MaxClones)> slot_touched_{};
   MaxMat<kMaxRows, kMaxRows> S_;
   Eigen::LLT<MaxMat<kMaxRows, kMaxRows>> llt_gate_;
@@ -748,15 +936,15 @@ class Msckf {
   Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, kMaxRows, 1> yr_;
 
   // per-frame update workspace
-  Eigen::Matrix<Scalar, kCloneCols, kCloneCols> Lambda_, W_;
-  Eigen::Matrix<Scalar, kCloneCols, 1> g_;
-  std::array<int, static_cast<std::size_t>(kCloneCols)> perm_{};
-  MaxMat<kCloneCols, kCloneCols> U_;
-  Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, kCloneCols, 1> rc_;
-  MaxMat<kDim, kCloneCols> PHt_, K_, MHt_;
-  MaxMat<kCloneCols, kDim> Kt_;
-  MaxMat<kCloneCols, kCloneCols> Sup_;
-  Eigen::LLT<MaxMat<kCloneCols, kCloneCols>> llt_upd_;
+  Eigen::Matrix<Scalar, kUpdCols, kUpdCols> Lambda_, W_;
+  Eigen::Matrix<Scalar, kUpdCols, 1> g_;
+  std::array<int, static_cast<std::size_t>(kUpdCols)> perm_{};
+  MaxMat<kUpdCols, kUpdCols> U_;
+  Eigen::Matrix<Scalar, Eigen::Dynamic, 1, 0, kUpdCols, 1> rc_;
+  MaxMat<kDim, kUpdCols> PHt_, K_, MHt_;
+  MaxMat<kUpdCols, kDim> Kt_;
+  MaxMat<kUpdCols, kUpdCols> Sup_;
+  Eigen::LLT<MaxMat<kUpdCols, kUpdCols>> llt_upd_;
   Eigen::Matrix<Scalar, kDim, 1> dx_;
   Eigen::Matrix<Scalar, kDim, 3> Kv_;
   Eigen::Matrix<Scalar, 3, kDim> KvT_;

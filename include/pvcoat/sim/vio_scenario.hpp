@@ -38,6 +38,10 @@ struct VioScenarioOptions {
   StereoSimOptions camera{};
   double calibration_error_px = 0.0;        // std of the filter's intrinsics error (px); see README
   double nees_start_s = 1.0;                // errors are scored after this time
+  // Camera-IMU calibration errors (all 0 keeps the default runs unchanged):
+  double true_time_offset_s = 0.0;     // frames are stamped capture (IMU) time - this
+  double extrinsic_rot_error_rad = 0.0;  // the filter's R_ci: truth rotated by this angle
+  double extrinsic_pos_error_m = 0.0;    // the filter's t_ci: truth moved by this distance
   std::uint64_t seed = 1;
 };
 
@@ -52,11 +56,13 @@ struct VioScenarioResult {
 
 /// Runs one scenario. `on_frame(t, filter, truth)` is called after each
 /// camera update (e.g. to time it or to record covariances); pass a no-op.
-template <typename Scalar, int C, int MaxTracks, int MaxFeat, typename OnFrame>
+/// The filter's initial time offset is filter_template.time_offset_s.
+template <typename Scalar, int C, int MaxTracks, int MaxFeat,
+          typename Calib = estimation::NoOnlineCalibration, typename OnFrame>
 VioScenarioResult run_vio_scenario(const VioScenarioOptions& o,
                                    const estimation::MsckfOptions<Scalar>& filter_template,
                                    OnFrame&& on_frame) {
-  using Filter = estimation::Msckf<Scalar, C, MaxTracks, MaxFeat>;
+  using Filter = estimation::Msckf<Scalar, C, MaxTracks, MaxFeat, Calib>;
   using V3 = Vector3<Scalar>;
   VioScenarioResult res;
   Random rng(o.seed * 7919 + 17);
@@ -96,6 +102,17 @@ VioScenarioResult run_vio_scenario(const VioScenarioOptions& o,
     dst.height = Scalar(src.height);
     fo.rig.R_ci[c] = true_rig.R_ci[c].cast<Scalar>();
     fo.rig.t_ci[c] = true_rig.t_ci[c].cast<Scalar>();
+  }
+  if (o.extrinsic_rot_error_rad != 0.0 || o.extrinsic_pos_error_m != 0.0) {
+    // Own stream: the default runs keep their random sequence.
+    Random rng_cal(o.seed * 104729 + 11);
+    for (int c = 0; c < 2; ++c) {
+      const Eigen::Vector3d ax = rng_cal.normal_vector<3>().normalized();
+      const Eigen::Vector3d dp = rng_cal.normal_vector<3>().normalized();
+      fo.rig.R_ci[c] = (so3::exp_mat(Eigen::Vector3d(o.extrinsic_rot_error_rad * ax)) * true_rig.R_ci[c])
+                           .cast<Scalar>();
+      fo.rig.t_ci[c] = (true_rig.t_ci[c] + o.extrinsic_pos_error_m * dp).cast<Scalar>();
+    }
   }
   auto filter = std::make_unique<Filter>();
   if (filter->configure(fo) != Status::kOk) return res;
@@ -147,7 +164,8 @@ VioScenarioResult run_vio_scenario(const VioScenarioOptions& o,
         }
         estimation::MsckfFrameStats st;
         if (next_cam >= filter->time_s()) {
-          const Status s = filter->update(next_cam, fobs->data(), frame->n, &st);
+          // The camera clock lags the IMU clock by the true offset.
+          const Status s = filter->update(next_cam - o.true_time_offset_s, fobs->data(), frame->n, &st);
           if (s != Status::kOk) ++res.failed_updates;
           res.totals.features_used += st.features_used;
           res.totals.gated_out += st.gated_out;
