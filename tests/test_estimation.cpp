@@ -560,7 +560,7 @@ TEST(Msckf, TimeOffsetCloneJacobianMatchesNumericalDerivative) {
   // differences of the filter's own clone over its initial t_d, against the
   // filter's covariance column P(clone, t_d) / P(t_d, t_d) (t_d starts
   // uncorrelated with the IMU state, so that column is the Jacobian). Frame
-  // times after the last sample (propagated) and before it (extrapolated).
+  // times after and before the last sample (both extrapolated from it).
   sim::Random rng(4);
   const ImuState<double> x = random_state<double>(rng);
   const Eigen::Vector3d w(0.4, -0.3, 0.8), a(0.5, -0.2, 9.9);

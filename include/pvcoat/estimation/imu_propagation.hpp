@@ -161,8 +161,8 @@ inline void propagate_imu_covariance(const TransitionBlocks<Scalar>& F, const Pr
   N.template middleCols<3>(kTheta) = c_th;
   N.template block<6, 3>(kPos, kPos) = c_p;
   N.template block<3, 3>(kVel, kVel) = c_v;
+  N += Q.nav;  // Q's products are symmetric only up to rounding: mirror after adding
   N.template triangularView<Eigen::StrictlyUpper>() = N.transpose();
-  N += Q.nav;
   P.template topLeftCorner<9, 9>() = N;
   P.template topRightCorner<9, 6>() = Y.template rightCols<6>();
   P.template bottomLeftCorner<6, 9>() = Y.template rightCols<6>().transpose();

@@ -165,8 +165,8 @@ class Msckf {
   static constexpr int kUpdCol = kCalibCol;
   static constexpr int kUpdCols = kCalibDim + kCloneCols;
   static constexpr int kDim = kCloneCol + kCloneCols;
-  /// Largest backward step (s) by which a clone is extrapolated when the
-  /// estimated time offset puts a frame before the latest IMU sample.
+  /// Largest step (s) by which a clone is extrapolated from the latest IMU
+  /// sample when the time offset is estimated.
   static constexpr double kMaxCloneExtrapolation_s = 0.05;
   static constexpr int kMaxViews = 2 * MaxClones;   // per feature
   static constexpr int kMaxRows = 2 * kMaxViews;    // per feature
@@ -344,21 +344,25 @@ class Msckf {
     MsckfFrameStats stats;
     if (!initialized_ || !have_meas_) return Status::kNotInitialized;
     if (!std::isfinite(t_s)) return Status::kNonFinite;
-    // IMU time of the exposure; with an estimated offset a small negative gap
-    // to the latest sample is bridged by extrapolating the clone (augment()).
+    // IMU time of the exposure. With an estimated offset it moves with the
+    // estimate, so the clone is extrapolated from the latest IMU sample
+    // (either direction, augment()) instead of propagating the IMU state
+    // past samples that have not arrived yet.
     const double t_clone = t_s + static_cast<double>(cal_.time_offset_s);
     Scalar back_s = Scalar(0);
     if (!(t_s > last_frame_t_s_)) return Status::kOutOfOrder;
-    if (t_clone < t_s_) {
-      if (!kEstimateTimeOffset || t_s_ - t_clone > kMaxCloneExtrapolation_s) return Status::kOutOfOrder;
+    if (kEstimateTimeOffset) {
+      if (!(std::abs(t_s_ - t_clone) <= kMaxCloneExtrapolation_s)) return Status::kOutOfOrder;
       back_s = static_cast<Scalar>(t_s_ - t_clone);
+    } else if (t_clone < t_s_) {
+      return Status::kOutOfOrder;
     }
     if (n_obs < 0 || (n_obs > 0 && obs == nullptr)) return Status::kInvalidParameter;
     for (int i = 0; i < n_obs; ++i) {
       if (!std::isfinite(obs[i].u) || !std::isfinite(obs[i].v)) return Status::kNonFinite;
       if (obs[i].cam > 1) return Status::kInvalidParameter;
     }
-    if (t_clone > t_s_) {
+    if (!kEstimateTimeOffset && t_clone > t_s_) {
       step(static_cast<Scalar>(t_clone - t_s_), omega_last_, accel_last_);
       t_s_ = t_clone;
     }
@@ -454,8 +458,8 @@ class Msckf {
   /// Clone the IMU pose into a free slot: x_c = [theta, p] of the IMU, so the
   /// augmentation Jacobian is [I_6 0] and P gains J P, P J^T, J P J^T.
   /// With the time offset estimated, J gains the column [R omega_b; v_w] at
-  /// t_d, and a clone `back_s` before the latest sample is extrapolated at
-  /// constant rate and velocity (dp_c gains -back_s dv).
+  /// t_d, and the clone, `back_s` before the latest sample (negative: after
+  /// it), is extrapolated at constant rate and velocity (dp_c gains -back_s dv).
   int augment(double t_s, Scalar back_s) {
     int slot = -1;
     for (int s = 0; s < MaxClones; ++s) {
