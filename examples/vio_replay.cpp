@@ -3,7 +3,7 @@
 //
 //   vio_replay --imu imu0/data.csv --features tracks.csv --calib camchain.yaml
 //              --imu-calib imu.yaml [--gt state_groundtruth_estimate0/data.csv]
-//              [--init-from-gt] [--format csv]
+//              [--init-from-gt] [--online-calib] [--format csv]
 //
 // IMU: EuRoC csv (timestamp ns, gyro xyz rad/s, accel xyz m/s^2).
 // Features: csv timestamp_ns,cam_id,feature_id,u,v (distorted pixels; the
@@ -15,6 +15,15 @@
 // bg, ba). Without --init-from-gt the filter starts from a static
 // initialisation and the estimate is aligned to the ground truth in position
 // and yaw (the unobservable directions) before scoring.
+//
+// Kalibr conventions kept: T_cam_imu maps IMU-frame points into the camera
+// frame; a camchain without T_cam_imu for cam1 but with T_cn_cnm1 (cam0 ->
+// cam1) gives T_cam1_imu = T_cn_cnm1 T_cam0_imu; timeshift_cam_imu (cam0) is
+// the clock offset t_imu = t_cam + shift, the filter's time_offset_s.
+// --online-calib estimates the camera rotations and the time offset in the
+// filter, starting from the file's values (MsckfOptions' default priors:
+// 0.02 rad, 10 ms; the translations stay held by their 0.1 mm prior, see
+// the README on online extrinsic translation).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -35,7 +44,8 @@
 namespace {
 
 using namespace pvcoat;
-using Filter = estimation::Msckf<double, 11, 512, 40>;
+template <typename Calib>
+using FilterT = estimation::Msckf<double, 11, 512, 40, Calib>;
 
 struct ImuRow {
   std::int64_t t_ns;
@@ -148,13 +158,32 @@ bool gt_at(const std::vector<GtRow>& gt, std::int64_t t, GtRow& out) {
 bool read_calib(const std::string& camchain, const std::string& imu_yaml, estimation::MsckfOptions<double>& o) {
   try {
     const YAML::Node cc = YAML::LoadFile(camchain);
+    Eigen::Matrix4d T_c0_imu = Eigen::Matrix4d::Identity();
     for (int c = 0; c < 2; ++c) {
       const YAML::Node cam = cc["cam" + std::to_string(c)];
-      if (!cam) return false;
-      const auto T = cam["T_cam_imu"];
+      if (!cam) {
+        std::fprintf(stderr, "calibration: no cam%d in %s (stereo needs cam0 and cam1)\n", c, camchain.c_str());
+        return false;
+      }
+      const auto read4 = [](const YAML::Node& T) {
+        Eigen::Matrix4d M;
+        for (int i = 0; i < 4; ++i)
+          for (int j = 0; j < 4; ++j) M(i, j) = T[i][j].as<double>();
+        return M;
+      };
       Eigen::Matrix4d M;
-      for (int i = 0; i < 4; ++i)
-        for (int j = 0; j < 4; ++j) M(i, j) = T[i][j].as<double>();
+      if (cam["T_cam_imu"]) {
+        M = read4(cam["T_cam_imu"]);
+      } else if (c == 1 && cam["T_cn_cnm1"]) {
+        M = read4(cam["T_cn_cnm1"]) * T_c0_imu;
+      } else {
+        std::fprintf(stderr, "calibration: cam%d has no T_cam_imu%s\n", c, c == 1 ? " nor T_cn_cnm1" : "");
+        return false;
+      }
+      if (c == 0) {
+        T_c0_imu = M;
+        if (cam["timeshift_cam_imu"]) o.time_offset_s = cam["timeshift_cam_imu"].as<double>();
+      }
       o.rig.R_ci[c] = M.topLeftCorner<3, 3>();
       o.rig.t_ci[c] = M.topRightCorner<3, 1>();
       const auto in = cam["intrinsics"];
@@ -195,40 +224,12 @@ double percentile(std::vector<double> v, double p) {
   return v[i];
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  std::string imu_path, feat_path, calib_path, imu_calib_path, gt_path;
-  bool init_from_gt = false, csv = false;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
-    if (a == "--imu") imu_path = next();
-    else if (a == "--features") feat_path = next();
-    else if (a == "--calib") calib_path = next();
-    else if (a == "--imu-calib") imu_calib_path = next();
-    else if (a == "--gt") gt_path = next();
-    else if (a == "--init-from-gt") init_from_gt = true;
-    else if (a == "--format") csv = next() == "csv";
-    else {
-      std::fprintf(stderr, "unknown argument %s\n", a.c_str());
-      return 2;
-    }
-  }
-  if (imu_path.empty() || feat_path.empty() || calib_path.empty() || imu_calib_path.empty()) {
-    std::fprintf(stderr, "usage: vio_replay --imu F --features F --calib F --imu-calib F [--gt F] [--init-from-gt] [--format csv]\n");
-    return 2;
-  }
-  std::vector<ImuRow> imu;
-  std::vector<Frame> frames;
-  std::vector<GtRow> gt;
-  estimation::MsckfOptions<double> opt;
-  if (!read_imu(imu_path, imu)) return std::fprintf(stderr, "cannot read IMU %s\n", imu_path.c_str()), 1;
-  if (!read_features(feat_path, frames)) return std::fprintf(stderr, "cannot read features %s\n", feat_path.c_str()), 1;
-  if (!read_calib(calib_path, imu_calib_path, opt)) return 1;
-  if (!gt_path.empty() && !read_gt(gt_path, gt)) return std::fprintf(stderr, "cannot read ground truth %s\n", gt_path.c_str()), 1;
-  if (init_from_gt && gt.empty()) return std::fprintf(stderr, "--init-from-gt needs --gt\n"), 1;
-
+/// Runs the filter over the streams and prints the scores; Calib selects
+/// fixed or online-estimated camera-IMU calibration.
+template <typename Calib>
+int run(const std::vector<ImuRow>& imu, const std::vector<Frame>& frames, const std::vector<GtRow>& gt,
+        const estimation::MsckfOptions<double>& opt, bool init_from_gt, bool csv) {
+  using Filter = FilterT<Calib>;
   auto filter = std::make_unique<Filter>();
   if (filter->configure(opt) != Status::kOk) return std::fprintf(stderr, "invalid calibration\n"), 1;
   const std::int64_t t0_ns = imu.front().t_ns;
@@ -283,22 +284,33 @@ int main(int argc, char** argv) {
   };
   std::vector<Pair> pairs;
   std::size_t i_frame = 0;
-  while (i_frame < frames.size() && frames[i_frame].t_ns <= imu[i_imu].t_ns) ++i_frame;
+  // A frame stamped t (camera clock) was exposed at IMU time t + t_d; it is
+  // fed once the IMU stream has reached that time.
+  auto frame_imu_s = [&](const Frame& f) { return sec(f.t_ns) + double(filter->calibration().time_offset_s); };
+  int rejected = 0;
+  while (i_frame < frames.size() && frame_imu_s(frames[i_frame]) <= sec(imu[i_imu].t_ns)) ++i_frame;
   ++i_imu;
   for (; i_imu < imu.size(); ++i_imu) {
-    while (i_frame < frames.size() && frames[i_frame].t_ns <= imu[i_imu].t_ns) {
+    // Strictly before this sample: a frame at a sample's time goes after it,
+    // so that sample is not rejected as a duplicate of the frame time.
+    while (i_frame < frames.size() && frame_imu_s(frames[i_frame]) < sec(imu[i_imu].t_ns)) {
       const Frame& fr = frames[i_frame++];
-      if (sec(fr.t_ns) < filter->time_s()) continue;
       const auto c0 = std::chrono::steady_clock::now();
-      filter->update(sec(fr.t_ns), fr.obs.data(), static_cast<int>(fr.obs.size()));
+      const Status su = filter->update(sec(fr.t_ns), fr.obs.data(), static_cast<int>(fr.obs.size()));
       const auto c1 = std::chrono::steady_clock::now();
+      if (su != Status::kOk) {
+        ++rejected;
+        continue;
+      }
       frame_ms.push_back(std::chrono::duration<double, std::milli>(c1 - c0).count());
+      // The IMU state is now at the filter's time (IMU clock, as the ground truth).
+      const std::int64_t t_state_ns = t0_ns + std::llround(filter->time_s() * 1e9);
       GtRow g;
-      if (!gt.empty() && gt_at(gt, fr.t_ns, g)) {
+      if (!gt.empty() && gt_at(gt, t_state_ns, g)) {
         const auto& x = filter->imu_state();
         const auto P = filter->imu_covariance();
         pairs.push_back({x.p_w, g.p, x.q_wb.toRotationMatrix(), g.q.toRotationMatrix(),
-                         P.block<3, 3>(3, 3), P.block<3, 3>(0, 0)});
+                         P.template block<3, 3>(3, 3), P.template block<3, 3>(0, 0)});
       }
     }
     const auto c0 = std::chrono::steady_clock::now();
@@ -348,9 +360,20 @@ int main(int argc, char** argv) {
                           fm, percentile(frame_ms, 0.99), fmax, im};
   const char* names[8] = {"rmse_pos_m", "rmse_ori_deg", "nees_ori", "nees_pos",
                           "frame_ms_mean", "frame_ms_p99", "frame_ms_max", "imu_us_mean"};
+  if (rejected > 0) std::fprintf(stderr, "warning: the filter rejected %d of %zu frames\n", rejected, frames.size());
+  double rot_change_deg[2] = {0, 0}, pos_change_mm[2] = {0, 0};
+  const auto& cal = filter->calibration();
+  for (int c = 0; c < 2; ++c) {
+    rot_change_deg[c] = so3::log(Eigen::Matrix3d(cal.R_ci[c] * opt.rig.R_ci[c].transpose())).norm() * 180.0 / M_PI;
+    pos_change_mm[c] = 1e3 * (cal.t_ci[c] - opt.rig.t_ci[c]).norm();
+  }
   if (csv) {
     std::printf("metric,value\n");
     for (int k = 0; k < 8; ++k) std::printf("%s,%.6g\n", names[k], (scored == 0 && k < 4) ? std::nan("") : rows[k]);
+    if (Filter::kCalibDim > 0) {
+      std::printf("time_offset_s,%.6g\n", double(cal.time_offset_s));
+      for (int c = 0; c < 2; ++c) std::printf("cam%d_rot_change_deg,%.6g\ncam%d_pos_change_mm,%.6g\n", c, rot_change_deg[c], c, pos_change_mm[c]);
+    }
   } else {
     std::printf("frames %zu, IMU samples %zu, scored %d%s\n", frame_ms.size(), imu_us.size(), scored,
                 init_from_gt ? " (initialised from ground truth)" : " (aligned in position and yaw)");
@@ -360,6 +383,50 @@ int main(int argc, char** argv) {
     }
     std::printf("filter per frame   mean %.3f ms, p99 %.3f ms, max %.3f ms\n", rows[4], rows[5], rows[6]);
     std::printf("filter per IMU     mean %.3f us\n", rows[7]);
+    if (Filter::kCalibDim > 0) {
+      std::printf("estimated t_d      %.3f ms (file: %.3f ms)\n", 1e3 * double(cal.time_offset_s), 1e3 * opt.time_offset_s);
+      for (int c = 0; c < 2; ++c)
+        std::printf("cam%d extrinsics    moved %.3f deg, %.2f mm from the file's\n", c, rot_change_deg[c], pos_change_mm[c]);
+    }
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string imu_path, feat_path, calib_path, imu_calib_path, gt_path;
+  bool init_from_gt = false, csv = false, online_calib = false;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
+    if (a == "--imu") imu_path = next();
+    else if (a == "--features") feat_path = next();
+    else if (a == "--calib") calib_path = next();
+    else if (a == "--imu-calib") imu_calib_path = next();
+    else if (a == "--gt") gt_path = next();
+    else if (a == "--init-from-gt") init_from_gt = true;
+    else if (a == "--online-calib") online_calib = true;
+    else if (a == "--format") csv = next() == "csv";
+    else {
+      std::fprintf(stderr, "unknown argument %s\n", a.c_str());
+      return 2;
+    }
+  }
+  if (imu_path.empty() || feat_path.empty() || calib_path.empty() || imu_calib_path.empty()) {
+    std::fprintf(stderr, "usage: vio_replay --imu F --features F --calib F --imu-calib F [--gt F] [--init-from-gt] [--online-calib] [--format csv]\n");
+    return 2;
+  }
+  std::vector<ImuRow> imu;
+  std::vector<Frame> frames;
+  std::vector<GtRow> gt;
+  estimation::MsckfOptions<double> opt;
+  if (!read_imu(imu_path, imu)) return std::fprintf(stderr, "cannot read IMU %s\n", imu_path.c_str()), 1;
+  if (!read_features(feat_path, frames)) return std::fprintf(stderr, "cannot read features %s\n", feat_path.c_str()), 1;
+  if (!read_calib(calib_path, imu_calib_path, opt)) return 1;
+  if (!gt_path.empty() && !read_gt(gt_path, gt)) return std::fprintf(stderr, "cannot read ground truth %s\n", gt_path.c_str()), 1;
+  if (init_from_gt && gt.empty()) return std::fprintf(stderr, "--init-from-gt needs --gt\n"), 1;
+
+  return online_calib ? run<estimation::FullOnlineCalibration>(imu, frames, gt, opt, init_from_gt, csv)
+                      : run<estimation::NoOnlineCalibration>(imu, frames, gt, opt, init_from_gt, csv);
 }

@@ -80,8 +80,11 @@ struct MsckfOptions {
   Scalar time_offset_s = Scalar(0);
   // Initial standard deviations of the online calibration (used only by a
   // filter whose OnlineCalibration policy enables the block).
+  // Translation: 0.1 mm, i.e. held at the given value. Estimated from mm-
+  // to cm-level priors the translations made the simulated square flight
+  // inconsistent (README, "Estimation": open, cause not yet found).
   Scalar init_sigma_extrinsic_rot_rad = Scalar(0.02);
-  Scalar init_sigma_extrinsic_pos_m = Scalar(0.02);
+  Scalar init_sigma_extrinsic_pos_m = Scalar(1e-4);
   Scalar init_sigma_time_offset_s = Scalar(0.01);
   // Initial standard deviations used by initialize(t, state).
   Scalar init_sigma_tilt_rad = Scalar(0.02);
@@ -648,8 +651,8 @@ class Msckf {
   /// projection: with S = H_x P H_x^T + I (whitened) and W = S^-1,
   /// A (A^T S A)^-1 A^T = W - W H_f (H_f^T W H_f)^-1 H_f^T W for any A spanning
   /// the left null space of H_f (the same quadratic form as
-  /// eliminating p_f under a flat prior; not yet checked by a dedicated test
-  /// against the explicit Givens projection), so
+  /// eliminating p_f under a flat prior; checked against the explicit Givens
+  /// and Householder projections in tests/test_msckf_theory.cpp), so
   /// chi2 = |y|^2 - (Y^T y)^T (Y^T Y)^-1 (Y^T y) with y = L^-1 r, Y = L^-1 H_f.
   bool gate_feature(int nv) {
     const int m = 2 * nv;

@@ -1,0 +1,80 @@
+# End-to-end check of examples/vio_replay on streams written by
+# examples/vio_export (EuRoC csv, Kalibr yaml, 64-bit ns stamps): the parsers,
+# the clock handling and the filter together. Run by CTest as
+#   cmake -DEXPORT=<vio_export> -DREPLAY=<vio_replay> -DWORK=<dir> -P check.cmake
+#
+# Bounds and why:
+# - rmse_pos_m < 0.03 and rmse_ori_deg < 0.5 over a 30 s square flight
+#   started from ground truth: the in-process 5 s flight test asks < 3 cm /
+#   0.5 deg (tests/test_estimation.cpp, ShortFlightIsAccurate...), and the
+#   paper's whole 12-minute budget is 4.4 cm; a parser that swaps an axis, a
+#   quaternion order or the T_cam_imu direction gives metres and degrees.
+# - NEES per 3-DoF block < 15: the filter is consistent at ~3 (E5); 15 is
+#   far outside any chi-square(3) average over hundreds of frames and flags
+#   a covariance read from the wrong block or frame.
+# - online time offset within 1.5 ms of the true 8 ms after 30 s, from a
+#   camchain that says 0 (the in-process test reaches 30 % of 5 ms in 20 s).
+#   An unestimated 8 ms offset costs little here (at ~0.5 m/s, 4 mm), so
+#   this case checks the estimate itself, not the accuracy gain.
+cmake_minimum_required(VERSION 3.25)
+
+function(metric out text name)
+  string(REGEX MATCH "${name},([^\n]*)" _m "${text}")
+  if(NOT _m)
+    message(FATAL_ERROR "vio_replay printed no ${name}:\n${text}")
+  endif()
+  set(${out} "${CMAKE_MATCH_1}" PARENT_SCOPE)
+endfunction()
+
+function(less_than value bound what)
+  if(NOT value LESS bound)
+    message(FATAL_ERROR "${what} = ${value}, bound ${bound}")
+  endif()
+  message(STATUS "${what} = ${value} (bound ${bound})")
+endfunction()
+
+function(run_case dir export_args replay_args out_var)
+  file(REMOVE_RECURSE ${dir})
+  execute_process(COMMAND ${EXPORT} --out ${dir} --duration 30 ${export_args}
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE o ERROR_VARIABLE e)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "vio_export failed (${rc}): ${o} ${e}")
+  endif()
+  execute_process(COMMAND ${REPLAY} --imu ${dir}/imu0/data.csv --features ${dir}/features.csv
+                          --calib ${dir}/camchain.yaml --imu-calib ${dir}/imu.yaml
+                          --gt ${dir}/state_groundtruth_estimate0/data.csv --init-from-gt --format csv ${replay_args}
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE o ERROR_VARIABLE e)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "vio_replay failed (${rc}): ${o} ${e}")
+  endif()
+  if(e MATCHES "rejected")
+    message(FATAL_ERROR "vio_replay rejected frames: ${e}")
+  endif()
+  set(${out_var} "${o}" PARENT_SCOPE)
+endfunction()
+
+function(check_accuracy text label)
+  metric(p "${text}" rmse_pos_m)
+  metric(a "${text}" rmse_ori_deg)
+  metric(np "${text}" nees_pos)
+  metric(no "${text}" nees_ori)
+  less_than(${p} 0.03 "${label} rmse_pos_m")
+  less_than(${a} 0.5 "${label} rmse_ori_deg")
+  less_than(${np} 15 "${label} nees_pos")
+  less_than(${no} 15 "${label} nees_ori")
+endfunction()
+
+# 1. clocks agree
+run_case(${WORK}/sync "--seed;3" "" out)
+check_accuracy("${out}" "synchronised")
+# 2. camera clock 6 ms ahead of the IMU's (negative Kalibr timeshift), stated in the camchain
+run_case(${WORK}/known_offset "--seed;4;--time-offset-ms;-6" "" out)
+check_accuracy("${out}" "known -6 ms offset")
+# 3. an 8 ms offset the camchain does not state, estimated online with the extrinsics
+run_case(${WORK}/online "--seed;5;--time-offset-ms;8;--written-time-offset-ms;0" "--online-calib" out)
+check_accuracy("${out}" "online calibration")
+metric(td "${out}" time_offset_s)
+if(td LESS 0.0065 OR td GREATER 0.0095)
+  message(FATAL_ERROR "online time offset ${td} s, true 0.008 s (bound 1.5 ms)")
+endif()
+message(STATUS "online time offset = ${td} s (true 0.008)")
