@@ -2,6 +2,8 @@
 // projection, gating, the MSCKF on simulated flights (accuracy, consistency,
 // outliers, dropouts), allocation-freedom and bad input.
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <map>
 #include <memory>
@@ -647,8 +649,7 @@ TYPED_TEST(EstimationTyped, OnlineCalibrationConvergesFromWrongExtrinsicRotation
   using S = TypeParam;
   // Both cameras' rotations start 1 deg off and t_d = 0 while the camera
   // stamps lag by 5 ms; priors 0.02 rad and 10 ms. The translations are right
-  // and held by a 0.1 mm prior: estimating them from a 2 cm prior makes this
-  // yaw-dominated flight inconsistent (README, "Estimation"), which is open.
+  // and held by the default 0.1 mm prior (free translations: OnlineExtrinsicTranslationIsConsistent).
   auto o = short_flight(21, 20.0);
   o.camera.max_features = 250;
   o.true_time_offset_s = 0.005;
@@ -709,6 +710,44 @@ TEST(Msckf, CalibrationWithNegligiblePriorMatchesTheFixedCalibrationFilter) {
   EXPECT_NEAR(double(rb.totals.features_used) / double(ra.totals.features_used), 1.0, 3e-2);
   EXPECT_NEAR(rb.rmse_pos_m / ra.rmse_pos_m, 1.0, 3e-2);
   EXPECT_NEAR(rb.rmse_att_deg / ra.rmse_att_deg, 1.0, 3e-2);
+}
+
+TEST(Msckf, OnlineExtrinsicTranslationIsConsistent) {
+  // Both cameras' translations start 3 mm off (random directions) with a
+  // 5 mm prior. Seeds 2, 3, 5 are the runs on which the clone-position first
+  // estimates made this inconsistent (position NEES 6-40 on a 60 s flight;
+  // see Msckf::fej_position). Required: the consistency band for the
+  // position NEES (1.5-5, here the mean of three 60 s runs, each a frame
+  // average) and each camera's translation error inside the 99.9 % chi2(3)
+  // ellipsoid of its covariance (16.27).
+  double nees_sum = 0.0;
+  for (const std::uint64_t seed : {2u, 3u, 5u}) {
+    auto o = short_flight(seed, 60.0);
+    o.camera.max_features = 250;
+    o.extrinsic_pos_error_m = 0.003;
+    auto fo = filter_options();
+    fo.init_sigma_extrinsic_pos_m = 0.005;
+    CameraImuCalibration<double> cal;
+    Eigen::Matrix<double, 13, 13> Pc = Eigen::Matrix<double, 13, 13>::Zero();
+    const auto r = sim::run_vio_scenario<double, 6, 256, 15, FullOnlineCalibration>(
+        o, fo, [&](double, auto& f, const auto&) {
+          cal = f.calibration();
+          Pc = f.calibration_covariance();
+        });
+    ASSERT_TRUE(r.ok) << seed;
+    EXPECT_EQ(r.failed_updates, 0);
+    const auto true_rig = StereoRig<double>::d455_like();
+    for (int c = 0; c < 2; ++c) {
+      const Eigen::Vector3d e = true_rig.t_ci[c] - cal.t_ci[c];
+      const Eigen::Matrix3d Pt = Pc.block<3, 3>(6 * c + 3, 6 * c + 3);
+      EXPECT_LT(e.dot(Pt.ldlt().solve(e)), 16.27) << "seed " << seed << " camera " << c;
+    }
+    std::printf("seed %d: rmse %.2f cm, nees pos %.2f ori %.2f\n", int(seed), 100 * r.rmse_pos_m, r.nees_pos,
+                r.nees_ori);
+    nees_sum += r.nees_pos;
+  }
+  EXPECT_GT(nees_sum / 3, 1.5);
+  EXPECT_LT(nees_sum / 3, 5.0);
 }
 
 TEST(Msckf, ShortFlightIsAccurateInDoubleAndFloat) {

@@ -80,9 +80,10 @@ struct MsckfOptions {
   Scalar time_offset_s = Scalar(0);
   // Initial standard deviations of the online calibration (used only by a
   // filter whose OnlineCalibration policy enables the block).
-  // Translation: 0.1 mm, i.e. held at the given value. Estimated from mm-
-  // to cm-level priors the translations made the simulated square flight
-  // inconsistent (README, "Estimation": open, cause not yet found).
+  // Translation: 0.1 mm, i.e. held at the given value (calibrate it offline,
+  // e.g. with Kalibr): it can be estimated (set a mm-level prior), but its
+  // stereo baseline sets the scale, which a slow flight observes weakly, so
+  // a free translation costs position accuracy (README, "Estimation").
   Scalar init_sigma_extrinsic_rot_rad = Scalar(0.02);
   Scalar init_sigma_extrinsic_pos_m = Scalar(1e-4);
   Scalar init_sigma_time_offset_s = Scalar(0.01);
@@ -585,6 +586,24 @@ class Msckf {
     }
   }
 
+  /// Position at which a clone's camera rows are linearised. With online
+  /// extrinsics it is the current estimate, not the first one (the first
+  /// estimate of the rotation is kept): first estimates of clone positions
+  /// are propagated values, off by the start-up velocity error, and their
+  /// wrong relative displacements, seen against the estimated stereo
+  /// baseline t_c1 - t_c0, gave the filter spurious information on the
+  /// weakly observable baseline / scale (position NEES 10-100 with
+  /// translation priors of 2 mm - 2 cm; consistent with this choice, and
+  /// with FEJ off). The yaw null space of Li & Mourikis' FEJ then holds only
+  /// to first order in the position corrections of the window.
+  const Vector3<Scalar>& fej_position(const Clone& cl) const {
+    if constexpr (kEstimateExtrinsics) {
+      return cl.p_w;
+    } else {
+      return cl.p_fej;
+    }
+  }
+
   // --- one feature -----------------------------------------------------------
   Status add_feature(const typename TrackTable<Scalar, MaxClones, MaxTracks>::Track& t,
                      MsckfFrameStats& stats) {
@@ -629,7 +648,7 @@ class Msckf {
       const Scalar iw = Scalar(1) / sigma_n_[c];
       r_[ui(k)] = (views_[ui(k)].xn - m.z_hat) * iw;
       if (fej) {
-        if (predict(cl.q_fej.toRotationMatrix(), cl.p_fej, Scalar(0)) != Status::kOk) {
+        if (predict(cl.q_fej.toRotationMatrix(), fej_position(cl), Scalar(0)) != Status::kOk) {
           ++stats.triangulation_failed;
           return Status::kOutOfRange;
         }
