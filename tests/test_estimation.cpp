@@ -716,7 +716,7 @@ TEST(Msckf, OnlineExtrinsicTranslationIsConsistent) {
   // Both cameras' translations start 3 mm off (random directions) with a
   // 5 mm prior. Seeds 2, 3, 5 are the runs on which the clone-position first
   // estimates made this inconsistent (position NEES 6-40 on a 60 s flight;
-  // see Msckf::fej_position). Required: the consistency band for the
+  // see MsckfOptions::clone_position_fej). Required: the consistency band for the
   // position NEES (1.5-5, here the mean of three 60 s runs, each a frame
   // average) and each camera's translation error inside the 99.9 % chi2(3)
   // ellipsoid of its covariance (16.27).
@@ -727,6 +727,7 @@ TEST(Msckf, OnlineExtrinsicTranslationIsConsistent) {
     o.extrinsic_pos_error_m = 0.003;
     auto fo = filter_options();
     fo.init_sigma_extrinsic_pos_m = 0.005;
+    fo.clone_position_fej = false;  // required for a free translation (MsckfOptions)
     CameraImuCalibration<double> cal;
     Eigen::Matrix<double, 13, 13> Pc = Eigen::Matrix<double, 13, 13>::Zero();
     const auto r = sim::run_vio_scenario<double, 6, 256, 15, FullOnlineCalibration>(

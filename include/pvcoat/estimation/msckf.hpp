@@ -70,6 +70,18 @@ struct MsckfOptions {
   Scalar pixel_sigma = Scalar(1);         // px, isotropic, both cameras
   TriangulationOptions<Scalar> triangulation;
   bool first_estimate_jacobians = true;   // Li & Mourikis IJRR 2013
+  /// With first_estimate_jacobians: false linearises the clones' camera rows
+  /// at their current positions (rotations stay at first estimates). Set it
+  /// false when estimating the extrinsic translation: the clones' first
+  /// position estimates are propagated values, off by the start-up velocity
+  /// error, and their wrong relative displacements, seen against the
+  /// estimated stereo baseline t_c1 - t_c0, feed the filter false
+  /// information on the weakly observable baseline / scale (position NEES
+  /// 10-100 with 2 mm - 2 cm translation priors; consistent with false). Keep
+  /// it true otherwise: with the translation held, first estimates keep the
+  /// yaw null space exactly and the rotation / time-offset estimates are
+  /// better (tests/test_estimation.cpp).
+  bool clone_position_fej = true;
   Scalar chi2_multiplier = Scalar(1);     // gate: chi2 <= mult * chi2_95(dof)
   /// true: Joseph form (I-KH) P (I-KH)^T + K R K^T (Bucy & Joseph 1968);
   /// false: P - W W^T with W = P H^T L^-T, S = L L^T (symmetric by
@@ -81,7 +93,8 @@ struct MsckfOptions {
   // Initial standard deviations of the online calibration (used only by a
   // filter whose OnlineCalibration policy enables the block).
   // Translation: 0.1 mm, i.e. held at the given value (calibrate it offline,
-  // e.g. with Kalibr): it can be estimated (set a mm-level prior), but its
+  // e.g. with Kalibr): it can be estimated (set a mm-level prior and
+  // clone_position_fej = false), but its
   // stereo baseline sets the scale, which a slow flight observes weakly, so
   // a free translation costs position accuracy (README, "Estimation").
   Scalar init_sigma_extrinsic_rot_rad = Scalar(0.02);
@@ -586,22 +599,10 @@ class Msckf {
     }
   }
 
-  /// Position at which a clone's camera rows are linearised. With online
-  /// extrinsics it is the current estimate, not the first one (the first
-  /// estimate of the rotation is kept): first estimates of clone positions
-  /// are propagated values, off by the start-up velocity error, and their
-  /// wrong relative displacements, seen against the estimated stereo
-  /// baseline t_c1 - t_c0, gave the filter spurious information on the
-  /// weakly observable baseline / scale (position NEES 10-100 with
-  /// translation priors of 2 mm - 2 cm; consistent with this choice, and
-  /// with FEJ off). The yaw null space of Li & Mourikis' FEJ then holds only
-  /// to first order in the position corrections of the window.
+  /// Position at which a clone's camera rows are linearised: its first
+  /// estimate, or with clone_position_fej = false its current estimate.
   const Vector3<Scalar>& fej_position(const Clone& cl) const {
-    if constexpr (kEstimateExtrinsics) {
-      return cl.p_w;
-    } else {
-      return cl.p_fej;
-    }
+    return opt_.clone_position_fej ? cl.p_fej : cl.p_w;
   }
 
   // --- one feature -----------------------------------------------------------
