@@ -649,7 +649,8 @@ TYPED_TEST(EstimationTyped, OnlineCalibrationConvergesFromWrongExtrinsicRotation
   using S = TypeParam;
   // Both cameras' rotations start 1 deg off and t_d = 0 while the camera
   // stamps lag by 5 ms; priors 0.02 rad and 10 ms. The translations are right
-  // and held by the default 0.1 mm prior (free translations: OnlineExtrinsicTranslationIsConsistent).
+  // and held by the default 0.1 mm prior (free translations:
+  // OnlineExtrinsicTranslationIsConsistent).
   auto o = short_flight(21, 20.0);
   o.camera.max_features = 250;
   o.true_time_offset_s = 0.005;
@@ -716,10 +717,10 @@ TEST(Msckf, OnlineExtrinsicTranslationIsConsistent) {
   // Both cameras' translations start 3 mm off (random directions) with a
   // 5 mm prior. Seeds 2, 3, 5 are the runs on which the clone-position first
   // estimates made this inconsistent (position NEES 6-40 on a 60 s flight;
-  // see MsckfOptions::clone_position_fej). Required: the consistency band for the
-  // position NEES (1.5-5, here the mean of three 60 s runs, each a frame
-  // average) and each camera's translation error inside the 99.9 % chi2(3)
-  // ellipsoid of its covariance (16.27).
+  // see MsckfOptions::clone_position_fej). Required: the consistency
+  // band for the position NEES (1.5-5, here the mean of three 60 s runs, each
+  // a frame average) and each camera's translation error inside the 99.9 %
+  // chi2(3) ellipsoid of its covariance (16.27).
   double nees_sum = 0.0;
   for (const std::uint64_t seed : {2u, 3u, 5u}) {
     auto o = short_flight(seed, 60.0);

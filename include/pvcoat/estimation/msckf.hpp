@@ -93,10 +93,10 @@ struct MsckfOptions {
   // Initial standard deviations of the online calibration (used only by a
   // filter whose OnlineCalibration policy enables the block).
   // Translation: 0.1 mm, i.e. held at the given value (calibrate it offline,
-  // e.g. with Kalibr): it can be estimated (set a mm-level prior and
-  // clone_position_fej = false), but its
-  // stereo baseline sets the scale, which a slow flight observes weakly, so
-  // a free translation costs position accuracy (README, "Estimation").
+  // e.g. with Kalibr). It can be estimated (a mm-level prior and
+  // clone_position_fej = false), but its stereo baseline sets the scale,
+  // which a slow flight observes weakly, so a free translation costs
+  // position accuracy (README, "Estimation").
   Scalar init_sigma_extrinsic_rot_rad = Scalar(0.02);
   Scalar init_sigma_extrinsic_pos_m = Scalar(1e-4);
   Scalar init_sigma_time_offset_s = Scalar(0.01);
