@@ -80,8 +80,9 @@ double cpu_now() {
 template <typename S, typename Calib = estimation::NoOnlineCalibration>
 using Filter = estimation::Msckf<S, 11, 512, 40, Calib>;
 
+/// keyframes: E5's keyframe window (a keyframe per stereo baseline of travel or 0.1 rad).
 template <typename S, typename Calib = estimation::NoOnlineCalibration>
-std::unique_ptr<Filter<S, Calib>> make_filter() {
+std::unique_ptr<Filter<S, Calib>> make_filter(bool keyframes = false) {
   auto f = std::make_unique<Filter<S, Calib>>();
   estimation::MsckfOptions<S> o;
   const auto rig = estimation::StereoRig<double>::d455_like();
@@ -96,6 +97,10 @@ std::unique_ptr<Filter<S, Calib>> make_filter() {
     o.rig.cam[c].p2 = S(rig.cam[c].p2);
     o.rig.R_ci[c] = rig.R_ci[c].cast<S>();
     o.rig.t_ci[c] = rig.t_ci[c].cast<S>();
+  }
+  if (keyframes) {
+    o.keyframe_min_translation_m = (o.rig.t_ci[1] - o.rig.t_ci[0]).norm();
+    o.keyframe_min_rotation_rad = S(0.1);
   }
   f->configure(o);
   const auto& s0 = streams().start;
@@ -118,10 +123,10 @@ void to_filter_observations(const Frame& fr, std::vector<estimation::FeatureObse
   }
 }
 
-template <typename S, typename Calib = estimation::NoOnlineCalibration>
+template <typename S, typename Calib = estimation::NoOnlineCalibration, bool Keyframes = false>
 void BM_MsckfFrame(benchmark::State& state) {
   const Streams& st = streams();
-  auto f = make_filter<S, Calib>();
+  auto f = make_filter<S, Calib>(Keyframes);
   std::vector<estimation::FeatureObservation<S>> obs(512);
   std::size_t k = 0;
   double max_s = 0.0, sum_s = 0.0, sum_feat = 0.0, sum_obs = 0.0, cpu_max = 0.0, cpu_sum = 0.0;
@@ -129,7 +134,7 @@ void BM_MsckfFrame(benchmark::State& state) {
   for (auto _ : state) {
     if (k == st.frames.size()) {
       k = 0;
-      f = make_filter<S, Calib>();
+      f = make_filter<S, Calib>(Keyframes);
     }
     const auto& fr = st.frames[k++];
     for (const auto& m : fr.imu_before) f->propagate(m.t, m.w.cast<S>(), m.a.cast<S>());
@@ -184,6 +189,8 @@ BENCHMARK_TEMPLATE(BM_MsckfFrame, double)->UseManualTime()->Iterations(3000)->Un
 BENCHMARK_TEMPLATE(BM_MsckfFrame, float)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMillisecond);
 // Online extrinsics (2 x 6) and time offset estimated: 13 more states.
 BENCHMARK_TEMPLATE(BM_MsckfFrame, double, estimation::FullOnlineCalibration)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMillisecond);
+// E5's keyframe window (the same filter type; fewer views per update).
+BENCHMARK_TEMPLATE(BM_MsckfFrame, double, estimation::NoOnlineCalibration, true)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_MsckfImuSample, double)->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_MsckfImuSample, float)->Unit(benchmark::kMicrosecond);
 

@@ -1,6 +1,7 @@
 // examples/e5_vio.hpp — experiment E5 of the paper (Table I): a 12-minute
 // square flight with stereo VIO (MSCKF, 500 Hz IMU, 30 Hz stereo with up to
-// 250 tracked landmarks, 11 clones, 40 features per update) in the
+// 250 tracked landmarks, 11 clones as keyframes or as a sliding window, 40
+// features per update) in the
 // simulator with EuRoC-class sensor noise (accel 2e-3 m/s^2/sqrt(Hz), gyro
 // 1.7e-4 rad/s/sqrt(Hz), 1 px), scored against truth over several seeds.
 // Paper: 4.4 cm position RMSE, 2.6 deg attitude RMSE against motion capture.
@@ -26,7 +27,11 @@ struct E5Result {
 };
 
 /// `seeds` runs of `duration_s` each (the paper: 720 s). Seeds 1..seeds.
-inline E5Result run_e5(int seeds = 20, double duration_s = 720.0) {
+/// `keyframes`: the filter keeps a keyframe window (MsckfOptions) with a new
+/// keyframe per stereo baseline of travel (the pair's parallax again, from
+/// the camera rig, not tuned on this experiment) or 0.1 rad of turn; false:
+/// OpenVINS' sliding window of the 11 latest frames.
+inline E5Result run_e5(int seeds = 20, double duration_s = 720.0, bool keyframes = true) {
   E5Result out;
   double mse_p = 0.0, mse_a = 0.0;
   for (int s = 1; s <= seeds; ++s) {
@@ -37,6 +42,12 @@ inline E5Result run_e5(int seeds = 20, double duration_s = 720.0) {
     o.camera.max_features = 250;
     o.camera.pixel_sigma = 1.0;
     estimation::MsckfOptions<double> fo;
+    if (keyframes) {
+      // The scenario gives the filter this rig (sim/vio_scenario.hpp).
+      const auto rig = estimation::StereoRig<double>::d455_like();
+      fo.keyframe_min_translation_m = (rig.t_ci[1] - rig.t_ci[0]).norm();
+      fo.keyframe_min_rotation_rad = 0.1;
+    }
     const auto r = sim::run_vio_scenario<double, 11, 512, 40>(o, fo, [](double, auto&, const auto&) {});
     if (!r.ok) {
       ++out.failed_runs;

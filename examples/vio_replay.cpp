@@ -3,7 +3,8 @@
 //
 //   vio_replay --imu imu0/data.csv --features tracks.csv --calib camchain.yaml
 //              --imu-calib imu.yaml [--gt state_groundtruth_estimate0/data.csv]
-//              [--init-from-gt] [--online-calib] [--format csv]
+//              [--init-from-gt] [--online-calib] [--keyframe-m D]
+//              [--keyframe-rad R] [--format csv]
 //
 // IMU: EuRoC csv (timestamp ns, gyro xyz rad/s, accel xyz m/s^2).
 // Features: csv timestamp_ns,cam_id,feature_id,u,v (distorted pixels; the
@@ -24,6 +25,9 @@
 // filter, starting from the file's values (MsckfOptions' default priors:
 // 0.02 rad, 10 ms; the translations stay held by their 0.1 mm prior, see
 // the README on online extrinsic translation).
+// --keyframe-m / --keyframe-rad switch on the filter's keyframe window
+// (MsckfOptions::keyframe_min_translation_m / _rotation_rad; 0 = OpenVINS'
+// sliding window, the default): a new keyframe per D metres or R radians.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -397,6 +401,7 @@ int run(const std::vector<ImuRow>& imu, const std::vector<Frame>& frames, const 
 int main(int argc, char** argv) {
   std::string imu_path, feat_path, calib_path, imu_calib_path, gt_path;
   bool init_from_gt = false, csv = false, online_calib = false;
+  double keyframe_m = 0.0, keyframe_rad = 0.0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
@@ -408,13 +413,23 @@ int main(int argc, char** argv) {
     else if (a == "--init-from-gt") init_from_gt = true;
     else if (a == "--online-calib") online_calib = true;
     else if (a == "--format") csv = next() == "csv";
+    else if (a == "--keyframe-m" || a == "--keyframe-rad") {
+      const std::string v = next();
+      char* end = nullptr;
+      const double x = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end != '\0' || !std::isfinite(x) || x < 0) {
+        std::fprintf(stderr, "%s needs a number >= 0, got '%s'\n", a.c_str(), v.c_str());
+        return 2;
+      }
+      (a == "--keyframe-m" ? keyframe_m : keyframe_rad) = x;
+    }
     else {
       std::fprintf(stderr, "unknown argument %s\n", a.c_str());
       return 2;
     }
   }
   if (imu_path.empty() || feat_path.empty() || calib_path.empty() || imu_calib_path.empty()) {
-    std::fprintf(stderr, "usage: vio_replay --imu F --features F --calib F --imu-calib F [--gt F] [--init-from-gt] [--online-calib] [--format csv]\n");
+    std::fprintf(stderr, "usage: vio_replay --imu F --features F --calib F --imu-calib F [--gt F] [--init-from-gt] [--online-calib] [--keyframe-m D] [--keyframe-rad R] [--format csv]\n");
     return 2;
   }
   std::vector<ImuRow> imu;
@@ -424,6 +439,8 @@ int main(int argc, char** argv) {
   if (!read_imu(imu_path, imu)) return std::fprintf(stderr, "cannot read IMU %s\n", imu_path.c_str()), 1;
   if (!read_features(feat_path, frames)) return std::fprintf(stderr, "cannot read features %s\n", feat_path.c_str()), 1;
   if (!read_calib(calib_path, imu_calib_path, opt)) return 1;
+  opt.keyframe_min_translation_m = keyframe_m;
+  opt.keyframe_min_rotation_rad = keyframe_rad;
   if (!gt_path.empty() && !read_gt(gt_path, gt)) return std::fprintf(stderr, "cannot read ground truth %s\n", gt_path.c_str()), 1;
   if (init_from_gt && gt.empty()) return std::fprintf(stderr, "--init-from-gt needs --gt\n"), 1;
 

@@ -1,6 +1,8 @@
 // Estimation: IMU propagation, camera model, triangulation, null-space
 // projection, gating, the MSCKF on simulated flights (accuracy, consistency,
 // outliers, dropouts), allocation-freedom and bad input.
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -645,6 +647,24 @@ MsckfOptions<S> filter_options_t() {
   return o;
 }
 
+/// A run of the fully calibrating filter (6 clones), with the calibration
+/// and its covariance after the last frame.
+template <typename S>
+struct CalibrationRun {
+  sim::VioScenarioResult r;
+  CameraImuCalibration<S> cal;
+  Eigen::Matrix<S, 13, 13> Pc = Eigen::Matrix<S, 13, 13>::Zero();
+};
+template <typename S>
+CalibrationRun<S> run_recording_calibration(const sim::VioScenarioOptions& o, const MsckfOptions<S>& fo) {
+  CalibrationRun<S> out;
+  out.r = sim::run_vio_scenario<S, 6, 256, 15, FullOnlineCalibration>(o, fo, [&](double, auto& f, const auto&) {
+    out.cal = f.calibration();
+    out.Pc = f.calibration_covariance();
+  });
+  return out;
+}
+
 TYPED_TEST(EstimationTyped, OnlineCalibrationConvergesFromWrongExtrinsicRotationAndTimeOffset) {
   using S = TypeParam;
   // Both cameras' rotations start 1 deg off and t_d = 0 while the camera
@@ -657,13 +677,10 @@ TYPED_TEST(EstimationTyped, OnlineCalibrationConvergesFromWrongExtrinsicRotation
   o.extrinsic_rot_error_rad = 1.0 * 3.141592653589793 / 180.0;
   auto fo = filter_options_t<S>();  // translation prior: the default 0.1 mm
   const auto true_rig = StereoRig<double>::d455_like();
-  CameraImuCalibration<S> cal;
-  Eigen::Matrix<S, 13, 13> Pc = Eigen::Matrix<S, 13, 13>::Zero();
-  const auto r = sim::run_vio_scenario<S, 6, 256, 15, FullOnlineCalibration>(
-      o, fo, [&](double, auto& f, const auto&) {
-        cal = f.calibration();
-        Pc = f.calibration_covariance();
-      });
+  const CalibrationRun<S> run = run_recording_calibration(o, fo);
+  const auto& r = run.r;
+  const auto& cal = run.cal;
+  const auto& Pc = run.Pc;
   ASSERT_TRUE(r.ok);
   EXPECT_EQ(r.failed_updates, 0);
   // Consistent (3 sigma) and well inside the initial error: t_d to 30 % of
@@ -720,7 +737,8 @@ TEST(Msckf, OnlineExtrinsicTranslationIsConsistent) {
   // see MsckfOptions::clone_position_fej). Required: the consistency
   // band for the position NEES (1.5-5, here the mean of three 60 s runs, each
   // a frame average) and each camera's translation error inside the 99.9 %
-  // chi2(3) ellipsoid of its covariance (16.27).
+  // chi2(3) ellipsoid of its covariance.
+  const double kChi2_3dof_999 = 16.27;  // chi2 99.9 % quantile, 3 dof (NIST/SEMATECH e-Handbook, 1.3.6.7.4)
   double nees_sum = 0.0;
   for (const std::uint64_t seed : {2u, 3u, 5u}) {
     auto o = short_flight(seed, 60.0);
@@ -729,20 +747,17 @@ TEST(Msckf, OnlineExtrinsicTranslationIsConsistent) {
     auto fo = filter_options();
     fo.init_sigma_extrinsic_pos_m = 0.005;
     fo.clone_position_fej = false;  // required for a free translation (MsckfOptions)
-    CameraImuCalibration<double> cal;
-    Eigen::Matrix<double, 13, 13> Pc = Eigen::Matrix<double, 13, 13>::Zero();
-    const auto r = sim::run_vio_scenario<double, 6, 256, 15, FullOnlineCalibration>(
-        o, fo, [&](double, auto& f, const auto&) {
-          cal = f.calibration();
-          Pc = f.calibration_covariance();
-        });
+    const CalibrationRun<double> run = run_recording_calibration(o, fo);
+    const auto& r = run.r;
+    const auto& cal = run.cal;
+    const auto& Pc = run.Pc;
     ASSERT_TRUE(r.ok) << seed;
     EXPECT_EQ(r.failed_updates, 0);
     const auto true_rig = StereoRig<double>::d455_like();
     for (int c = 0; c < 2; ++c) {
       const Eigen::Vector3d e = true_rig.t_ci[c] - cal.t_ci[c];
       const Eigen::Matrix3d Pt = Pc.block<3, 3>(6 * c + 3, 6 * c + 3);
-      EXPECT_LT(e.dot(Pt.ldlt().solve(e)), 16.27) << "seed " << seed << " camera " << c;
+      EXPECT_LT(e.dot(Pt.ldlt().solve(e)), kChi2_3dof_999) << "seed " << seed << " camera " << c;
     }
     std::printf("seed %d: rmse %.2f cm, nees pos %.2f ori %.2f\n", int(seed), 100 * r.rmse_pos_m, r.nees_pos,
                 r.nees_ori);
@@ -799,6 +814,60 @@ TEST(Msckf, NeesOverMonteCarloRunsIsConsistent) {
   EXPECT_GT(np, 1.04);
   EXPECT_LT(np, 6.19);
   EXPECT_GT(no, 1.04 * 0.5);  // yaw/tilt start near truth: allow the low side to 0.5
+  EXPECT_LT(no, 6.19);
+}
+
+TEST(Msckf, KeyframeWindowKeepsItsSpacingAndStaysConsistent) {
+  // Keyframe window (MsckfOptions::keyframe_min_translation_m): once the
+  // start-up clones are gone, every pair of successive clones but the newest
+  // two moved >= d or turned >= r at the time the younger was kept (runs 3-5:
+  // r = 0, translation only). Clone estimates move afterwards by updates of
+  // the order of their sigma (mm, against d = 4 cm), hence the 0.8 margin.
+  // Consistency bounds as in NeesOverMonteCarloRunsIsConsistent (same N = 6).
+  const double d = 0.04;
+  const int N = 6;
+  double np = 0.0, no = 0.0;
+  int pairs_checked = 0, pairs_close = 0;
+  double span_min_m = 1e9;
+  for (int s = 0; s < N; ++s) {
+    const double r = s < 3 ? 0.1 : 0.0;
+    auto fo = filter_options();
+    fo.keyframe_min_translation_m = d;
+    fo.keyframe_min_rotation_rad = r;
+    const auto res = sim::run_vio_scenario<double, 6, 256, 15>(
+        short_flight(static_cast<std::uint64_t>(100 + s), 8.0), fo, [&](double t, const SmallFilter& f, const auto&) {
+          if (t < 4.0) return;  // start-up clones (full rate until the window filled) are gone by then
+          std::array<int, 6> by_age{};  // slots, newest clone first
+          int n = 0;
+          for (int k = 0; k < 6; ++k) {
+            if (f.clone(k).seq == 0) continue;
+            int j = n++;
+            for (; j > 0 && f.clone(by_age[std::size_t(j - 1)]).seq < f.clone(k).seq; --j) {
+              by_age[std::size_t(j)] = by_age[std::size_t(j - 1)];
+            }
+            by_age[std::size_t(j)] = k;
+          }
+          for (int k = 1; k + 1 < n; ++k) {
+            const auto& a = f.clone(by_age[std::size_t(k)]);
+            const auto& b = f.clone(by_age[std::size_t(k + 1)]);
+            ++pairs_checked;
+            const bool turned = r > 0 && a.q_wb.angularDistance(b.q_wb) >= 0.8 * r;
+            if ((a.p_w - b.p_w).norm() < 0.8 * d && !turned) ++pairs_close;
+          }
+          span_min_m = std::min(span_min_m, (f.clone(by_age[1]).p_w - f.clone(by_age[std::size_t(n - 1)]).p_w).norm());
+        });
+    ASSERT_TRUE(res.ok);
+    EXPECT_EQ(res.failed_updates, 0);
+    np += res.nees_pos / N;
+    no += res.nees_ori / N;
+  }
+  EXPECT_GT(pairs_checked, 1000);
+  EXPECT_EQ(pairs_close, 0);
+  // Without keyframes the 6-clone window spans 5 frames: ~0.17 s of flight.
+  std::printf("keyframe window: min span %.3f m, nees pos %.2f ori %.2f\n", span_min_m, np, no);
+  EXPECT_GT(np, 1.04);
+  EXPECT_LT(np, 6.19);
+  EXPECT_GT(no, 1.04 * 0.5);
   EXPECT_LT(no, 6.19);
 }
 
@@ -899,6 +968,21 @@ TEST(Msckf, BadInputIsRejectedAndLeavesStateUnchanged) {
   bad.pixel_sigma = -1;
   EXPECT_EQ(f->configure(bad), Status::kInvalidParameter);
   ASSERT_EQ(f->configure(filter_options()), Status::kOk);
+  bad = filter_options();
+  bad.keyframe_min_translation_m = -0.1;
+  EXPECT_EQ(f->configure(bad), Status::kInvalidParameter);
+  bad.keyframe_min_translation_m = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(f->configure(bad), Status::kNonFinite);
+  bad = filter_options();
+  bad.keyframe_recent_clones = 0;
+  EXPECT_EQ(f->configure(bad), Status::kInvalidParameter);
+  bad.keyframe_recent_clones = 5;  // 6 clones: at most 4 recent ones leave room for keyframes
+  bad.keyframe_min_rotation_rad = 0.1;
+  EXPECT_EQ(f->configure(bad), Status::kInvalidParameter);
+  bad.keyframe_recent_clones = 4;
+  ASSERT_EQ(f->configure(bad), Status::kOk);
+  ASSERT_EQ(f->configure(filter_options()), Status::kOk);
+  EXPECT_EQ(f->options().keyframe_min_rotation_rad, 0.0);
   // a covariance that is not PD / not symmetric
   Mat15 P = Mat15::Identity();
   P(3, 3) = -1;

@@ -83,6 +83,22 @@ struct MsckfOptions {
   /// better (tests/test_estimation.cpp).
   bool clone_position_fej = true;
   Scalar chi2_multiplier = Scalar(1);     // gate: chi2 <= mult * chi2_95(dof)
+  /// Keyframe window, after the camera-state pruning of S-MSCKF (Sun et al.,
+  /// "Robust Stereo Visual Inertial Odometry for Fast Autonomous Flight",
+  /// RA-L 2018): when the window is full, the clone `keyframe_recent_clones`
+  /// places from the newest is dropped if it moved less than the thresholds
+  /// from the clone before it (a non-keyframe; a threshold of 0 is not a
+  /// criterion), else the oldest is marginalised. The window then spans more
+  /// motion, so tracks triangulate over a longer baseline, at the price of
+  /// the dropped clones' views, which are never used (information lost,
+  /// never overconfidence). Both 0 (the default): OpenVINS' sliding window,
+  /// always the oldest. A translation of the order of the stereo baseline
+  /// gives each keyframe at least the stereo pair's parallax (README, E5).
+  Scalar keyframe_min_translation_m = Scalar(0);
+  Scalar keyframe_min_rotation_rad = Scalar(0);
+  /// Newest clones always kept at the full frame rate: >= 1, and with
+  /// keyframes on <= the window's capacity - 2 (Msckf::configure checks it).
+  int keyframe_recent_clones = 1;
   /// true: Joseph form (I-KH) P (I-KH)^T + K R K^T (Bucy & Joseph 1968);
   /// false: P - W W^T with W = P H^T L^-T, S = L L^T (symmetric by
   /// construction, about half the cost). Both are followed by the PD check.
@@ -122,6 +138,12 @@ struct MsckfOptions {
       if (!std::isfinite(x)) return Status::kNonFinite;
       if (!(x > Scalar(0))) return Status::kInvalidParameter;
     }
+    const Scalar kf[2] = {keyframe_min_translation_m, keyframe_min_rotation_rad};
+    for (Scalar x : kf) {
+      if (!std::isfinite(x)) return Status::kNonFinite;
+      if (x < Scalar(0)) return Status::kInvalidParameter;
+    }
+    if (keyframe_recent_clones < 1) return Status::kInvalidParameter;
     return Status::kOk;
   }
 };
@@ -210,6 +232,8 @@ class Msckf {
   Status configure(const MsckfOptions<Scalar>& opt) {
     const Status s = opt.validate();
     if (s != Status::kOk) return s;
+    const bool keyframes = opt.keyframe_min_translation_m > Scalar(0) || opt.keyframe_min_rotation_rad > Scalar(0);
+    if (keyframes && opt.keyframe_recent_clones > MaxClones - 2) return Status::kInvalidParameter;
     opt_ = opt;
     for (int c = 0; c < 2; ++c) {
       sigma_n_[c] = opt.pixel_sigma / std::sqrt(opt.rig.cam[c].fx * opt.rig.cam[c].fy);
@@ -387,7 +411,13 @@ class Msckf {
     last_frame_t_s_ = t_s;
     const int slot = augment(t_clone, back_s);
     ingest(obs, n_obs, slot, stats);
-    const int n_sel = select_candidates(stats);
+    // A full window forces the tracks seen at the oldest clone into this
+    // update, also when a non-keyframe is the one dropped below. Deferring
+    // them to the oldest's own marginalisation was tried and was worse (8 cm
+    // keyframes, 720 s square flights, seeds 1-4: position RMSE 7.5 vs 5.2 cm).
+    const bool full = num_clones() == MaxClones;
+    const int victim = full ? choose_victim() : -1;
+    const int n_sel = select_candidates(full ? oldest_slot() : -1, stats);
     Lambda_.setZero();
     g_.setZero();
     int n_used = 0;
@@ -401,7 +431,7 @@ class Msckf {
     Status result = Status::kOk;
     if (n_used > 0) result = ekf_update(stats);
     cleanup_tracks(n_sel);
-    if (num_clones() == MaxClones) marginalize_oldest();
+    if (victim >= 0) marginalize_slot(victim);
     if (stats_out) *stats_out = stats;
     return result;
   }
@@ -467,9 +497,34 @@ class Msckf {
     P_.template middleCols<6>(c).setZero();
     clones_[ui(s)].seq = 0;
   }
-  void marginalize_oldest() {
-    const int s = oldest_slot();
-    if (s >= 0) marginalize_slot(s);
+  /// The slot a full window frees: the clone keyframe_recent_clones places
+  /// from the newest if it is not a keyframe (MsckfOptions), else the oldest.
+  /// Dropping a clone's rows and columns is its marginalisation; the tracks'
+  /// views at a dropped non-keyframe go stale with its sequence number.
+  int choose_victim() const {
+    // Slots by decreasing seq (newest first).
+    std::array<int, ui(MaxClones)> by_age{};
+    int n = 0;
+    for (int s = 0; s < MaxClones; ++s) {
+      const std::uint32_t q = clones_[ui(s)].seq;
+      if (q == 0) continue;
+      int k = n++;
+      for (; k > 0 && clones_[ui(by_age[ui(k - 1)])].seq < q; --k) by_age[ui(k)] = by_age[ui(k - 1)];
+      by_age[ui(k)] = s;
+    }
+    const int r = opt_.keyframe_recent_clones;
+    if (r + 1 < n) {
+      const Clone& a = clones_[ui(by_age[ui(r)])];
+      const Clone& b = clones_[ui(by_age[ui(r + 1)])];
+      const Scalar moved_m = (a.p_w - b.p_w).norm();
+      const Scalar turned_rad = a.q_wb.angularDistance(b.q_wb);
+      const Scalar d_min = opt_.keyframe_min_translation_m, r_min = opt_.keyframe_min_rotation_rad;
+      // A zero threshold is not a criterion; both zero: no keyframes.
+      const bool still = (d_min > Scalar(0) || r_min > Scalar(0)) && (!(d_min > Scalar(0)) || moved_m < d_min) &&
+                         (!(r_min > Scalar(0)) || turned_rad < r_min);
+      if (still) return by_age[ui(r)];
+    }
+    return oldest_slot();
   }
 
   /// Clone the IMU pose into a free slot: x_c = [theta, p] of the IMU, so the
@@ -564,16 +619,16 @@ class Msckf {
     return n;
   }
 
-  int select_candidates(MsckfFrameStats& stats) {
-    const bool full = num_clones() == MaxClones;
-    const int old = oldest_slot();
+  /// Tracks for this frame's update: those that ended, and those seen at
+  /// clone slot `old` (-1: none).
+  int select_candidates(int old, MsckfFrameStats& stats) {
     const std::uint32_t old_seq = old >= 0 ? clones_[ui(old)].seq : 0;
     int n = 0;
     for (int k = 0; k < tracks_.size(); ++k) {
       const int ti = tracks_.active(k);
       const auto& t = tracks_.track(ti);
       const bool lost = t.last_seen_seq != seq_;
-      const bool at_oldest = full && old >= 0 &&
+      const bool at_oldest = old >= 0 &&
                              (t.obs[ui(old)][0].seq == old_seq || t.obs[ui(old)][1].seq == old_seq);
       if (!lost && !at_oldest) continue;
       const int nv = count_views(t);
@@ -601,7 +656,7 @@ class Msckf {
 
   /// Position at which a clone's camera rows are linearised: its first
   /// estimate, or with clone_position_fej = false its current estimate.
-  const Vector3<Scalar>& fej_position(const Clone& cl) const {
+  const Vector3<Scalar>& clone_linearization_position(const Clone& cl) const {
     return opt_.clone_position_fej ? cl.p_fej : cl.p_w;
   }
 
@@ -649,7 +704,7 @@ class Msckf {
       const Scalar iw = Scalar(1) / sigma_n_[c];
       r_[ui(k)] = (views_[ui(k)].xn - m.z_hat) * iw;
       if (fej) {
-        if (predict(cl.q_fej.toRotationMatrix(), fej_position(cl), Scalar(0)) != Status::kOk) {
+        if (predict(cl.q_fej.toRotationMatrix(), clone_linearization_position(cl), Scalar(0)) != Status::kOk) {
           ++stats.triangulation_failed;
           return Status::kOutOfRange;
         }
@@ -874,7 +929,15 @@ class Msckf {
 
   /// Symmetrises, checks the covariance and applies dx_; on failure restores P.
   Status finish_update() {
-    P_ = Scalar(0.5) * (P_ + P_.transpose()).eval();
+    // In place: (P + P^T).eval() would put a kDim x kDim temporary on the
+    // stack (52 KB for 11 clones in double), too much for a small RTOS stack.
+    for (int j = 1; j < kDim; ++j) {
+      for (int i = 0; i < j; ++i) {
+        const Scalar m = Scalar(0.5) * (P_(i, j) + P_(j, i));
+        P_(i, j) = m;
+        P_(j, i) = m;
+      }
+    }
     bool good = all_finite(P_) && all_finite(dx_);
     for (int i = 0; good && i < kDim; ++i) {
       const bool empty_slot = i >= kCloneCol &&
