@@ -77,13 +77,13 @@ double cpu_now() {
   return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
 }
 
-template <typename S, typename Calib = estimation::NoOnlineCalibration>
-using Filter = estimation::Msckf<S, 11, 512, 40, Calib>;
+template <typename S, typename Calib = estimation::NoOnlineCalibration, int Landmarks = 0>
+using Filter = estimation::Msckf<S, 11, 512, 40, Calib, Landmarks>;
 
 /// keyframes: E5's keyframe window (a keyframe per stereo baseline of travel or 0.1 rad).
-template <typename S, typename Calib = estimation::NoOnlineCalibration>
-std::unique_ptr<Filter<S, Calib>> make_filter(bool keyframes = false) {
-  auto f = std::make_unique<Filter<S, Calib>>();
+template <typename S, typename Calib = estimation::NoOnlineCalibration, int Landmarks = 0>
+std::unique_ptr<Filter<S, Calib, Landmarks>> make_filter(bool keyframes = false) {
+  auto f = std::make_unique<Filter<S, Calib, Landmarks>>();
   estimation::MsckfOptions<S> o;
   const auto rig = estimation::StereoRig<double>::d455_like();
   for (int c = 0; c < 2; ++c) {
@@ -123,18 +123,18 @@ void to_filter_observations(const Frame& fr, std::vector<estimation::FeatureObse
   }
 }
 
-template <typename S, typename Calib = estimation::NoOnlineCalibration, bool Keyframes = false>
+template <typename S, typename Calib = estimation::NoOnlineCalibration, bool Keyframes = false, int Landmarks = 0>
 void BM_MsckfFrame(benchmark::State& state) {
   const Streams& st = streams();
-  auto f = make_filter<S, Calib>(Keyframes);
+  auto f = make_filter<S, Calib, Landmarks>(Keyframes);
   std::vector<estimation::FeatureObservation<S>> obs(512);
   std::size_t k = 0;
-  double max_s = 0.0, sum_s = 0.0, sum_feat = 0.0, sum_obs = 0.0, cpu_max = 0.0, cpu_sum = 0.0;
+  double max_s = 0.0, sum_s = 0.0, sum_feat = 0.0, sum_obs = 0.0, sum_slam = 0.0, cpu_max = 0.0, cpu_sum = 0.0;
   long n = 0;
   for (auto _ : state) {
     if (k == st.frames.size()) {
       k = 0;
-      f = make_filter<S, Calib>(Keyframes);
+      f = make_filter<S, Calib, Landmarks>(Keyframes);
     }
     const auto& fr = st.frames[k++];
     for (const auto& m : fr.imu_before) f->propagate(m.t, m.w.cast<S>(), m.a.cast<S>());
@@ -153,6 +153,7 @@ void BM_MsckfFrame(benchmark::State& state) {
       cpu_max = std::max(cpu_max, cdt);
       cpu_sum += cdt;
       sum_feat += stats.features_used;
+      sum_slam += stats.slam_updates;
       sum_obs += double(fr.obs.size());
       ++n;
     }
@@ -163,6 +164,7 @@ void BM_MsckfFrame(benchmark::State& state) {
   state.counters["cpu_mean_ms"] = n ? cpu_sum / double(n) * 1e3 : 0.0;
   state.counters["features_per_update"] = n ? sum_feat / double(n) : 0.0;
   state.counters["observations_per_frame"] = n ? sum_obs / double(n) : 0.0;
+  state.counters["landmarks_per_update"] = n ? sum_slam / double(n) : 0.0;
 }
 
 template <typename S>
@@ -191,6 +193,8 @@ BENCHMARK_TEMPLATE(BM_MsckfFrame, float)->UseManualTime()->Iterations(3000)->Uni
 BENCHMARK_TEMPLATE(BM_MsckfFrame, double, estimation::FullOnlineCalibration)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMillisecond);
 // E5's keyframe window (the same filter type; fewer views per update).
 BENCHMARK_TEMPLATE(BM_MsckfFrame, double, estimation::NoOnlineCalibration, true)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMillisecond);
+// E5's filter: keyframe window and 15 SLAM landmarks (45 more states).
+BENCHMARK_TEMPLATE(BM_MsckfFrame, double, estimation::NoOnlineCalibration, true, 15)->UseManualTime()->Iterations(3000)->Unit(benchmark::kMillisecond);
 BENCHMARK_TEMPLATE(BM_MsckfImuSample, double)->Unit(benchmark::kMicrosecond);
 BENCHMARK_TEMPLATE(BM_MsckfImuSample, float)->Unit(benchmark::kMicrosecond);
 

@@ -682,15 +682,22 @@ int main(int argc, char** argv) {
   std::vector<Row> e1, e2, e3, e5;
   // E5 (VIO, 20 x 12 simulated minutes, minutes of CPU) runs only when asked.
   if (o.experiment == "E5") {
-    // msckf: the keyframe window; msckf_sliding: the same filter with the
+    // msckf: keyframe window + SLAM landmarks; msckf_keyframes: the pure
+    // MSCKF with the keyframe window; msckf_sliding: the pure MSCKF with the
     // sliding window of the latest frames, for comparison.
-    const pvcoat::examples::E5Result r = pvcoat::examples::run_e5(o.e5_runs, o.e5_duration_s, true);
-    const pvcoat::examples::E5Result rs = pvcoat::examples::run_e5(o.e5_runs, o.e5_duration_s, false);
+    using pvcoat::examples::E5Filter;
+    const pvcoat::examples::E5Result r = pvcoat::examples::run_e5(o.e5_runs, o.e5_duration_s, E5Filter::kKeyframesLandmarks);
+    const pvcoat::examples::E5Result rk = pvcoat::examples::run_e5(o.e5_runs, o.e5_duration_s, E5Filter::kKeyframes);
+    const pvcoat::examples::E5Result rs = pvcoat::examples::run_e5(o.e5_runs, o.e5_duration_s, E5Filter::kSliding);
     const double none = std::nan("");
     e5 = {{"E5", "msckf", "rmse_pos_cm", r.rmse_pos_cm, 4.4},
           {"E5", "msckf", "rmse_att_deg", r.rmse_att_deg, 2.6},
           {"E5", "msckf", "nees_pos", r.nees_pos, none},
           {"E5", "msckf", "nees_ori", r.nees_ori, none},
+          {"E5", "msckf_keyframes", "rmse_pos_cm", rk.rmse_pos_cm, 4.4},
+          {"E5", "msckf_keyframes", "rmse_att_deg", rk.rmse_att_deg, 2.6},
+          {"E5", "msckf_keyframes", "nees_pos", rk.nees_pos, none},
+          {"E5", "msckf_keyframes", "nees_ori", rk.nees_ori, none},
           {"E5", "msckf_sliding", "rmse_pos_cm", rs.rmse_pos_cm, 4.4},
           {"E5", "msckf_sliding", "rmse_att_deg", rs.rmse_att_deg, 2.6},
           {"E5", "msckf_sliding", "nees_pos", rs.nees_pos, none},
@@ -704,10 +711,10 @@ int main(int argc, char** argv) {
       }
     } else {
       std::printf("E5  square flight, %d runs x %.0f s, stereo MSCKF (11 clones, 250 tracks, 1 px, "
-                  "EuRoC-class IMU) vs truth; failed runs %d / %d; worst run %.2f / %.2f cm "
-                  "(msckf / msckf_sliding)\n",
-                  r.runs, o.e5_duration_s, r.failed_runs, rs.failed_runs, r.worst_rmse_pos_cm,
-                  rs.worst_rmse_pos_cm);
+                  "EuRoC-class IMU) vs truth; failed runs %d / %d / %d; worst run %.2f / %.2f / %.2f cm "
+                  "(msckf / msckf_keyframes / msckf_sliding)\n",
+                  r.runs, o.e5_duration_s, r.failed_runs, rk.failed_runs, rs.failed_runs, r.worst_rmse_pos_cm,
+                  rk.worst_rmse_pos_cm, rs.worst_rmse_pos_cm);
       std::printf("  %-28s %-20s %10s %10s\n", "condition", "metric", "simulated", "paper");
       for (const Row& row : e5) {
         if (std::isnan(row.paper)) {

@@ -4,7 +4,7 @@
 //   vio_replay --imu imu0/data.csv --features tracks.csv --calib camchain.yaml
 //              --imu-calib imu.yaml [--gt state_groundtruth_estimate0/data.csv]
 //              [--init-from-gt] [--online-calib] [--keyframe-m D]
-//              [--keyframe-rad R] [--format csv]
+//              [--keyframe-rad R] [--landmarks] [--format csv]
 //
 // IMU: EuRoC csv (timestamp ns, gyro xyz rad/s, accel xyz m/s^2).
 // Features: csv timestamp_ns,cam_id,feature_id,u,v (distorted pixels; the
@@ -28,6 +28,9 @@
 // --keyframe-m / --keyframe-rad switch on the filter's keyframe window
 // (MsckfOptions::keyframe_min_translation_m / _rotation_rad; 0 = OpenVINS'
 // sliding window, the default): a new keyframe per D metres or R radians.
+// --landmarks keeps SLAM landmarks in the state (tracks that outlive the
+// window; Msckf's MaxLandmarks): 15, or 11 with --online-calib (the most that
+// fit Eigen's fixed-size limit with 11 clones).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -48,8 +51,8 @@
 namespace {
 
 using namespace pvcoat;
-template <typename Calib>
-using FilterT = estimation::Msckf<double, 11, 512, 40, Calib>;
+template <typename Calib, int Landmarks>
+using FilterT = estimation::Msckf<double, 11, 512, 40, Calib, Landmarks>;
 
 struct ImuRow {
   std::int64_t t_ns;
@@ -229,11 +232,12 @@ double percentile(std::vector<double> v, double p) {
 }
 
 /// Runs the filter over the streams and prints the scores; Calib selects
-/// fixed or online-estimated camera-IMU calibration.
-template <typename Calib>
+/// fixed or online-estimated camera-IMU calibration, Landmarks the SLAM
+/// landmark capacity (0: pure MSCKF).
+template <typename Calib, int Landmarks>
 int run(const std::vector<ImuRow>& imu, const std::vector<Frame>& frames, const std::vector<GtRow>& gt,
         const estimation::MsckfOptions<double>& opt, bool init_from_gt, bool csv) {
-  using Filter = FilterT<Calib>;
+  using Filter = FilterT<Calib, Landmarks>;
   auto filter = std::make_unique<Filter>();
   if (filter->configure(opt) != Status::kOk) return std::fprintf(stderr, "invalid calibration\n"), 1;
   const std::int64_t t0_ns = imu.front().t_ns;
@@ -400,7 +404,7 @@ int run(const std::vector<ImuRow>& imu, const std::vector<Frame>& frames, const 
 
 int main(int argc, char** argv) {
   std::string imu_path, feat_path, calib_path, imu_calib_path, gt_path;
-  bool init_from_gt = false, csv = false, online_calib = false;
+  bool init_from_gt = false, csv = false, online_calib = false, landmarks = false;
   double keyframe_m = 0.0, keyframe_rad = 0.0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -412,6 +416,7 @@ int main(int argc, char** argv) {
     else if (a == "--gt") gt_path = next();
     else if (a == "--init-from-gt") init_from_gt = true;
     else if (a == "--online-calib") online_calib = true;
+    else if (a == "--landmarks") landmarks = true;
     else if (a == "--format") csv = next() == "csv";
     else if (a == "--keyframe-m" || a == "--keyframe-rad") {
       const std::string v = next();
@@ -429,7 +434,7 @@ int main(int argc, char** argv) {
     }
   }
   if (imu_path.empty() || feat_path.empty() || calib_path.empty() || imu_calib_path.empty()) {
-    std::fprintf(stderr, "usage: vio_replay --imu F --features F --calib F --imu-calib F [--gt F] [--init-from-gt] [--online-calib] [--keyframe-m D] [--keyframe-rad R] [--format csv]\n");
+    std::fprintf(stderr, "usage: vio_replay --imu F --features F --calib F --imu-calib F [--gt F] [--init-from-gt] [--online-calib] [--keyframe-m D] [--keyframe-rad R] [--landmarks] [--format csv]\n");
     return 2;
   }
   std::vector<ImuRow> imu;
@@ -444,6 +449,12 @@ int main(int argc, char** argv) {
   if (!gt_path.empty() && !read_gt(gt_path, gt)) return std::fprintf(stderr, "cannot read ground truth %s\n", gt_path.c_str()), 1;
   if (init_from_gt && gt.empty()) return std::fprintf(stderr, "--init-from-gt needs --gt\n"), 1;
 
-  return online_calib ? run<estimation::FullOnlineCalibration>(imu, frames, gt, opt, init_from_gt, csv)
-                      : run<estimation::NoOnlineCalibration>(imu, frames, gt, opt, init_from_gt, csv);
+  using estimation::FullOnlineCalibration;
+  using estimation::NoOnlineCalibration;
+  if (landmarks) {
+    return online_calib ? run<FullOnlineCalibration, 11>(imu, frames, gt, opt, init_from_gt, csv)
+                        : run<NoOnlineCalibration, 15>(imu, frames, gt, opt, init_from_gt, csv);
+  }
+  return online_calib ? run<FullOnlineCalibration, 0>(imu, frames, gt, opt, init_from_gt, csv)
+                      : run<NoOnlineCalibration, 0>(imu, frames, gt, opt, init_from_gt, csv);
 }

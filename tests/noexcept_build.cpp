@@ -20,8 +20,10 @@ template class pvcoat::geometry::Panel<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::geometry::PanelArray<PVCOAT_NOEXCEPT_SCALAR, 4>;
 template class pvcoat::model::Quadrotor<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::estimation::Msckf<PVCOAT_NOEXCEPT_SCALAR>;
+// Full online calibration with SLAM landmarks: every code path of the filter
+// (11 landmarks: the most that fit Eigen's fixed-size limit in double).
 template class pvcoat::estimation::Msckf<PVCOAT_NOEXCEPT_SCALAR, 11, 512, 40,
-                                         pvcoat::estimation::FullOnlineCalibration>;
+                                         pvcoat::estimation::FullOnlineCalibration, 11>;
 template class pvcoat::estimation::StaticInitializer<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::estimation::TrackTable<PVCOAT_NOEXCEPT_SCALAR, 11, 512>;
 template class pvcoat::sim::Plant<PVCOAT_NOEXCEPT_SCALAR>;

@@ -871,6 +871,51 @@ TEST(Msckf, KeyframeWindowKeepsItsSpacingAndStaysConsistent) {
   EXPECT_LT(no, 6.19);
 }
 
+using SlamFilter = Msckf<double, 6, 256, 15, NoOnlineCalibration, 6>;
+
+TEST(Msckf, SlamLandmarksAreConsistentAndAddInformation) {
+  // Same runs (sliding window, 6 clones) with and without 6 SLAM landmarks.
+  // Consistency: the IMU blocks' NEES within the bounds of
+  // NeesOverMonteCarloRunsIsConsistent (N = 6), and the landmarks' own NEES
+  // (3-DoF, against the simulator's true landmark positions) within the same
+  // bounds: a wrong initial covariance or cross-covariance (initialize_landmark)
+  // shows there first. Information: the landmarks keep every view of long
+  // tracks, which the window alone drops in segments, so the pooled position
+  // error is smaller (here about 0.89 of the pure MSCKF's; the bound asks
+  // only that it is smaller, as more information must give on average).
+  const int N = 6;
+  const auto noop = [](double, auto&, const auto&) {};
+  double np = 0.0, no = 0.0, nl = 0.0, mse_slam = 0.0, mse_msckf = 0.0;
+  long slam_updates = 0, landmark_samples = 0;
+  for (int s = 0; s < N; ++s) {
+    const auto o = short_flight(static_cast<std::uint64_t>(100 + s), 8.0);
+    const auto r = sim::run_vio_scenario<double, 6, 256, 15, NoOnlineCalibration, 6>(o, filter_options(), noop);
+    const auto r0 = sim::run_vio_scenario<double, 6, 256, 15>(o, filter_options(), noop);
+    ASSERT_TRUE(r.ok && r0.ok);
+    EXPECT_EQ(r.failed_updates, 0);
+    np += r.nees_pos / N;
+    no += r.nees_ori / N;
+    nl += r.nees_landmark / N;
+    mse_slam += r.rmse_pos_m * r.rmse_pos_m / N;
+    mse_msckf += r0.rmse_pos_m * r0.rmse_pos_m / N;
+    slam_updates += r.totals.slam_updates;
+    landmark_samples += r.landmark_samples;
+    // Every landmark is marginalised once it leaves (at most 6 remain at the end).
+    EXPECT_LE(r.totals.landmarks_initialized - r.totals.landmarks_marginalized, 6);
+  }
+  std::printf("slam: nees pos %.2f ori %.2f landmark %.2f (%ld samples), rmse %.2f vs %.2f cm\n", np, no, nl,
+              landmark_samples, 100 * std::sqrt(mse_slam), 100 * std::sqrt(mse_msckf));
+  EXPECT_GT(slam_updates, 5000);
+  EXPECT_GT(landmark_samples, 5000);
+  EXPECT_GT(np, 1.04);
+  EXPECT_LT(np, 6.19);
+  EXPECT_GT(no, 1.04 * 0.5);
+  EXPECT_LT(no, 6.19);
+  EXPECT_GT(nl, 1.04);
+  EXPECT_LT(nl, 6.19);
+  EXPECT_LT(std::sqrt(mse_slam), std::sqrt(mse_msckf));
+}
+
 TEST(Msckf, GatingKeepsRmseWithTenPercentGrossOutlierTracks) {
   // Same seeds with and without 10 % mismatched tracks (the outliers use their
   // own random stream, so the clean tracks' noise is identical); two seeds.
@@ -937,7 +982,7 @@ void expect_no_allocations() {
   ASSERT_EQ(f->initialize(0.0, x), Status::kOk);
   sim::ImuSimulator imu(ImuNoise<double>{}, 500.0, 3);
   std::size_t allocs = 0;
-  int used = 0;
+  int used = 0, slam = 0;
   for (int i = 1; i <= 500; ++i) {
     const double t = i * 0.002;
     Eigen::Vector3d w, a;
@@ -950,15 +995,20 @@ void expect_no_allocations() {
       allocs += testing::allocations_in([&] { f->update(t, frame->obs.data(), frame->n, &st); });
       allocs += testing::allocations_in([&] { f->update_zero_velocity(10.0); });
       used += st.features_used;
+      slam += st.slam_updates;
     }
   }
   EXPECT_EQ(allocs, 0u);
   EXPECT_GT(used, 50);  // the update path really ran
+  if (Filter::kLandmarks > 0) {
+    EXPECT_GT(slam, 20);  // and the landmark path
+  }
 }
 
 TEST(Msckf, PropagateAndUpdateDoNotAllocate) {
   expect_no_allocations<Msckf<double, 11, 512, 40>>();
   expect_no_allocations<Msckf<double, 11, 512, 40, FullOnlineCalibration>>();
+  expect_no_allocations<SlamFilter>();
 }
 
 TEST(Msckf, BadInputIsRejectedAndLeavesStateUnchanged) {

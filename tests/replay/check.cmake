@@ -16,6 +16,10 @@
 #   camchain that says 0 (the in-process test reaches 30 % of 5 ms in 20 s).
 #   An unestimated 8 ms offset costs little here (at ~0.5 m/s, 4 mm), so
 #   this case checks the estimate itself, not the accuracy gain.
+# - the keyframe window with SLAM landmarks (--keyframe-m, --keyframe-rad,
+#   --landmarks) and landmarks with online calibration (the Full + 11
+#   landmark filter) on the same exports, to the same bounds; a flag value
+#   that is not a number >= 0 exits with status 2.
 cmake_minimum_required(VERSION 3.25)
 
 function(metric out text name)
@@ -33,6 +37,21 @@ function(less_than value bound what)
   message(STATUS "${what} = ${value} (bound ${bound})")
 endfunction()
 
+# Replays an export (again) with the given filter flags.
+function(replay_again dir replay_args out_var)
+  execute_process(COMMAND ${REPLAY} --imu ${dir}/imu0/data.csv --features ${dir}/features.csv
+                          --calib ${dir}/camchain.yaml --imu-calib ${dir}/imu.yaml
+                          --gt ${dir}/state_groundtruth_estimate0/data.csv --init-from-gt --format csv ${replay_args}
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE o ERROR_VARIABLE e)
+  if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "vio_replay ${replay_args} failed (${rc}): ${o} ${e}")
+  endif()
+  if(e MATCHES "rejected")
+    message(FATAL_ERROR "vio_replay rejected frames: ${e}")
+  endif()
+  set(${out_var} "${o}" PARENT_SCOPE)
+endfunction()
+
 function(run_case dir export_args replay_args out_var)
   file(REMOVE_RECURSE ${dir})
   execute_process(COMMAND ${EXPORT} --out ${dir} --duration 30 ${export_args}
@@ -40,16 +59,7 @@ function(run_case dir export_args replay_args out_var)
   if(NOT rc EQUAL 0)
     message(FATAL_ERROR "vio_export failed (${rc}): ${o} ${e}")
   endif()
-  execute_process(COMMAND ${REPLAY} --imu ${dir}/imu0/data.csv --features ${dir}/features.csv
-                          --calib ${dir}/camchain.yaml --imu-calib ${dir}/imu.yaml
-                          --gt ${dir}/state_groundtruth_estimate0/data.csv --init-from-gt --format csv ${replay_args}
-                  RESULT_VARIABLE rc OUTPUT_VARIABLE o ERROR_VARIABLE e)
-  if(NOT rc EQUAL 0)
-    message(FATAL_ERROR "vio_replay failed (${rc}): ${o} ${e}")
-  endif()
-  if(e MATCHES "rejected")
-    message(FATAL_ERROR "vio_replay rejected frames: ${e}")
-  endif()
+  replay_again(${dir} "${replay_args}" o)
   set(${out_var} "${o}" PARENT_SCOPE)
 endfunction()
 
@@ -78,3 +88,16 @@ if(td LESS 0.0065 OR td GREATER 0.0095)
   message(FATAL_ERROR "online time offset ${td} s, true 0.008 s (bound 1.5 ms)")
 endif()
 message(STATUS "online time offset = ${td} s (true 0.008)")
+# 4. the same flights with the keyframe window and SLAM landmarks
+replay_again(${WORK}/sync "--keyframe-m;0.095;--keyframe-rad;0.1;--landmarks" out)
+check_accuracy("${out}" "keyframes + landmarks")
+replay_again(${WORK}/online "--online-calib;--landmarks" out)
+check_accuracy("${out}" "online calibration + landmarks")
+# 5. a keyframe threshold that is not a number >= 0
+execute_process(COMMAND ${REPLAY} --imu ${WORK}/sync/imu0/data.csv --features ${WORK}/sync/features.csv
+                        --calib ${WORK}/sync/camchain.yaml --imu-calib ${WORK}/sync/imu.yaml --keyframe-m -1
+                RESULT_VARIABLE rc OUTPUT_VARIABLE o ERROR_VARIABLE e)
+if(NOT rc EQUAL 2)
+  message(FATAL_ERROR "vio_replay --keyframe-m -1 exited ${rc}, expected 2: ${e}")
+endif()
+message(STATUS "--keyframe-m -1 rejected: ${e}")

@@ -3,8 +3,11 @@
 // capacities and no allocation after construction.
 //
 // State and error convention: imu_state.hpp. Error-state vector:
-//   [ IMU (15) | calibration (0, 1, 12 or 13) | clone slot 0 (6) | ... | clone slot C-1 (6) ]
-// with named column offsets (kCalibCol, kCloneCol, ...). The optional online
+//   [ IMU (15) | calibration (0, 1, 12 or 13) | clone slot 0 (6) | ... | clone slot C-1 (6)
+//     | landmark slot 0 (3) | ... | landmark slot L-1 (3) ]
+// with named column offsets (kCalibCol, kCloneCol, kLandmarkCol, ...). Landmarks
+// (MaxLandmarks = L, default 0: a pure MSCKF) are SLAM features in world
+// coordinates, p_w = p_hat_w + dp (OpenVINS' GLOBAL_3D representation). The optional online
 // calibration (template policy OnlineCalibration<Extrinsics, TimeOffset>):
 //   extrinsics  [dtheta_c0, dt_c0, dtheta_c1, dt_c1] with R_ci = Exp(dtheta) R_hat_ci,
 //               t_ci = t_hat_ci + dt (point_measurement.hpp);
@@ -33,8 +36,18 @@
 //      Cholesky factor U (Lambda = U U^T) is the R factor of the QR
 //      compression of the stacked rows (Mourikis 2007 eq. 26-28; Golub & Van
 //      Loan Sec. 5.2.2: R^T R = H^T H), so the update has at most 6C rows;
-//   7. one EKF update in Joseph form with that compressed measurement;
-//   8. marginalise the oldest clone once the window is full.
+//   7. SLAM landmarks seen in this frame add their rows r = H_c dx_c +
+//      H_l dp_l + n (newest clone and the landmark, no null-space
+//      projection; Davison's EKF-SLAM as in OpenVINS' UpdaterSLAM), each
+//      gated by chi2 (95 %), to the same information; a landmark that is not
+//      seen, fails its gate or goes behind the camera is marginalised;
+//   8. one EKF update with that compressed measurement (Joseph or square-root form);
+//   9. tracks that reached the oldest clone while still tracked become
+//      landmarks while slots are free: their projected rows went into the
+//      update above and the remaining 3 rows (Q1 of H_f = Q1 R1) initialise
+//      the landmark (OpenVINS StateHelper::initialize_invertible; see
+//      initialize_landmark());
+//  10. marginalise a clone once the window is full.
 // Capacity: MaxClones (C), MaxTracks (feature IDs alive at once),
 // MaxFeaturesPerUpdate (bounds the worst-case frame time).
 #pragma once
@@ -157,6 +170,10 @@ struct MsckfFrameStats {
   int features_used = 0;
   int rows = 0;                   // projected rows before compression
   int compressed_rows = 0;        // rank of the stacked information
+  int slam_updates = 0;           // landmarks whose rows entered the update
+  int slam_gated_out = 0;         // landmarks that failed chi2 (then marginalised)
+  int landmarks_initialized = 0;
+  int landmarks_marginalized = 0; // lost, gated out or behind the camera
 };
 
 /// Online calibration switches, a compile-time flags policy. A policy must
@@ -181,9 +198,10 @@ struct CameraImuCalibration {
 };
 
 template <typename Scalar, int MaxClones = 11, int MaxTracks = 512, int MaxFeaturesPerUpdate = 40,
-          typename Calibration = NoOnlineCalibration>
+          typename Calibration = NoOnlineCalibration, int MaxLandmarks = 0>
 class Msckf {
   static_assert(MaxClones >= 2 && MaxClones <= 30, "MaxClones in [2, 30]");
+  static_assert(MaxLandmarks >= 0 && MaxLandmarks <= 40, "MaxLandmarks in [0, 40]");
   static_assert(MaxFeaturesPerUpdate >= 1, "MaxFeaturesPerUpdate >= 1");
   static_assert(std::is_same<decltype(Calibration::kExtrinsics), const bool>::value &&
                     std::is_same<decltype(Calibration::kTimeOffset), const bool>::value,
@@ -200,10 +218,18 @@ class Msckf {
   static constexpr int kTimeOffsetCol = kCalibCol + kExtrinsicDim;
   static constexpr int kCloneCol = kCalibCol + kCalibDim;        // first clone column
   static constexpr int kCloneCols = layout::kCloneDim * MaxClones;
+  static constexpr int kLandmarks = MaxLandmarks;
+  static constexpr int kLandmarkCol = kCloneCol + kCloneCols;    // landmark j at + 3 j
+  static constexpr int kLandmarkCols = 3 * MaxLandmarks;
   /// Columns a camera update spans (the compressed measurement's support).
   static constexpr int kUpdCol = kCalibCol;
-  static constexpr int kUpdCols = kCalibDim + kCloneCols;
-  static constexpr int kDim = kCloneCol + kCloneCols;
+  static constexpr int kUpdCols = kCalibDim + kCloneCols + kLandmarkCols;
+  static constexpr int kDim = kLandmarkCol + kLandmarkCols;
+  // Eigen refuses fixed-size objects above this size (its static assertion
+  // names no cause); e.g. double with 11 clones: at most 15 landmarks without
+  // online calibration, 11 with the full calibration.
+  static_assert(sizeof(Scalar) * kDim * kDim <= EIGEN_STACK_ALLOCATION_LIMIT,
+                "covariance too large for a fixed-size Eigen matrix: fewer clones or landmarks");
   /// Largest step (s) by which a clone is extrapolated from the latest IMU
   /// sample when the time offset is estimated.
   static constexpr double kMaxCloneExtrapolation_s = 0.05;
@@ -222,6 +248,16 @@ class Msckf {
     Vector3<Scalar> p_fej = Vector3<Scalar>::Zero();
     double t_s = 0.0;
     std::uint32_t seq = 0;  // 0 = empty slot
+  };
+
+  /// A SLAM landmark (world frame) and its observations in the current frame.
+  struct Landmark {
+    std::uint64_t id = 0;
+    bool active = false;
+    Vector3<Scalar> p_w = Vector3<Scalar>::Zero();
+    Vector3<Scalar> p_fej = Vector3<Scalar>::Zero();  // first estimate
+    std::array<Vector2<Scalar>, 2> xn{};               // undistorted, per camera
+    std::array<std::uint32_t, 2> seen_seq{};           // clone seq of that observation
   };
 
   Msckf() {
@@ -273,6 +309,7 @@ class Msckf {
     Phi_acc_.set_identity();
     phi_pending_ = false;
     for (auto& c : clones_) c.seq = 0;
+    for (auto& l : landmarks_) l.active = false;
     tracks_.clear();
     t_s_ = t_s;
     last_frame_t_s_ = -1e300;
@@ -327,6 +364,14 @@ class Msckf {
     }
   }
   int num_tracks() const { return tracks_.size(); }
+  int num_landmarks() const {
+    int n = 0;
+    for (int j = 0; j < MaxLandmarks; ++j) n += landmarks_[ui(j)].active ? 1 : 0;
+    return n;
+  }
+  /// Landmark slot j (0 <= j < kLandmarks); its covariance block starts at
+  /// column kLandmarkCol + 3 j of covariance().
+  const Landmark& landmark(int j) const { return landmarks_[ui(j)]; }
 
   /// One IMU sample at t_s (strictly after the previous one). The interval
   /// since the previous sample is integrated with the mean of both samples.
@@ -420,16 +465,40 @@ class Msckf {
     const int n_sel = select_candidates(full ? oldest_slot() : -1, stats);
     Lambda_.setZero();
     g_.setZero();
+    n_promote_ = 0;
+    int free_landmarks = 0;
+    if constexpr (MaxLandmarks > 0) free_landmarks = MaxLandmarks - num_landmarks();
     int n_used = 0;
     for (int k = 0; k < n_sel; ++k) {
       const int ti = selected_[ui(k)];
-      const Status s = add_feature(tracks_.track(ti), stats);
+      // Still tracked at the oldest clone: a long track, worth keeping as a landmark.
+      const bool promote = n_promote_ < free_landmarks && alive_[ui(k)];
+      const Status s = add_feature(tracks_.track(ti), stats, promote);
       used_[ui(k)] = (s == Status::kOk);
       if (s == Status::kOk) ++n_used;
     }
     stats.features_used = n_used;
+    int n_slam = 0;
+    if constexpr (MaxLandmarks > 0) n_slam = add_landmark_rows(slot, stats);
+    stats.slam_updates = n_slam;
     Status result = Status::kOk;
-    if (n_used > 0) result = ekf_update(stats);
+    dx_.setZero();
+    if (n_used > 0 || n_slam > 0) result = ekf_update(stats);
+    if (result != Status::kOk) dx_.setZero();  // P restored, nothing applied
+    if constexpr (MaxLandmarks > 0) {
+      for (int k = 0; k < n_promote_; ++k) {
+        if (!initialize_landmark(promotions_[ui(k)], stats)) continue;
+        // Its later observations go to the landmark (ingest()).
+        const int ti = tracks_.find(promotions_[ui(k)].id);
+        if (ti >= 0) tracks_.erase(ti);
+      }
+      for (int j = 0; j < MaxLandmarks; ++j) {
+        if (landmarks_[ui(j)].active && drop_landmark_[ui(j)]) {
+          marginalize_landmark(j);
+          ++stats.landmarks_marginalized;
+        }
+      }
+    }
     cleanup_tracks(n_sel);
     if (victim >= 0) marginalize_slot(victim);
     if (stats_out) *stats_out = stats;
@@ -438,11 +507,30 @@ class Msckf {
 
  private:
   static constexpr std::size_t ui(int i) { return static_cast<std::size_t>(i); }
+  struct Cand {
+    int views;
+    int track;
+    bool alive;
+  };
+  /// What a new landmark needs from its track's rows (add_feature): the
+  /// normal equations of the feature block, F^T F (inverted), F^T r and the
+  /// per-block cross terms B = H_x^T F.
+  struct Promotion {
+    std::uint64_t id = 0;
+    Vector3<Scalar> p_f = Vector3<Scalar>::Zero();
+    Matrix3<Scalar> Minv = Matrix3<Scalar>::Identity();
+    Vector3<Scalar> Ftr = Vector3<Scalar>::Zero();
+    std::array<Eigen::Matrix<Scalar, 6, 3>, static_cast<std::size_t>(MaxClones)> B{};
+    std::array<bool, static_cast<std::size_t>(MaxClones)> slot_touched{};
+    std::array<Eigen::Matrix<Scalar, 6, 3>, 2> Be{};
+    std::array<bool, 2> ext_touched{};
+  };
   static constexpr int clone_col(int slot) { return kCloneCol + layout::kCloneDim * slot; }
   // Offsets inside the update block (Lambda_, g_).
   static constexpr int lam_clone(int slot) { return kCloneCol - kUpdCol + layout::kCloneDim * slot; }
   static constexpr int lam_ext(int cam) { return kExtrinsicCol - kUpdCol + 6 * cam; }
   static constexpr int ext_col(int cam) { return kExtrinsicCol + 6 * cam; }
+  static constexpr int lm_col(int j) { return kLandmarkCol + 3 * j; }
 
   void reset_calibration() {
     for (int c = 0; c < 2; ++c) {
@@ -590,6 +678,19 @@ class Msckf {
         ++stats.observations_rejected;
         continue;
       }
+      if constexpr (MaxLandmarks > 0) {
+        const int j = find_landmark(o.id);
+        if (j >= 0) {
+          Landmark& l = landmarks_[ui(j)];
+          if (l.seen_seq[o.cam] == seq) {
+            ++stats.observations_rejected;
+          } else {
+            l.xn[o.cam] = xn;
+            l.seen_seq[o.cam] = seq;
+          }
+          continue;
+        }
+      }
       int ti = tracks_.find(o.id);
       if (ti < 0) ti = tracks_.insert(o.id);
       if (ti < 0) {
@@ -633,14 +734,17 @@ class Msckf {
       if (!lost && !at_oldest) continue;
       const int nv = count_views(t);
       if (nv < 2) continue;  // a single observation constrains nothing
-      cand_[ui(n)] = {nv, ti};
+      cand_[ui(n)] = {nv, ti, !lost};
       ++n;
     }
     stats.candidates = n;
     std::sort(cand_.begin(), cand_.begin() + n,
               [](const Cand& a, const Cand& b) { return a.views > b.views; });
     const int n_sel = std::min(n, MaxFeaturesPerUpdate);
-    for (int k = 0; k < n_sel; ++k) selected_[ui(k)] = cand_[ui(k)].track;
+    for (int k = 0; k < n_sel; ++k) {
+      selected_[ui(k)] = cand_[ui(k)].track;
+      alive_[ui(k)] = cand_[ui(k)].alive;
+    }
     return n_sel;
   }
 
@@ -662,7 +766,7 @@ class Msckf {
 
   // --- one feature -----------------------------------------------------------
   Status add_feature(const typename TrackTable<Scalar, MaxClones, MaxTracks>::Track& t,
-                     MsckfFrameStats& stats) {
+                     MsckfFrameStats& stats, bool promote) {
     int nv = 0;
     for (int s = 0; s < MaxClones; ++s) {
       const Clone& cl = clones_[ui(s)];
@@ -719,6 +823,21 @@ class Msckf {
     }
     accumulate_information(nv);
     stats.rows += 2 * nv - 3;
+    if constexpr (MaxLandmarks > 0) {
+      if (promote) {
+        Promotion& pr = promotions_[ui(n_promote_++)];
+        pr.id = t.id;
+        pr.p_f = p_f;
+        pr.Minv = Minv_;
+        pr.Ftr = Ftr_;
+        pr.B = B_;
+        pr.slot_touched = slot_touched_;
+        pr.Be = Be_;
+        pr.ext_touched = ext_touched_;
+      }
+    } else {
+      (void)promote;
+    }
     return Status::kOk;
   }
 
@@ -774,7 +893,8 @@ class Msckf {
   /// extrinsics, its camera's extrinsic block).
   void accumulate_information(int nv) {
     Matrix3<Scalar> FtF = Matrix3<Scalar>::Zero();
-    Vector3<Scalar> Ftr = Vector3<Scalar>::Zero();
+    Vector3<Scalar>& Ftr = Ftr_;
+    Ftr.setZero();
     for (int k = 0; k < nv; ++k) {
       FtF.noalias() += Hf_[ui(k)].transpose() * Hf_[ui(k)];
       Ftr.noalias() += Hf_[ui(k)].transpose() * r_[ui(k)];
@@ -807,7 +927,8 @@ class Msckf {
         Lambda_.template block<6, 6>(e, c) += ce.transpose();
       }
     }
-    const Matrix3<Scalar> Minv = FtF.inverse();  // conditioning checked by triangulation
+    Minv_ = FtF.inverse();  // conditioning checked by triangulation
+    const Matrix3<Scalar>& Minv = Minv_;
     const Vector3<Scalar> Mr = Minv * Ftr;
     for (int s = 0; s < MaxClones; ++s) {
       if (!slot_touched_[ui(s)]) continue;
@@ -839,6 +960,167 @@ class Msckf {
         }
       }
     }
+  }
+
+  // --- SLAM landmarks --------------------------------------------------------
+  int find_landmark(std::uint64_t id) const {
+    for (int j = 0; j < MaxLandmarks; ++j) {
+      if (landmarks_[ui(j)].active && landmarks_[ui(j)].id == id) return j;
+    }
+    return -1;
+  }
+
+  void marginalize_landmark(int j) {
+    const int c = lm_col(j);
+    P_.template middleRows<3>(c).setZero();
+    P_.template middleCols<3>(c).setZero();
+    landmarks_[ui(j)].active = false;
+  }
+
+  /// Rows of the landmarks seen in this frame (clone `slot`) into Lambda_, g_:
+  /// whitened r = H dx with H over [clone (6) | landmark (3) | extrinsics of
+  /// camera 0, 1 (6 each, if estimated)], each landmark gated by chi2 (95 %)
+  /// on S = H P H^T + I. Marks for marginalisation the landmarks that were
+  /// not seen, failed the gate or are behind the camera. Returns the number used.
+  int add_landmark_rows(int slot, MsckfFrameStats& stats) {
+    constexpr int kBlocks = kEstimateExtrinsics ? 4 : 2;
+    constexpr int kW = 9 + kExtrinsicDim;
+    constexpr int kWidth[4] = {6, 3, 6, 6};
+    constexpr int kOff[4] = {0, 6, 9, 15};
+    using HMat = Eigen::Matrix<Scalar, 4, kW>;
+    const Clone& cl = clones_[ui(slot)];
+    const Matrix3<Scalar> R_wi = cl.q_wb.toRotationMatrix();
+    const Matrix3<Scalar> R_fej = cl.q_fej.toRotationMatrix();
+    const bool fej = opt_.first_estimate_jacobians;
+    int n = 0;
+    for (int j = 0; j < MaxLandmarks; ++j) {
+      Landmark& l = landmarks_[ui(j)];
+      drop_landmark_[ui(j)] = false;
+      if (!l.active) continue;
+      HMat H = HMat::Zero();
+      Eigen::Matrix<Scalar, 4, 1> r = Eigen::Matrix<Scalar, 4, 1>::Zero();
+      int views = 0;
+      bool ok = true;
+      for (int c = 0; c < 2 && ok; ++c) {
+        if (l.seen_seq[ui(c)] != cl.seq) continue;
+        PointMeasurement<Scalar> m;
+        const auto predict = [&](const Matrix3<Scalar>& R, const Vector3<Scalar>& p_wi,
+                                 const Vector3<Scalar>& p_f, Scalar min_depth) {
+          if constexpr (kEstimateExtrinsics) {
+            return predict_point_extrinsic(R, p_wi, cal_.R_ci[c], cal_.t_ci[c], p_f, min_depth, m);
+          } else {
+            return predict_point(R, p_wi, cal_.R_ci[c], cal_.t_ci[c], p_f, min_depth, m);
+          }
+        };
+        if (predict(R_wi, cl.p_w, l.p_w, opt_.triangulation.min_depth_m) != Status::kOk) {
+          ok = false;
+          break;
+        }
+        const Scalar iw = Scalar(1) / sigma_n_[c];
+        r.template segment<2>(2 * views) = (l.xn[ui(c)] - m.z_hat) * iw;
+        // First estimates of the clone and of the landmark (Huang, Mourikis &
+        // Roumeliotis, "Observability-based rules for designing consistent EKF
+        // SLAM estimators", IJRR 2010: FEJ for landmarks as for poses).
+        if (fej && predict(R_fej, clone_linearization_position(cl), l.p_fej, Scalar(0)) != Status::kOk) {
+          ok = false;
+          break;
+        }
+        H.template block<2, 6>(2 * views, 0) = m.H_clone * iw;
+        H.template block<2, 3>(2 * views, 6) = m.H_point * iw;
+        if constexpr (kEstimateExtrinsics) H.template block<2, 6>(2 * views, 9 + 6 * c) = m.H_extrinsic * iw;
+        ++views;
+      }
+      if (!ok || views == 0) {
+        drop_landmark_[ui(j)] = true;
+        continue;
+      }
+      const int col[4] = {clone_col(slot), lm_col(j), kEstimateExtrinsics ? ext_col(0) : 0,
+                          kEstimateExtrinsics ? ext_col(1) : 0};
+      Eigen::Matrix<Scalar, kW, kW> Ps = Eigen::Matrix<Scalar, kW, kW>::Zero();
+      for (int a = 0; a < kBlocks; ++a) {
+        for (int b = 0; b < kBlocks; ++b) {
+          Ps.block(kOff[a], kOff[b], kWidth[a], kWidth[b]) = P_.block(col[a], col[b], kWidth[a], kWidth[b]);
+        }
+      }
+      Eigen::Matrix<Scalar, 4, 4> S = H * Ps * H.transpose();
+      S.diagonal().array() += Scalar(1);  // unused rows: H = 0, r = 0, S = I
+      Eigen::LLT<Eigen::Matrix<Scalar, 4, 4>> llt(S);
+      const Scalar chi2 = llt.info() == Eigen::Success ? r.dot(llt.solve(r)) : Scalar(NAN);
+      if (!(chi2 <= opt_.chi2_multiplier * chi2_95<Scalar>(2 * views))) {
+        ++stats.slam_gated_out;
+        drop_landmark_[ui(j)] = true;
+        continue;
+      }
+      const Eigen::Matrix<Scalar, kW, kW> HtH = H.transpose() * H;
+      const Eigen::Matrix<Scalar, kW, 1> Htr = H.transpose() * r;
+      for (int a = 0; a < kBlocks; ++a) {
+        const int la = col[a] - kUpdCol;
+        g_.segment(la, kWidth[a]) += Htr.segment(kOff[a], kWidth[a]);
+        for (int b = 0; b < kBlocks; ++b) {
+          Lambda_.block(la, col[b] - kUpdCol, kWidth[a], kWidth[b]) += HtH.block(kOff[a], kOff[b], kWidth[a], kWidth[b]);
+        }
+      }
+      stats.rows += 2 * views;
+      ++n;
+    }
+    return n;
+  }
+
+  /// A landmark from its track's three remaining rows, after the update used
+  /// the null-space projected ones. With H_f = Q1 R1 (R1^T R1 = F^T F = M),
+  /// Q1^T r = R1 dp + Q1^T H_x dx + n1 with Q1^T H_x = R1^-T G^T, G = H_x^T F
+  /// (the blocks B), so dp = M^-1 (F^T r - G^T dx) - R1^-1 n1 with dx the
+  /// update's correction, and with the updated P:
+  ///   P_ll = M^-1 + M^-1 G^T P G M^-1,   P_xl = -P G M^-1
+  /// (OpenVINS StateHelper::initialize_invertible with H_L = R1; the noise n1
+  /// is independent of the projected rows, Q1 being orthogonal to Q2).
+  bool initialize_landmark(const Promotion& pr, MsckfFrameStats& stats) {
+    int j = 0;
+    while (j < MaxLandmarks && landmarks_[ui(j)].active) ++j;
+    if (j == MaxLandmarks) return false;
+    PG_.setZero();
+    Vector3<Scalar> Gtdx = Vector3<Scalar>::Zero();
+    for (int s = 0; s < MaxClones; ++s) {
+      if (!pr.slot_touched[ui(s)]) continue;
+      PG_.noalias() += P_.template middleCols<6>(clone_col(s)) * pr.B[ui(s)];
+      Gtdx.noalias() += pr.B[ui(s)].transpose() * dx_.template segment<6>(clone_col(s));
+    }
+    if constexpr (kEstimateExtrinsics) {
+      for (int e = 0; e < 2; ++e) {
+        if (!pr.ext_touched[ui(e)]) continue;
+        PG_.noalias() += P_.template middleCols<6>(ext_col(e)) * pr.Be[ui(e)];
+        Gtdx.noalias() += pr.Be[ui(e)].transpose() * dx_.template segment<6>(ext_col(e));
+      }
+    }
+    Matrix3<Scalar> GtPG = Matrix3<Scalar>::Zero();
+    for (int s = 0; s < MaxClones; ++s) {
+      if (pr.slot_touched[ui(s)]) GtPG.noalias() += pr.B[ui(s)].transpose() * PG_.template middleRows<6>(clone_col(s));
+    }
+    if constexpr (kEstimateExtrinsics) {
+      for (int e = 0; e < 2; ++e) {
+        if (pr.ext_touched[ui(e)]) GtPG.noalias() += pr.Be[ui(e)].transpose() * PG_.template middleRows<6>(ext_col(e));
+      }
+    }
+    Matrix3<Scalar> P_ll = pr.Minv + pr.Minv * GtPG * pr.Minv;
+    P_ll = (Scalar(0.5) * (P_ll + P_ll.transpose())).eval();
+    const Vector3<Scalar> p_w = pr.p_f + pr.Minv * (pr.Ftr - Gtdx);
+    if (!all_finite(P_ll) || !all_finite(p_w) || Eigen::LLT<Matrix3<Scalar>>(P_ll).info() != Eigen::Success) {
+      return false;
+    }
+    const int col = lm_col(j);
+    PG_ = (-PG_ * pr.Minv).eval();  // P_xl; its rows at the free slot are zero
+    P_.template middleCols<3>(col) = PG_;
+    P_.template middleRows<3>(col) = PG_.transpose();
+    P_.template block<3, 3>(col, col) = P_ll;
+    Landmark& l = landmarks_[ui(j)];
+    l.id = pr.id;
+    l.active = true;
+    l.p_w = p_w;
+    l.p_fej = p_w;
+    l.seen_seq = {0u, 0u};
+    drop_landmark_[ui(j)] = false;
+    ++stats.landmarks_initialized;
+    return true;
   }
 
   // --- the EKF update --------------------------------------------------------
@@ -940,8 +1222,12 @@ class Msckf {
     }
     bool good = all_finite(P_) && all_finite(dx_);
     for (int i = 0; good && i < kDim; ++i) {
-      const bool empty_slot = i >= kCloneCol &&
-                              clones_[ui((i - kCloneCol) / layout::kCloneDim)].seq == 0;
+      bool empty_slot = false;
+      if (i >= kLandmarkCol) {
+        if constexpr (MaxLandmarks > 0) empty_slot = !landmarks_[ui((i - kLandmarkCol) / 3)].active;
+      } else if (i >= kCloneCol) {
+        empty_slot = clones_[ui((i - kCloneCol) / layout::kCloneDim)].seq == 0;
+      }
       if (!empty_slot && !(P_(i, i) > Scalar(0))) good = false;
     }
     if (!good) {
@@ -972,13 +1258,14 @@ class Msckf {
       c.q_wb.normalize();
       c.p_w += dx_.template segment<3>(col + 3);
     }
+    if constexpr (MaxLandmarks > 0) {
+      for (int j = 0; j < MaxLandmarks; ++j) {
+        if (landmarks_[ui(j)].active) landmarks_[ui(j)].p_w += dx_.template segment<3>(lm_col(j));
+      }
+    }
     return Status::kOk;
   }
 
-  struct Cand {
-    int views;
-    int track;
-  };
   template <int R, int C>
   using MaxMat = Eigen::Matrix<Scalar, Eigen::Dynamic, Eigen::Dynamic, 0, R, C>;
 
@@ -1008,6 +1295,15 @@ class Msckf {
   std::array<Cand, static_cast<std::size_t>(MaxTracks)> cand_{};
   std::array<int, static_cast<std::size_t>(MaxFeaturesPerUpdate)> selected_{};
   std::array<bool, static_cast<std::size_t>(MaxFeaturesPerUpdate)> used_{};
+  std::array<bool, static_cast<std::size_t>(MaxFeaturesPerUpdate)> alive_{};
+
+  std::array<Landmark, static_cast<std::size_t>(MaxLandmarks)> landmarks_{};
+  std::array<bool, static_cast<std::size_t>(MaxLandmarks)> drop_landmark_{};
+  std::array<Promotion, static_cast<std::size_t>(MaxLandmarks)> promotions_{};
+  int n_promote_ = 0;
+  Eigen::Matrix<Scalar, kDim, 3> PG_;  // landmark initialisation P G
+  Matrix3<Scalar> Minv_ = Matrix3<Scalar>::Identity();  // last feature's (F^T F)^-1
+  Vector3<Scalar> Ftr_ = Vector3<Scalar>::Zero();        // and F^T r
 
   // per-feature workspace
   std::array<CameraView<Scalar>, static_cast<std::size_t>(kMaxViews)> views_{};

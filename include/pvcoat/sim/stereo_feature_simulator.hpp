@@ -75,6 +75,7 @@ class StereoFeatureSimulator {
           continue;
         }
         if (pass == 1) {
+          index_of_id_[static_cast<std::size_t>(next_id_ % kIdRing)] = i;
           id_[ui] = next_id_++;
           outlier_[ui] = outlier_rng_.uniform() < opt_.outlier_track_fraction;
         }
@@ -96,7 +97,17 @@ class StereoFeatureSimulator {
     }
   }
 
+  /// True position (world) of the landmark behind a live track ID, for
+  /// scoring estimated landmarks; false if the track is not live.
+  bool landmark_position(std::uint64_t id, Eigen::Vector3d& p_w) const {
+    const int i = index_of_id_[static_cast<std::size_t>(id % kIdRing)];
+    if (i < 0 || id_[static_cast<std::size_t>(i)] != id) return false;
+    p_w = field_->point(i);
+    return true;
+  }
+
  private:
+  static constexpr std::uint64_t kIdRing = 8192;
   estimation::StereoRig<double> rig_;
   const LandmarkField<MaxLandmarks>* field_;
   StereoSimOptions opt_;
@@ -105,6 +116,12 @@ class StereoFeatureSimulator {
   std::array<std::uint64_t, static_cast<std::size_t>(MaxLandmarks)> id_{};
   std::array<bool, static_cast<std::size_t>(MaxLandmarks)> outlier_{};
   std::uint64_t next_id_ = 1;
+  std::array<int, kIdRing> index_of_id_ = make_ring();
+  static std::array<int, kIdRing> make_ring() {
+    std::array<int, kIdRing> r{};
+    r.fill(-1);
+    return r;
+  }
 };
 
 }  // namespace pvcoat::sim

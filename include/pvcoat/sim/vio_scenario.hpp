@@ -48,6 +48,8 @@ struct VioScenarioOptions {
 struct VioScenarioResult {
   double rmse_pos_m = 0.0, rmse_att_deg = 0.0;
   double nees_pos = 0.0, nees_ori = 0.0;     // averages over scored frames
+  double nees_landmark = 0.0;                // over scored frames x live SLAM landmarks
+  long landmark_samples = 0;
   double final_pos_err_m = 0.0;
   int frames = 0, scored = 0, failed_updates = 0;
   estimation::MsckfFrameStats totals{};
@@ -58,11 +60,11 @@ struct VioScenarioResult {
 /// camera update (e.g. to time it or to record covariances); pass a no-op.
 /// The filter's initial time offset is filter_template.time_offset_s.
 template <typename Scalar, int C, int MaxTracks, int MaxFeat,
-          typename Calib = estimation::NoOnlineCalibration, typename OnFrame>
+          typename Calib = estimation::NoOnlineCalibration, int MaxLandmarks = 0, typename OnFrame>
 VioScenarioResult run_vio_scenario(const VioScenarioOptions& o,
                                    const estimation::MsckfOptions<Scalar>& filter_template,
                                    OnFrame&& on_frame) {
-  using Filter = estimation::Msckf<Scalar, C, MaxTracks, MaxFeat, Calib>;
+  using Filter = estimation::Msckf<Scalar, C, MaxTracks, MaxFeat, Calib, MaxLandmarks>;
   using V3 = Vector3<Scalar>;
   VioScenarioResult res;
   Random rng(o.seed * 7919 + 17);
@@ -140,7 +142,7 @@ VioScenarioResult run_vio_scenario(const VioScenarioOptions& o,
   double next_cam = dt_cam;
   auto frame = std::make_unique<typename StereoFeatureSimulator<4096, 512>::Frame>();
   auto fobs = std::make_unique<std::array<estimation::FeatureObservation<Scalar>, 512>>();
-  double se_p = 0.0, se_a = 0.0, sn_p = 0.0, sn_o = 0.0;
+  double se_p = 0.0, se_a = 0.0, sn_p = 0.0, sn_o = 0.0, sn_l = 0.0;
   for (long i = 1; i <= n_imu; ++i) {
     const double t = double(i) * dt_imu;
     Eigen::Vector3d w, a;
@@ -172,6 +174,10 @@ VioScenarioResult run_vio_scenario(const VioScenarioOptions& o,
           res.totals.triangulation_failed += st.triangulation_failed;
           res.totals.candidates += st.candidates;
           res.totals.rows += st.rows;
+          res.totals.slam_updates += st.slam_updates;
+          res.totals.slam_gated_out += st.slam_gated_out;
+          res.totals.landmarks_initialized += st.landmarks_initialized;
+          res.totals.landmarks_marginalized += st.landmarks_marginalized;
           ++res.frames;
           on_frame(next_cam, *filter, sc);
           if (next_cam >= o.nees_start_s) {
@@ -188,6 +194,20 @@ VioScenarioResult run_vio_scenario(const VioScenarioOptions& o,
             sn_o += eo.dot(Po.ldlt().solve(eo));
             ++res.scored;
             res.final_pos_err_m = ep.norm();
+            if constexpr (MaxLandmarks > 0) {
+              const auto& Pf = filter->covariance();
+              for (int j = 0; j < MaxLandmarks; ++j) {
+                const auto& l = filter->landmark(j);
+                Eigen::Vector3d p_true;
+                if (!l.active || !camsim->landmark_position(l.id, p_true)) continue;
+                const Eigen::Vector3d el = p_true - l.p_w.template cast<double>();
+                const Eigen::Matrix3d Pl =
+                    Pf.template block<3, 3>(Filter::kLandmarkCol + 3 * j, Filter::kLandmarkCol + 3 * j)
+                        .template cast<double>();
+                sn_l += el.dot(Pl.ldlt().solve(el));
+                ++res.landmark_samples;
+              }
+            }
           }
         }
         next_cam = double(++cam_index) * dt_cam;
@@ -199,6 +219,7 @@ VioScenarioResult run_vio_scenario(const VioScenarioOptions& o,
     res.rmse_att_deg = std::sqrt(se_a / res.scored) * 180.0 / 3.141592653589793;
     res.nees_pos = sn_p / res.scored;
     res.nees_ori = sn_o / res.scored;
+    if (res.landmark_samples > 0) res.nees_landmark = sn_l / double(res.landmark_samples);
     res.ok = std::isfinite(res.rmse_pos_m) && std::isfinite(res.rmse_att_deg);
   }
   (void)V3{};
