@@ -9,10 +9,11 @@ add_executable(pvcoat_bench
   bench_model.cpp
   bench_payload.cpp
 )
-target_link_libraries(pvcoat_bench PRIVATE pvcoat::pvcoat pvcoat_warnings benchmark::benchmark benchmark::benchmark_main)
+target_link_libraries(pvcoat_bench PRIVATE pvcoat::pvcoat pvcoat_msckf_landmarks pvcoat_warnings
+                      benchmark::benchmark benchmark::benchmark_main)
 # Timed as a flight stack builds: the ci preset keeps asserts on for the tests
 # (-O2 without NDEBUG); benchmarks turn them off, as a release autopilot would.
 target_compile_definitions(pvcoat_bench PRIVATE NDEBUG)
-# The E5 filter row (40 SLAM landmarks) needs Eigen's fixed-size limit raised
-# (estimation/msckf.hpp); the filters are on the heap.
-target_compile_definitions(pvcoat_bench PRIVATE EIGEN_STACK_ALLOCATION_LIMIT=1048576)
+# The filters are compiled once, in pvcoat_msckf and pvcoat_msckf_landmarks
+# (with NDEBUG too when benchmarks are built); the latter raises Eigen's
+# fixed-size limit for the E5 filter row (estimation/msckf.hpp).

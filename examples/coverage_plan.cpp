@@ -20,6 +20,7 @@
 #include <memory>
 
 #include "pvcoat/pvcoat.hpp"
+#include "pvcoat/sim.hpp"
 
 namespace {
 

@@ -21,7 +21,15 @@ add_executable(pvcoat_tests
   test_sim_ground_effect.cpp
 )
 target_include_directories(pvcoat_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(pvcoat_tests PRIVATE pvcoat::pvcoat pvcoat_warnings GTest::gtest GTest::gtest_main)
+# The tests' own small filters, one translation unit each (support/msckf_test_filters.hpp).
+pvcoat_add_msckf_instances(pvcoat_msckf_test_filters support/msckf_test_filters.hpp
+  "double, 6, 256, 15" "float, 6, 256, 15"
+  "double, 6, 256, 15, pvcoat::estimation::FullOnlineCalibration"
+  "float, 6, 256, 15, pvcoat::estimation::FullOnlineCalibration"
+  "double, 6, 256, 15, pvcoat::estimation::NoOnlineCalibration, 6")
+target_include_directories(pvcoat_msckf_test_filters PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(pvcoat_tests PRIVATE pvcoat::pvcoat pvcoat_msckf pvcoat_msckf_test_filters
+                      pvcoat_warnings GTest::gtest GTest::gtest_main)
 # Eigen asserts when it would allocate inside a NoAllocation scope (support/alloc_counter.hpp).
 target_compile_definitions(pvcoat_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 gtest_discover_tests(pvcoat_tests DISCOVERY_TIMEOUT 60)
@@ -34,7 +42,8 @@ add_library(pvcoat_noexcept_double OBJECT noexcept_build.cpp)
 target_compile_definitions(pvcoat_noexcept_double PRIVATE PVCOAT_NOEXCEPT_SCALAR=double)
 add_executable(pvcoat_noexcept noexcept_main.cpp)
 foreach(t pvcoat_noexcept pvcoat_noexcept_float pvcoat_noexcept_double)
-  target_link_libraries(${t} PRIVATE pvcoat::pvcoat pvcoat_warnings)
+  # pvcoat_msckf (top-level CMakeLists.txt) is itself compiled with -fno-exceptions -fno-rtti.
+  target_link_libraries(${t} PRIVATE pvcoat::pvcoat pvcoat_msckf pvcoat_warnings)
   target_compile_options(${t} PRIVATE -fno-exceptions -fno-rtti)
 endforeach()
 target_link_libraries(pvcoat_noexcept PRIVATE pvcoat_noexcept_float pvcoat_noexcept_double)

@@ -2,6 +2,7 @@
 // stack would build pvcoat. It also runs a short closed loop so that the
 // program checks more than that the headers parse.
 #include "pvcoat/pvcoat.hpp"
+#include "pvcoat/sim.hpp"
 
 #ifndef PVCOAT_NOEXCEPT_SCALAR
 #error "define PVCOAT_NOEXCEPT_SCALAR"
@@ -19,11 +20,9 @@ template class pvcoat::geometry::ConvexPolygon<PVCOAT_NOEXCEPT_SCALAR, 8>;
 template class pvcoat::geometry::Panel<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::geometry::PanelArray<PVCOAT_NOEXCEPT_SCALAR, 4>;
 template class pvcoat::model::Quadrotor<PVCOAT_NOEXCEPT_SCALAR>;
-template class pvcoat::estimation::Msckf<PVCOAT_NOEXCEPT_SCALAR>;
-// Full online calibration with SLAM landmarks: every code path of the filter
-// (11 landmarks: the most that fit Eigen's fixed-size limit in double).
-template class pvcoat::estimation::Msckf<PVCOAT_NOEXCEPT_SCALAR, 11, 512, 40,
-                                         pvcoat::estimation::FullOnlineCalibration, 11>;
+// The MSCKF's configurations are compiled once per build, with
+// -fno-exceptions -fno-rtti, in pvcoat_msckf and the tests' filter library
+// (CMakeLists.txt); this program links them.
 template class pvcoat::estimation::StaticInitializer<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::estimation::TrackTable<PVCOAT_NOEXCEPT_SCALAR, 11, 512>;
 template class pvcoat::sim::Plant<PVCOAT_NOEXCEPT_SCALAR>;

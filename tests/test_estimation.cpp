@@ -17,6 +17,7 @@
 #include "pvcoat/sim.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/eigen_compare.hpp"
+#include "support/msckf_test_filters.hpp"
 
 namespace pvcoat {
 namespace {

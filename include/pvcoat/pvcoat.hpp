@@ -1,4 +1,5 @@
-// pvcoat/pvcoat.hpp — umbrella header: every pvcoat component.
+// pvcoat/pvcoat.hpp — umbrella header: everything a flight stack includes.
+// The simulator (the world around the vehicle) is pvcoat/sim.hpp.
 //
 // Conventions (stated once here, repeated in each header that uses them):
 // SI units; world frame z up, gravity (0, 0, -9.81); body x forward, y left,
@@ -16,4 +17,3 @@
 #include "pvcoat/payload.hpp"
 #include "pvcoat/perception.hpp"
 #include "pvcoat/planning.hpp"
-#include "pvcoat/sim.hpp"

@@ -284,73 +284,15 @@ class Msckf {
     Phi_acc_.set_identity();
   }
 
-  Status configure(const MsckfOptions<Scalar>& opt) {
-    const Status s = opt.validate();
-    if (s != Status::kOk) return s;
-    const bool keyframes = opt.keyframe_min_translation_m > Scalar(0) || opt.keyframe_min_rotation_rad > Scalar(0);
-    if (keyframes && opt.keyframe_recent_clones > MaxClones - 2) return Status::kInvalidParameter;
-    opt_ = opt;
-    for (int c = 0; c < 2; ++c) {
-      sigma_n_[c] = opt.pixel_sigma / std::sqrt(opt.rig.cam[c].fx * opt.rig.cam[c].fy);
-    }
-    reset_calibration();
-    return Status::kOk;
-  }
+  Status configure(const MsckfOptions<Scalar>& opt);
   const MsckfOptions<Scalar>& options() const { return opt_; }
 
   /// Starts from a given state and IMU covariance (15x15, symmetric PD).
-  Status initialize(double t_s, const State& x, const Matrix15& P_imu) {
-    if (!std::isfinite(t_s) || !all_finite(x.q_wb) || !all_finite(x.p_w) || !all_finite(x.v_w) ||
-        !all_finite(x.bg_b) || !all_finite(x.ba_b) || !all_finite(P_imu)) {
-      return Status::kNonFinite;
-    }
-    if (std::abs(x.q_wb.norm() - Scalar(1)) > Scalar(1e-3)) return Status::kInvalidParameter;
-    if (!((P_imu - P_imu.transpose()).cwiseAbs().maxCoeff() <=
-          Scalar(1e-6) * (Scalar(1) + P_imu.cwiseAbs().maxCoeff()))) {
-      return Status::kInvalidParameter;
-    }
-    Eigen::LLT<Matrix15> llt(P_imu);
-    if (llt.info() != Eigen::Success) return Status::kInvalidParameter;
-    x_ = x;
-    x_.q_wb.normalize();
-    p_fej_ = x_.p_w;
-    v_fej_ = x_.v_w;
-    P_.setZero();
-    P_.template topLeftCorner<15, 15>() = P_imu;
-    reset_calibration();
-    if constexpr (kEstimateExtrinsics) {
-      for (int c = 0; c < 2; ++c) {
-        P_.diagonal().template segment<3>(kExtrinsicCol + 6 * c).setConstant(square(opt_.init_sigma_extrinsic_rot_rad));
-        P_.diagonal().template segment<3>(kExtrinsicCol + 6 * c + 3).setConstant(square(opt_.init_sigma_extrinsic_pos_m));
-      }
-    }
-    if constexpr (kEstimateTimeOffset) P_(kTimeOffsetCol, kTimeOffsetCol) = square(opt_.init_sigma_time_offset_s);
-    Phi_acc_.set_identity();
-    phi_pending_ = false;
-    for (auto& c : clones_) c.seq = 0;
-    for (auto& l : landmarks_) l.active = false;
-    tracks_.clear();
-    t_s_ = t_s;
-    last_frame_t_s_ = -1e300;
-    have_meas_ = false;
-    seq_ = 0;
-    initialized_ = true;
-    return Status::kOk;
-  }
+  Status initialize(double t_s, const State& x, const Matrix15& P_imu);
 
   /// Starts from a given state with the options' initial standard deviations
   /// (tilt about world x, y; yaw about world z).
-  Status initialize(double t_s, const State& x) {
-    Matrix15 P0 = Matrix15::Zero();
-    using namespace layout;
-    P0.diagonal().template segment<2>(kTheta).setConstant(square(opt_.init_sigma_tilt_rad));
-    P0(kTheta + 2, kTheta + 2) = square(opt_.init_sigma_yaw_rad);
-    P0.diagonal().template segment<3>(kPos).setConstant(square(opt_.init_sigma_pos_m));
-    P0.diagonal().template segment<3>(kVel).setConstant(square(opt_.init_sigma_vel_mps));
-    P0.diagonal().template segment<3>(kBg).setConstant(square(opt_.init_sigma_bg_rad_s));
-    P0.diagonal().template segment<3>(kBa).setConstant(square(opt_.init_sigma_ba_mps2));
-    return initialize(t_s, x, P0);
-  }
+  Status initialize(double t_s, const State& x);
 
   bool initialized() const { return initialized_; }
   double time_s() const { return t_s_; }
@@ -360,10 +302,7 @@ class Msckf {
   /// IMU block of the covariance (always current).
   Matrix15 imu_covariance() const { return P_.template topLeftCorner<15, 15>(); }
   /// Full covariance (applies pending cross-covariance propagation first).
-  const Covariance& covariance() {
-    flush();
-    return P_;
-  }
+  const Covariance& covariance();
   int num_clones() const {
     int n = 0;
     for (const auto& c : clones_) n += c.seq != 0 ? 1 : 0;
@@ -394,138 +333,16 @@ class Msckf {
 
   /// One IMU sample at t_s (strictly after the previous one). The interval
   /// since the previous sample is integrated with the mean of both samples.
-  Status propagate(double t_s, const Vector3<Scalar>& omega_m, const Vector3<Scalar>& accel_m) {
-    if (!initialized_) return Status::kNotInitialized;
-    if (!std::isfinite(t_s) || !all_finite(omega_m) || !all_finite(accel_m)) {
-      return Status::kNonFinite;
-    }
-    if (!(t_s > t_s_)) return Status::kOutOfOrder;
-    const Scalar dt = static_cast<Scalar>(t_s - t_s_);
-    if (!(dt > Scalar(0))) return Status::kOutOfOrder;
-    if (have_meas_) {
-      step(dt, Vector3<Scalar>(Scalar(0.5) * (omega_last_ + omega_m)),
-           Vector3<Scalar>(Scalar(0.5) * (accel_last_ + accel_m)));
-    } else {
-      step(dt, omega_m, accel_m);
-    }
-    omega_last_ = omega_m;
-    accel_last_ = accel_m;
-    have_meas_ = true;
-    t_s_ = t_s;
-    return Status::kOk;
-  }
+  Status propagate(double t_s, const Vector3<Scalar>& omega_m, const Vector3<Scalar>& accel_m);
 
   /// A zero-velocity pseudo-measurement v_w = 0 with std sigma_mps.
-  Status update_zero_velocity(Scalar sigma_mps) {
-    if (!initialized_) return Status::kNotInitialized;
-    if (!std::isfinite(sigma_mps)) return Status::kNonFinite;
-    if (!(sigma_mps > Scalar(0))) return Status::kInvalidParameter;
-    flush();
-    P_backup_ = P_;
-    using namespace layout;
-    Matrix3<Scalar> S = P_.template block<3, 3>(kVel, kVel);
-    S.diagonal().array() += sigma_mps * sigma_mps;
-    Eigen::LLT<Matrix3<Scalar>> llt(S);
-    if (llt.info() != Eigen::Success) return Status::kDegenerate;
-    // K = P H^T S^-1 with H = [0 0 I 0 ...]
-    KvT_ = P_.template middleCols<3>(kVel).transpose();
-    llt.solveInPlace(KvT_);
-    Kv_ = KvT_.transpose();
-    dx_.noalias() = Kv_ * (-x_.v_w);
-    // Joseph: (I - KH) P (I - KH)^T + K R K^T
-    Mfull_ = P_;
-    Mfull_.noalias() -= Kv_ * P_.template middleRows<3>(kVel);
-    P_ = Mfull_;
-    P_.noalias() -= Mfull_.template middleCols<3>(kVel) * Kv_.transpose();
-    P_.noalias() += (sigma_mps * sigma_mps) * Kv_ * Kv_.transpose();
-    return finish_update();
-  }
+  Status update_zero_velocity(Scalar sigma_mps);
 
   /// One stereo frame at t_s (not before the latest IMU sample's time minus
   /// nothing: t_s >= time_s(); the gap is bridged with the latest sample).
   /// A non-finite pixel or a camera index > 1 rejects the whole frame;
   /// pixels outside the image or duplicates are skipped and counted.
-  Status update(double t_s, const Observation* obs, int n_obs, MsckfFrameStats* stats_out = nullptr) {
-    MsckfFrameStats stats;
-    if (!initialized_ || !have_meas_) return Status::kNotInitialized;
-    if (!std::isfinite(t_s)) return Status::kNonFinite;
-    // IMU time of the exposure. With an estimated offset it moves with the
-    // estimate, so the clone is extrapolated from the latest IMU sample
-    // (either direction, augment()) instead of propagating the IMU state
-    // past samples that have not arrived yet.
-    const double t_clone = t_s + static_cast<double>(cal_.time_offset_s);
-    Scalar back_s = Scalar(0);
-    if (!(t_s > last_frame_t_s_)) return Status::kOutOfOrder;
-    if (kEstimateTimeOffset) {
-      if (!(std::abs(t_s_ - t_clone) <= kMaxCloneExtrapolation_s)) return Status::kOutOfOrder;
-      back_s = static_cast<Scalar>(t_s_ - t_clone);
-    } else if (t_clone < t_s_) {
-      return Status::kOutOfOrder;
-    }
-    if (n_obs < 0 || (n_obs > 0 && obs == nullptr)) return Status::kInvalidParameter;
-    for (int i = 0; i < n_obs; ++i) {
-      if (!std::isfinite(obs[i].u) || !std::isfinite(obs[i].v)) return Status::kNonFinite;
-      if (obs[i].cam > 1) return Status::kInvalidParameter;
-    }
-    if (!kEstimateTimeOffset && t_clone > t_s_) {
-      step(static_cast<Scalar>(t_clone - t_s_), omega_last_, accel_last_);
-      t_s_ = t_clone;
-    }
-    flush();
-    last_frame_t_s_ = t_s;
-    const int slot = augment(t_clone, back_s);
-    ingest(obs, n_obs, slot, stats);
-    // A full window forces the tracks seen at the oldest clone into this
-    // update, also when a non-keyframe is the one dropped below. Deferring
-    // them to the oldest's own marginalisation was tried and was worse (8 cm
-    // keyframes, 720 s square flights, seeds 1-4: position RMSE 7.5 vs 5.2 cm).
-    const bool full = num_clones() == MaxClones;
-    const int victim = full ? choose_victim() : -1;
-    const int n_sel = select_candidates(full ? oldest_slot() : -1, stats);
-    Lambda_.setZero();
-    g_.setZero();
-    n_promote_ = 0;
-    int free_landmarks = 0;
-    if constexpr (MaxLandmarks > 0) {
-      free_landmarks = MaxLandmarks - num_landmarks();
-      drop_landmark_.fill(false);
-    }
-    int n_used = 0;
-    for (int k = 0; k < n_sel; ++k) {
-      const int ti = selected_[ui(k)];
-      // Still tracked at the oldest clone: a long track, worth keeping as a landmark.
-      const bool promote = n_promote_ < free_landmarks && alive_[ui(k)];
-      const Status s = add_feature(tracks_.track(ti), stats, promote);
-      used_[ui(k)] = (s == Status::kOk);
-      if (s == Status::kOk) ++n_used;
-    }
-    stats.features_used = n_used;
-    int n_slam = 0;
-    if constexpr (MaxLandmarks > 0) n_slam = add_landmark_rows(slot, stats);
-    stats.slam_updates = n_slam;
-    Status result = Status::kOk;
-    dx_.setZero();
-    if (n_used > 0 || n_slam > 0) result = ekf_update(stats);
-    if (result != Status::kOk) dx_.setZero();  // P restored, nothing applied
-    if constexpr (MaxLandmarks > 0) {
-      for (int k = 0; k < n_promote_; ++k) {
-        if (!initialize_landmark(promotions_[ui(k)], stats)) continue;
-        // Its later observations go to the landmark (ingest()).
-        const int ti = tracks_.find(promotions_[ui(k)].id);
-        if (ti >= 0) tracks_.erase(ti);
-      }
-      for (int j = 0; j < MaxLandmarks; ++j) {
-        if (landmarks_[ui(j)].active && drop_landmark_[ui(j)]) {
-          marginalize_landmark(j);
-          ++stats.landmarks_marginalized;
-        }
-      }
-    }
-    cleanup_tracks(n_sel);
-    if (victim >= 0) marginalize_slot(victim);
-    if (stats_out) *stats_out = stats;
-    return result;
-  }
+  Status update(double t_s, const Observation* obs, int n_obs, MsckfFrameStats* stats_out = nullptr);
 
  private:
   static constexpr std::size_t ui(int i) { return static_cast<std::size_t>(i); }
@@ -1385,4 +1202,257 @@ class Msckf {
   Eigen::Matrix<Scalar, 3, kDim> KvT_;
 };
 
+// Out of the class body: under an explicit instantiation declaration
+// (estimation/msckf_instances.hpp) a compiler does not instantiate these in
+// the including translation unit, as it would for members defined in the
+// class (implicitly inline). They reach every private helper, so the whole
+// filter is compiled once, where it is explicitly instantiated.
+
+template <typename Scalar, int MaxClones, int MaxTracks, int MaxFeaturesPerUpdate, typename Calibration,
+          int MaxLandmarks>
+Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, MaxLandmarks>::configure(const MsckfOptions<Scalar>& opt) {
+  const Status s = opt.validate();
+  if (s != Status::kOk) return s;
+  const bool keyframes = opt.keyframe_min_translation_m > Scalar(0) || opt.keyframe_min_rotation_rad > Scalar(0);
+  if (keyframes && opt.keyframe_recent_clones > MaxClones - 2) return Status::kInvalidParameter;
+  opt_ = opt;
+  for (int c = 0; c < 2; ++c) {
+    sigma_n_[c] = opt.pixel_sigma / std::sqrt(opt.rig.cam[c].fx * opt.rig.cam[c].fy);
+  }
+  reset_calibration();
+  return Status::kOk;
+}
+
+template <typename Scalar, int MaxClones, int MaxTracks, int MaxFeaturesPerUpdate, typename Calibration,
+          int MaxLandmarks>
+Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, MaxLandmarks>::initialize(double t_s, const State& x, const Matrix15& P_imu) {
+  if (!std::isfinite(t_s) || !all_finite(x.q_wb) || !all_finite(x.p_w) || !all_finite(x.v_w) ||
+      !all_finite(x.bg_b) || !all_finite(x.ba_b) || !all_finite(P_imu)) {
+    return Status::kNonFinite;
+  }
+  if (std::abs(x.q_wb.norm() - Scalar(1)) > Scalar(1e-3)) return Status::kInvalidParameter;
+  if (!((P_imu - P_imu.transpose()).cwiseAbs().maxCoeff() <=
+        Scalar(1e-6) * (Scalar(1) + P_imu.cwiseAbs().maxCoeff()))) {
+    return Status::kInvalidParameter;
+  }
+  Eigen::LLT<Matrix15> llt(P_imu);
+  if (llt.info() != Eigen::Success) return Status::kInvalidParameter;
+  x_ = x;
+  x_.q_wb.normalize();
+  p_fej_ = x_.p_w;
+  v_fej_ = x_.v_w;
+  P_.setZero();
+  P_.template topLeftCorner<15, 15>() = P_imu;
+  reset_calibration();
+  if constexpr (kEstimateExtrinsics) {
+    for (int c = 0; c < 2; ++c) {
+      P_.diagonal().template segment<3>(kExtrinsicCol + 6 * c).setConstant(square(opt_.init_sigma_extrinsic_rot_rad));
+      P_.diagonal().template segment<3>(kExtrinsicCol + 6 * c + 3).setConstant(square(opt_.init_sigma_extrinsic_pos_m));
+    }
+  }
+  if constexpr (kEstimateTimeOffset) P_(kTimeOffsetCol, kTimeOffsetCol) = square(opt_.init_sigma_time_offset_s);
+  Phi_acc_.set_identity();
+  phi_pending_ = false;
+  for (auto& c : clones_) c.seq = 0;
+  for (auto& l : landmarks_) l.active = false;
+  tracks_.clear();
+  t_s_ = t_s;
+  last_frame_t_s_ = -1e300;
+  have_meas_ = false;
+  seq_ = 0;
+  initialized_ = true;
+  return Status::kOk;
+}
+
+template <typename Scalar, int MaxClones, int MaxTracks, int MaxFeaturesPerUpdate, typename Calibration,
+          int MaxLandmarks>
+Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, MaxLandmarks>::initialize(double t_s, const State& x) {
+  Matrix15 P0 = Matrix15::Zero();
+  using namespace layout;
+  P0.diagonal().template segment<2>(kTheta).setConstant(square(opt_.init_sigma_tilt_rad));
+  P0(kTheta + 2, kTheta + 2) = square(opt_.init_sigma_yaw_rad);
+  P0.diagonal().template segment<3>(kPos).setConstant(square(opt_.init_sigma_pos_m));
+  P0.diagonal().template segment<3>(kVel).setConstant(square(opt_.init_sigma_vel_mps));
+  P0.diagonal().template segment<3>(kBg).setConstant(square(opt_.init_sigma_bg_rad_s));
+  P0.diagonal().template segment<3>(kBa).setConstant(square(opt_.init_sigma_ba_mps2));
+  return initialize(t_s, x, P0);
+}
+
+template <typename Scalar, int MaxClones, int MaxTracks, int MaxFeaturesPerUpdate, typename Calibration,
+          int MaxLandmarks>
+auto Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, MaxLandmarks>::covariance() -> const Covariance& {
+  flush();
+  return P_;
+}
+
+template <typename Scalar, int MaxClones, int MaxTracks, int MaxFeaturesPerUpdate, typename Calibration,
+          int MaxLandmarks>
+Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, MaxLandmarks>::propagate(double t_s, const Vector3<Scalar>& omega_m, const Vector3<Scalar>& accel_m) {
+  if (!initialized_) return Status::kNotInitialized;
+  if (!std::isfinite(t_s) || !all_finite(omega_m) || !all_finite(accel_m)) {
+    return Status::kNonFinite;
+  }
+  if (!(t_s > t_s_)) return Status::kOutOfOrder;
+  const Scalar dt = static_cast<Scalar>(t_s - t_s_);
+  if (!(dt > Scalar(0))) return Status::kOutOfOrder;
+  if (have_meas_) {
+    step(dt, Vector3<Scalar>(Scalar(0.5) * (omega_last_ + omega_m)),
+         Vector3<Scalar>(Scalar(0.5) * (accel_last_ + accel_m)));
+  } else {
+    step(dt, omega_m, accel_m);
+  }
+  omega_last_ = omega_m;
+  accel_last_ = accel_m;
+  have_meas_ = true;
+  t_s_ = t_s;
+  return Status::kOk;
+}
+
+template <typename Scalar, int MaxClones, int MaxTracks, int MaxFeaturesPerUpdate, typename Calibration,
+          int MaxLandmarks>
+Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, MaxLandmarks>::update_zero_velocity(Scalar sigma_mps) {
+  if (!initialized_) return Status::kNotInitialized;
+  if (!std::isfinite(sigma_mps)) return Status::kNonFinite;
+  if (!(sigma_mps > Scalar(0))) return Status::kInvalidParameter;
+  flush();
+  P_backup_ = P_;
+  using namespace layout;
+  Matrix3<Scalar> S = P_.template block<3, 3>(kVel, kVel);
+  S.diagonal().array() += sigma_mps * sigma_mps;
+  Eigen::LLT<Matrix3<Scalar>> llt(S);
+  if (llt.info() != Eigen::Success) return Status::kDegenerate;
+  // K = P H^T S^-1 with H = [0 0 I 0 ...]
+  KvT_ = P_.template middleCols<3>(kVel).transpose();
+  llt.solveInPlace(KvT_);
+  Kv_ = KvT_.transpose();
+  dx_.noalias() = Kv_ * (-x_.v_w);
+  // Joseph: (I - KH) P (I - KH)^T + K R K^T
+  Mfull_ = P_;
+  Mfull_.noalias() -= Kv_ * P_.template middleRows<3>(kVel);
+  P_ = Mfull_;
+  P_.noalias() -= Mfull_.template middleCols<3>(kVel) * Kv_.transpose();
+  P_.noalias() += (sigma_mps * sigma_mps) * Kv_ * Kv_.transpose();
+  return finish_update();
+}
+
+template <typename Scalar, int MaxClones, int MaxTracks, int MaxFeaturesPerUpdate, typename Calibration,
+          int MaxLandmarks>
+Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, MaxLandmarks>::update(double t_s, const Observation* obs, int n_obs, MsckfFrameStats* stats_out) {
+  MsckfFrameStats stats;
+  if (!initialized_ || !have_meas_) return Status::kNotInitialized;
+  if (!std::isfinite(t_s)) return Status::kNonFinite;
+  // IMU time of the exposure. With an estimated offset it moves with the
+  // estimate, so the clone is extrapolated from the latest IMU sample
+  // (either direction, augment()) instead of propagating the IMU state
+  // past samples that have not arrived yet.
+  const double t_clone = t_s + static_cast<double>(cal_.time_offset_s);
+  Scalar back_s = Scalar(0);
+  if (!(t_s > last_frame_t_s_)) return Status::kOutOfOrder;
+  if (kEstimateTimeOffset) {
+    if (!(std::abs(t_s_ - t_clone) <= kMaxCloneExtrapolation_s)) return Status::kOutOfOrder;
+    back_s = static_cast<Scalar>(t_s_ - t_clone);
+  } else if (t_clone < t_s_) {
+    return Status::kOutOfOrder;
+  }
+  if (n_obs < 0 || (n_obs > 0 && obs == nullptr)) return Status::kInvalidParameter;
+  for (int i = 0; i < n_obs; ++i) {
+    if (!std::isfinite(obs[i].u) || !std::isfinite(obs[i].v)) return Status::kNonFinite;
+    if (obs[i].cam > 1) return Status::kInvalidParameter;
+  }
+  if (!kEstimateTimeOffset && t_clone > t_s_) {
+    step(static_cast<Scalar>(t_clone - t_s_), omega_last_, accel_last_);
+    t_s_ = t_clone;
+  }
+  flush();
+  last_frame_t_s_ = t_s;
+  const int slot = augment(t_clone, back_s);
+  ingest(obs, n_obs, slot, stats);
+  // A full window forces the tracks seen at the oldest clone into this
+  // update, also when a non-keyframe is the one dropped below. Deferring
+  // them to the oldest's own marginalisation was tried and was worse (8 cm
+  // keyframes, 720 s square flights, seeds 1-4: position RMSE 7.5 vs 5.2 cm).
+  const bool full = num_clones() == MaxClones;
+  const int victim = full ? choose_victim() : -1;
+  const int n_sel = select_candidates(full ? oldest_slot() : -1, stats);
+  Lambda_.setZero();
+  g_.setZero();
+  n_promote_ = 0;
+  int free_landmarks = 0;
+  if constexpr (MaxLandmarks > 0) {
+    free_landmarks = MaxLandmarks - num_landmarks();
+    drop_landmark_.fill(false);
+  }
+  int n_used = 0;
+  for (int k = 0; k < n_sel; ++k) {
+    const int ti = selected_[ui(k)];
+    // Still tracked at the oldest clone: a long track, worth keeping as a landmark.
+    const bool promote = n_promote_ < free_landmarks && alive_[ui(k)];
+    const Status s = add_feature(tracks_.track(ti), stats, promote);
+    used_[ui(k)] = (s == Status::kOk);
+    if (s == Status::kOk) ++n_used;
+  }
+  stats.features_used = n_used;
+  int n_slam = 0;
+  if constexpr (MaxLandmarks > 0) n_slam = add_landmark_rows(slot, stats);
+  stats.slam_updates = n_slam;
+  Status result = Status::kOk;
+  dx_.setZero();
+  if (n_used > 0 || n_slam > 0) result = ekf_update(stats);
+  if (result != Status::kOk) dx_.setZero();  // P restored, nothing applied
+  if constexpr (MaxLandmarks > 0) {
+    for (int k = 0; k < n_promote_; ++k) {
+      if (!initialize_landmark(promotions_[ui(k)], stats)) continue;
+      // Its later observations go to the landmark (ingest()).
+      const int ti = tracks_.find(promotions_[ui(k)].id);
+      if (ti >= 0) tracks_.erase(ti);
+    }
+    for (int j = 0; j < MaxLandmarks; ++j) {
+      if (landmarks_[ui(j)].active && drop_landmark_[ui(j)]) {
+        marginalize_landmark(j);
+        ++stats.landmarks_marginalized;
+      }
+    }
+  }
+  cleanup_tracks(n_sel);
+  if (victim >= 0) marginalize_slot(victim);
+  if (stats_out) *stats_out = stats;
+  return result;
+}
+
+// The configurations pvcoat ships. Each is compiled once, in one translation
+// unit, when a program defines PVCOAT_EXTERN_INSTANTIATIONS (below).
+/// The default stereo filter: 11 clones, 512 tracks, 40 features per update.
+template <typename Scalar>
+using DefaultMsckf = Msckf<Scalar>;
+/// The default filter estimating both cameras' extrinsics and the time offset.
+template <typename Scalar>
+using CalibratingMsckf = Msckf<Scalar, 11, 512, 40, FullOnlineCalibration>;
+/// The default filter with 40 SLAM landmarks (E5's). Its covariance is larger
+/// than Eigen's default fixed-size limit (see kDim's static_assert).
+using LandmarkMsckf = Msckf<double, 11, 512, 40, NoOnlineCalibration, 40>;
+/// The landmark filter estimating the calibration too.
+using CalibratingLandmarkMsckf = Msckf<double, 11, 512, 40, FullOnlineCalibration, 40>;
+
 }  // namespace pvcoat::estimation
+
+// Explicit instantiation declarations (as Eigen's EIGEN_EXTERN_INSTANTIATIONS
+// once did): with PVCOAT_EXTERN_INSTANTIATIONS defined, a translation unit
+// that uses a shipped configuration does not compile the filter's members; one
+// translation unit of the program must then define them, e.g.
+//   #include <pvcoat/estimation/msckf.hpp>
+//   template class pvcoat::estimation::Msckf<double>;
+// (an explicit instantiation definition may follow these declarations). A
+// filter costs tens of seconds and gigabytes to compile; this keeps it to once
+// per program. Other configurations are instantiated where they are used.
+#if defined(PVCOAT_EXTERN_INSTANTIATIONS)
+extern template class pvcoat::estimation::Msckf<double>;
+extern template class pvcoat::estimation::Msckf<float>;
+extern template class pvcoat::estimation::Msckf<double, 11, 512, 40,
+                                                pvcoat::estimation::FullOnlineCalibration>;
+#if EIGEN_STACK_ALLOCATION_LIMIT >= 1048576
+extern template class pvcoat::estimation::Msckf<double, 11, 512, 40,
+                                                pvcoat::estimation::NoOnlineCalibration, 40>;
+extern template class pvcoat::estimation::Msckf<double, 11, 512, 40,
+                                                pvcoat::estimation::FullOnlineCalibration, 40>;
+#endif
+#endif

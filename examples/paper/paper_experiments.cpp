@@ -54,6 +54,7 @@
 #include <vector>
 
 #include "pvcoat/pvcoat.hpp"
+#include "pvcoat/sim.hpp"
 #include "e5_vio.hpp"
 
 namespace {
