@@ -6,11 +6,16 @@
 
 #include "pvcoat/estimation/msckf.hpp"
 
-extern template class pvcoat::estimation::Msckf<double, 6, 256, 15>;
-extern template class pvcoat::estimation::Msckf<float, 6, 256, 15>;
-extern template class pvcoat::estimation::Msckf<double, 6, 256, 15,
-                                                pvcoat::estimation::FullOnlineCalibration>;
-extern template class pvcoat::estimation::Msckf<float, 6, 256, 15,
-                                                pvcoat::estimation::FullOnlineCalibration>;
-extern template class pvcoat::estimation::Msckf<double, 6, 256, 15,
-                                                pvcoat::estimation::NoOnlineCalibration, 6>;
+namespace pvcoat::testing {
+template <typename Scalar>
+using SmallMsckf = estimation::Msckf<Scalar, 6, 256, 15>;
+template <typename Scalar>
+using SmallCalibratingMsckf = estimation::Msckf<Scalar, 6, 256, 15, estimation::FullOnlineCalibration>;
+using SmallLandmarkMsckf = estimation::Msckf<double, 6, 256, 15, estimation::NoOnlineCalibration, 6>;
+}  // namespace pvcoat::testing
+
+PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::testing::SmallMsckf<double>)
+PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::testing::SmallMsckf<float>)
+PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::testing::SmallCalibratingMsckf<double>)
+PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::testing::SmallCalibratingMsckf<float>)
+PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::testing::SmallLandmarkMsckf)

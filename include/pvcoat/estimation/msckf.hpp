@@ -259,6 +259,9 @@ class Msckf {
   using Matrix15 = Eigen::Matrix<Scalar, 15, 15>;
   using CalibCovariance = Eigen::Matrix<Scalar, kCalibDim, kCalibDim>;
   using Observation = FeatureObservation<Scalar>;
+  using Options = MsckfOptions<Scalar>;
+  using ScalarType = Scalar;
+  using Vector3s = Vector3<Scalar>;
 
   struct Clone {
     Quaternion<Scalar> q_wb = Quaternion<Scalar>::Identity();
@@ -1203,7 +1206,7 @@ class Msckf {
 };
 
 // Out of the class body: under an explicit instantiation declaration
-// (estimation/msckf_instances.hpp) a compiler does not instantiate these in
+// (PVCOAT_MSCKF_INSTANTIATE, below) a compiler does not instantiate these in
 // the including translation unit, as it would for members defined in the
 // class (implicitly inline). They reach every private helper, so the whole
 // filter is compiled once, where it is explicitly instantiated.
@@ -1419,8 +1422,8 @@ Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, Ma
   return result;
 }
 
-// The configurations pvcoat ships. Each is compiled once, in one translation
-// unit, when a program defines PVCOAT_EXTERN_INSTANTIATIONS (below).
+// The configurations pvcoat ships. A program that defines
+// PVCOAT_EXTERN_INSTANTIATIONS compiles each once (below).
 /// The default stereo filter: 11 clones, 512 tracks, 40 features per update.
 template <typename Scalar>
 using DefaultMsckf = Msckf<Scalar>;
@@ -1435,24 +1438,35 @@ using CalibratingLandmarkMsckf = Msckf<double, 11, 512, 40, FullOnlineCalibratio
 
 }  // namespace pvcoat::estimation
 
-// Explicit instantiation declarations (as Eigen's EIGEN_EXTERN_INSTANTIATIONS
-// once did): with PVCOAT_EXTERN_INSTANTIATIONS defined, a translation unit
-// that uses a shipped configuration does not compile the filter's members; one
-// translation unit of the program must then define them, e.g.
+// Explicit instantiation (as Eigen's EIGEN_EXTERN_INSTANTIATIONS once did).
+// A filter configuration costs tens of seconds and over a gigabyte to
+// compile, nearly all of it in the members below (every private helper is
+// reached from them). PVCOAT_MSCKF_INSTANTIATE(extern, F) declares them for a
+// configuration F (a type name without commas, e.g. DefaultMsckf<double>),
+// PVCOAT_MSCKF_INSTANTIATE(, F) defines them. With PVCOAT_EXTERN_INSTANTIATIONS
+// defined, every translation unit that includes this header sees the
+// declarations for the shipped configurations and compiles none of it; one
+// translation unit of the program must then hold the definitions, e.g.
 //   #include <pvcoat/estimation/msckf.hpp>
-//   template class pvcoat::estimation::Msckf<double>;
-// (an explicit instantiation definition may follow these declarations). A
-// filter costs tens of seconds and gigabytes to compile; this keeps it to once
-// per program. Other configurations are instantiated where they are used.
+//   PVCOAT_MSCKF_INSTANTIATE(, pvcoat::estimation::DefaultMsckf<double>)
+// for each configuration the program uses. The members defined in the class
+// (accessors, constructor) stay inline and are compiled where they are used.
+#define PVCOAT_MSCKF_INSTANTIATE(ext, F)                                                      \
+  ext template pvcoat::Status F::configure(const F::Options&);                                \
+  ext template pvcoat::Status F::initialize(double, const F::State&, const F::Matrix15&);     \
+  ext template pvcoat::Status F::initialize(double, const F::State&);                         \
+  ext template const F::Covariance& F::covariance();                                          \
+  ext template pvcoat::Status F::propagate(double, const F::Vector3s&, const F::Vector3s&);   \
+  ext template pvcoat::Status F::update_zero_velocity(F::ScalarType);                         \
+  ext template pvcoat::Status F::update(double, const F::Observation*, int,                   \
+                                        pvcoat::estimation::MsckfFrameStats*);
+
 #if defined(PVCOAT_EXTERN_INSTANTIATIONS)
-extern template class pvcoat::estimation::Msckf<double>;
-extern template class pvcoat::estimation::Msckf<float>;
-extern template class pvcoat::estimation::Msckf<double, 11, 512, 40,
-                                                pvcoat::estimation::FullOnlineCalibration>;
+PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::estimation::DefaultMsckf<double>)
+PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::estimation::DefaultMsckf<float>)
+PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::estimation::CalibratingMsckf<double>)
 #if EIGEN_STACK_ALLOCATION_LIMIT >= 1048576
-extern template class pvcoat::estimation::Msckf<double, 11, 512, 40,
-                                                pvcoat::estimation::NoOnlineCalibration, 40>;
-extern template class pvcoat::estimation::Msckf<double, 11, 512, 40,
-                                                pvcoat::estimation::FullOnlineCalibration, 40>;
+PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::estimation::LandmarkMsckf)
+PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::estimation::CalibratingLandmarkMsckf)
 #endif
 #endif
