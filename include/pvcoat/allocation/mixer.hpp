@@ -2,24 +2,60 @@
 // (T, tau_b) -> per-rotor forces -> rotor speeds, with saturation priority.
 //
 // Exact inverse of paper eq. (1)-(2) (model/rotor_wrench.hpp) whenever the
-// demand is feasible. When it is not, axes are given up in the order PX4's
-// sequential desaturation uses (PX4-Autopilot, ControlAllocationSequential-
-// Desaturation): yaw first, then collective thrust, roll/pitch last. The
-// priorities are solved lexicographically and exactly, without iteration:
+// demand is feasible, i.e. every rotor force lies in [F_min, F_max] =
+// [k_f w_min^2, k_f w_max^2]. When it is not, axes are given up in the order
+// PX4's sequential desaturation uses (PX4-Autopilot, ControlAllocation-
+// SequentialDesaturation): yaw first, then collective thrust, roll/pitch
+// last. The priorities are solved lexicographically and exactly, without
+// iteration:
 //   1. roll/pitch torque is scaled down (direction kept) only if its spread of
-//      rotor forces alone exceeds [F_min, F_max];
+//      rotor forces alone exceeds F_max - F_min;
 //   2. collective thrust moves by the smallest |delta| for which SOME yaw
-//      fraction s in [0, 1] makes all four rotors feasible (yaw may help
-//      thrust, never the reverse);
+//      fraction s in [0, 1] makes all four rotors feasible;
 //   3. yaw gets the largest s in [0, 1] that the chosen thrust allows.
-// Steps 2-3 are a 2-D linear program with a closed form: the yaw pattern is
-// (+q, -q, +q, -q), so with u = s|q| the rotors split into the pair that yaw
-// raises (P) and the pair it lowers (N), and the constraints become
-//   delta + u in [F_min - min b_P, F_max - max b_P],
-//   delta - u in [F_min - min b_N, F_max - max b_N],  0 <= u <= |q|,
-// a box in (delta + u, delta - u) cut by a band; its extreme values of delta
-// are read off the corners (derivation in the README's mixer section).
-// Frames: body x forward, y left, z up; rotor numbering of the paper's Fig. 3.
+//
+// Derivation (names as in mix()). With the columns of A^-1 (A of eq. (1)-(2),
+// allocation_matrix), the commanded rotor forces are
+//   F = d_rp + base_T + s d_yaw + delta (1, 1, 1, 1),
+//   d_rp   = A^-1 e_1 tau_x + A^-1 e_2 tau_y   roll/pitch,
+//   base_T = A^-1 e_0 T = (T/4)(1, 1, 1, 1)     thrust,
+//   d_yaw  = A^-1 e_3 tau_z = (+q, -q, +q, -q),  q = k_f tau_z / (4 k_m),
+// where delta is a force added to every rotor (achieved collective thrust
+// T + 4 delta) and `base` = d_rp + base_T.
+// Step 1: delta shifts all four rotors alike and s = 0 removes yaw, so the
+// roll/pitch torque can be met in full (with some delta, s = 0) iff its spread
+// max(d_rp) - min(d_rp) fits in F_max - F_min; if it does not, d_rp is scaled
+// by range / spread, which uses the whole range and keeps the torque's
+// direction (kSaturationRollPitch).
+// Steps 2-3: the yaw pattern splits the rotors into the pair yaw raises, P
+// (rotors 0, 2 when q >= 0, else 1, 3), and the pair it lowers, N. With
+// y = |q| and u = s y in [0, y] the P rotors get base_i + delta + u and the N
+// rotors base_i + delta - u, so in sigma = delta + u and d = delta - u the
+// constraints are a box cut by a band:
+//   pL = F_min - min_P base <= sigma <= F_max - max_P base = pH,
+//   nL = F_min - min_N base <=   d   <= F_max - max_N base = nH,
+//   0 <= sigma - d <= 2 y.
+// It is never empty: pL <= pH and nL <= nH because each pair's spread is at
+// most the range after step 1, nL <= pH and pL - nH <= 0 <= 2y because the
+// spread over all four rotors is too. delta = (sigma + d) / 2, so step 2 is a
+// two-variable LP in (sigma, d); its feasible deltas form [lo, hi] with
+//   2 lo = max(pL, nL) + max(nL, pL - 2y)        (sigma >= pL, sigma >= d >= nL;
+//                                                 d >= nL, d >= sigma - 2y >= pL - 2y),
+//   2 hi = min(pH, nH + 2y) + min(nH, pH)        (the same bounds from above),
+// each attained at a corner of the polygon, which the inequalities above show
+// feasible. delta is the point of [lo, hi] nearest 0: 0 when the demanded
+// thrust fits, else lo or hi (kSaturationThrust). Step 3, delta fixed: sigma
+// <= pH and d >= nL bound u from above, u = min(y, pH - delta, delta - nL),
+// clamped to [0, y] against rounding; the lower bounds sigma >= pL, d <= nH
+// hold for some u because delta is feasible. s = u / y (1 when y = 0);
+// s < 1 sets kSaturationYaw.
+// Why yaw can help thrust, never the reverse: step 2 searches over every
+// s in [0, 1], so a yaw demand that lowers the pair at F_max (or raises the
+// pair at F_min) lets more of the demanded thrust through; step 3 then takes
+// delta as fixed, so thrust is never given up to make room for yaw, and yaw is
+// never amplified or reversed (s <= 1) to help thrust.
+// Frames: body x forward, y left, z up; rotors numbered as in the paper's
+// free-body figure and eq. (2) (model/quadrotor_params.hpp).
 #pragma once
 
 #include <cmath>

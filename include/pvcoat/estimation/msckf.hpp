@@ -50,6 +50,93 @@
 //  10. marginalise a clone once the window is full.
 // Capacity: MaxClones (C), MaxTracks (feature IDs alive at once),
 // MaxFeaturesPerUpdate (bounds the worst-case frame time).
+//
+// Design notes (the reasons behind the defaults; the figures that support
+// them are printed by `paper_experiments --experiment E5` and by the tests
+// named here, see examples/paper/README.md):
+//
+// First-estimate Jacobians (FEJ, Li & Mourikis IJRR 2013). Every row is
+// linearised at the first estimate of the states it involves, so that the
+// linearised system keeps the unobservable translation + yaw directions of
+// the true one and the filter does not gain information it cannot have
+// (tests/test_msckf_theory.cpp checks the null space with and without FEJ).
+// Propagation per IMU sample (500 Hz): closed-form mean, analytic sparse
+// transition, Kalibr-style discretised noise (imu_propagation.hpp); only the
+// 15 x 15 IMU block is propagated per sample and the transitions are composed
+// (they keep their 7-block sparsity), so the cross-covariance with the clones
+// is brought up to date once per frame, inside update().
+//
+// Online calibration (Calibration = OnlineCalibration<Extrinsics, TimeOffset>,
+// FullOnlineCalibration for both). The two cameras' rotations and the time
+// offset are observable in ordinary flight and are worth estimating
+// (OnlineCalibrationConvergesFromWrongExtrinsicRotationAndTimeOffset starts
+// 1 deg and 5 ms off). The translations are held by default
+// (init_sigma_extrinsic_pos_m = 0.1 mm, i.e. the offline calibration): the
+// stereo baseline sets the scale, which a slow flight observes only weakly,
+// so freeing it costs position accuracy. They can be estimated with a
+// mm-level prior AND clone_position_fej = false
+// (OnlineExtrinsicTranslationIsConsistent: 3 mm off, 5 mm prior). The
+// reason for the second switch: the clones' first-estimate positions are
+// propagated values, off by the start-up velocity error, and their wrong
+// relative displacements, seen against an estimated baseline, feed the
+// filter false information on the scale (position NEES 10-100 where 3 is
+// expected, on 60 s flights with 2 mm - 2 cm priors). clone_position_fej = false
+// linearises the clones' camera rows at their current positions (rotations
+// stay at first estimates). It is not the default because with the
+// translation held, full first estimates keep the yaw null space exactly and
+// give the better rotation and time-offset estimates (the rotation /
+// time-offset test and the vio_replay round trip fail their bounds without).
+//
+// Keyframe window (keyframe_min_translation_m / keyframe_min_rotation_rad,
+// after S-MSCKF's camera-state pruning, Sun et al. RA-L 2018). Off by default
+// (OpenVINS' sliding window of the latest frames). On, a full window drops the
+// second-newest clone unless it moved or turned enough since the clone before
+// it, so 11 clones span about ten keyframe spacings of flight instead of ten
+// frames and tracks triangulate over a longer baseline; the dropped clones'
+// views go unused (information lost, never overconfidence). It pays on long
+// flights (E5's msckf_keyframes against msckf_sliding); on short ones the
+// sliding window is as good or better (vio_replay on the 30 s vio_export
+// flight, with and without --keyframe-m 0.095 --keyframe-rad 0.1). E5's
+// thresholds are the rig's geometry, not values fitted to the experiment: a
+// keyframe per stereo baseline of travel (95 mm), which gives each keyframe at
+// least the stereo pair's parallax, or 0.1 rad of turn.
+// keyframe_recent_clones = 1: keeping 3 recent clones at the full frame rate
+// made no difference beyond E5's seed-to-seed spread.
+//
+// SLAM landmarks (MaxLandmarks > 0, world xyz, 3 states each after the clones,
+// as OpenVINS keeps beside its MSCKF features). In simulation E5's error is
+// set by the pixel noise, not the IMU (a much quieter IMU barely changes it,
+// quieter pixels do), so the lever is how much of the image information the
+// filter keeps: the keyframe window lengthens each track's baseline but leaves
+// most 30 Hz views unused, while a landmark uses every view of its track for
+// as long as it is tracked. A track that reaches the oldest clone while still
+// tracked becomes a landmark while a slot is free: its null-space projected
+// rows go into that frame's update as for any MSCKF feature, and its three
+// remaining rows (the Q1 part of H_f = Q1 R1) initialise the landmark and its
+// cross-covariance with the updated state (OpenVINS' initialize_invertible,
+// written from the normal equations the filter already forms:
+//   P_ll = M^-1 + M^-1 G^T P G M^-1,  P_xl = -P G M^-1,
+//   M = H_f^T H_f,  G = H_x^T H_f).
+// The landmark's first estimate, at which all its later rows are linearised,
+// is the triangulated point at which that initial cross-covariance was
+// computed, not the corrected mean: otherwise its rows would see a slightly
+// different translation / yaw null space from the one the initialisation gave
+// it. Only points whose xyz parametrisation is near-linear are promoted:
+// Civera's linearity index 4 sigma_d / d <= landmark_max_linearity_index
+// (0.1; Civera, Davison & Montiel, T-RO 2008), sigma_d the depth uncertainty
+// from the track's own rows. Capacity is at most 40 (OpenVINS' EuRoC
+// configuration keeps up to 50 SLAM features); fewer (MaxLandmarks) trade
+// accuracy for frame time (benchmarks/README.md). Landmarks end with their
+// tracks and none outlives a revisit, so drift is not bounded by returning to
+// the same place.
+//
+// Memory: the covariance is a fixed-size kDim x kDim matrix. Eigen refuses
+// fixed-size objects over EIGEN_STACK_ALLOCATION_LIMIT (128 KiB by default),
+// which in double with 11 clones allows 15 landmarks (11 with the full online
+// calibration); for more, raise the limit in every translation unit that
+// includes Eigen (paper_experiments, vio_replay and the benchmarks use 1 MiB
+// for E5's 40) and keep the filter, then a few MB, on the heap. A static
+// assertion in the class says so.
 #pragma once
 
 #include <algorithm>

@@ -6,6 +6,15 @@
 // liquid than it holds.
 //
 // Satisfies the MassPolicy concept (payload/mass_policy.hpp).
+//
+// Its limit is the constant f. In the paper's sealed 250 ml tank the gas
+// (100 ml at 240 kPa gauge) expands to 250 ml as the liquid leaves, so
+// (isothermally) the driving pressure ends near 35 kPa and the flow, which
+// goes with sqrt(dP), falls to about 38 % of its initial value: eq. (7)
+// over-predicts the outflow more and more as the tank empties. The blowdown
+// and thrust-corrected estimators follow the falling flow; what each costs in
+// altitude while the liquid flows is printed by paper_experiments' E3
+// ("while liquid flows" table, examples/paper/README.md).
 #pragma once
 
 #include <cmath>

@@ -44,6 +44,17 @@
 // known (the outflow model) and that is what separates it from thrust errors.
 //
 // Satisfies the MassPolicy concept (payload/mass_policy.hpp).
+//
+// What shows it (tests/test_payload.cpp, against sim::TankPlant, whose
+// physics and parameters differ from the models here; the estimators are
+// identified from its simulated bench test, sim::simulate_bench_test):
+// ThrustCorrectionFixesA30PercentFlowError (nozzle flow 30 % below the
+// identified value; prints each estimator's final mass error),
+// VerticalStepDoesNotMoveTheMassEstimate (0.3 m step) and
+// EnteringGroundEffectDoesNotMoveTheMassEstimate (at 25 cm). The last two
+// also fly the filter denied the acceleration / the ground-effect ratio and
+// require the estimate to move then, which shows the checks can fail; each
+// prints how far the estimate moved.
 #pragma once
 
 #include <cmath>

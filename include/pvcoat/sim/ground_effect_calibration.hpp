@@ -11,6 +11,18 @@
 // exact because the effect's factors depend on the pose only. (The test suite
 // checks that sim::Plant holds this hover.) Thrust noise is added per sample,
 // as the average of a few seconds of logged hover thrust would carry it.
+//
+// Which heights to calibrate at. The world's ground effect
+// (multirotor_ground_effect.hpp) is not (r/4h)^2 in height: its effective
+// rho, (1 - T_in/T_out) / (r/4h)^2, grows with height
+// (tests/test_sim_ground_effect.cpp checks that it does), so a one-parameter
+// fit is right only near its samples, as on a real vehicle. Paper eq. (6)
+// clips each rotor's height at max(h_i, h_des_i), so the compensator never
+// uses a height below the coating height h_des: calibrate from h_des upwards.
+// paper_experiments does so by default (8 heights, 0.25-1.0 m) and prints the
+// fitted rho with its standard error; `--rho-heights low` adds 15 and 20 cm,
+// where the image model departs most from (r/4h)^2, and prints what that
+// costs in E1 and E2 (examples/paper/README.md).
 #pragma once
 
 #include <array>

@@ -34,6 +34,10 @@
 //     the paper's linear-in-alpha model), alpha_j rotor j's overlap with the panel.
 // The summed gain G_i is clamped to [0, max_gain] so a rotor touching the
 // panel stays finite; a rotor on or under a panel's plane gets nothing from it.
+// Because of 1.-3., rho cannot be read off this model or set to the paper's
+// 5.71: identify it as the paper did, from simulated hovers
+// (sim::calibrate_rho, ground_effect_calibration.hpp), so that the
+// experiments test the compensator against a world it does not know.
 #pragma once
 
 #include <array>
