@@ -11,8 +11,7 @@ add_executable(pvcoat_bench
 )
 target_link_libraries(pvcoat_bench PRIVATE pvcoat::pvcoat pvcoat_msckf_landmarks pvcoat_warnings
                       benchmark::benchmark benchmark::benchmark_main)
-# Timed as a flight stack builds: the ci preset keeps asserts on for the tests
-# (-O2 without NDEBUG); benchmarks turn them off, as a release autopilot would.
+# Timed as a flight stack builds: without asserts, whatever the build type.
 target_compile_definitions(pvcoat_bench PRIVATE NDEBUG)
 # The filters are compiled once, in pvcoat_msckf and pvcoat_msckf_landmarks
 # (with NDEBUG too when benchmarks are built); the latter raises Eigen's

@@ -10,7 +10,12 @@ add_executable(pvcoat_tests
   test_core.cpp
   test_experiments.cpp
   test_geometry.cpp
-  test_estimation.cpp
+  test_camera_triangulation.cpp
+  test_imu_propagation.cpp
+  test_msckf_api.cpp
+  test_msckf_calibration.cpp
+  test_msckf_consistency.cpp
+  test_msckf_landmarks.cpp
   test_model.cpp
   test_mixer.cpp
   test_msckf_theory.cpp
@@ -31,7 +36,19 @@ target_link_libraries(pvcoat_tests PRIVATE pvcoat::pvcoat pvcoat_msckf pvcoat_ms
                       pvcoat_warnings GTest::gtest GTest::gtest_main)
 # Eigen asserts when it would allocate inside a NoAllocation scope (support/alloc_counter.hpp).
 target_compile_definitions(pvcoat_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
-gtest_discover_tests(pvcoat_tests DISCOVERY_TIMEOUT 60)
+# Label `montecarlo`: the tests that fly the simulated VIO filter over many
+# seeded runs and judge statistics (NEES, RMSE over runs). `ctest -L montecarlo`
+# runs only them, `ctest -LE montecarlo` everything else.
+set(PVCOAT_MONTE_CARLO_TESTS
+    "Msckf.NeesOverMonteCarloRunsIsConsistent:Msckf.KeyframeWindowKeepsItsSpacingAndStaysConsistent"
+    ":Msckf.SlamLandmarksAreConsistentAndAddInformation:Msckf.OnlineExtrinsicTranslationIsConsistent"
+    ":Msckf.GatingKeepsRmseWithTenPercentGrossOutlierTracks:Msckf.LandmarkLinearityBoundDecidesPromotion"
+    ":EstimationTyped/*.OnlineCalibrationConvergesFromWrongExtrinsicRotationAndTimeOffset")
+string(JOIN "" PVCOAT_MONTE_CARLO_FILTER ${PVCOAT_MONTE_CARLO_TESTS})
+gtest_discover_tests(pvcoat_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-${PVCOAT_MONTE_CARLO_FILTER}"
+                     PROPERTIES LABELS unit)
+gtest_discover_tests(pvcoat_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "${PVCOAT_MONTE_CARLO_FILTER}"
+                     PROPERTIES LABELS montecarlo)
 
 # The flight-stack build: the umbrella header with -fno-exceptions -fno-rtti,
 # once for float and once for double (two translation units, one program).
@@ -53,3 +70,5 @@ add_test(NAME noexcept_build COMMAND pvcoat_noexcept)
 add_test(NAME package_consumers COMMAND ${CMAKE_COMMAND}
   -DBUILD=${PROJECT_BINARY_DIR} -DSOURCE=${PROJECT_SOURCE_DIR}
   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer_work -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check.cmake)
+set_tests_properties(noexcept_build PROPERTIES LABELS unit)
+set_tests_properties(package_consumers PROPERTIES LABELS integration)

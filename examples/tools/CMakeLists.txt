@@ -12,6 +12,7 @@ if(yaml-cpp_FOUND)
     add_test(NAME vio_replay_roundtrip COMMAND ${CMAKE_COMMAND}
       -DEXPORT=$<TARGET_FILE:vio_export> -DREPLAY=$<TARGET_FILE:vio_replay>
       -DWORK=${CMAKE_CURRENT_BINARY_DIR}/replay_work -P ${PROJECT_SOURCE_DIR}/tests/replay/check.cmake)
+    set_tests_properties(vio_replay_roundtrip PROPERTIES LABELS integration)
   endif()
 else()
   message(STATUS "yaml-cpp not found: vio_replay is not built")

@@ -24,7 +24,7 @@
 // --online-calib estimates the camera rotations and the time offset in the
 // filter, starting from the file's values (MsckfOptions' default priors:
 // 0.02 rad, 10 ms; the translations stay held by their 0.1 mm prior, see
-// the README on online extrinsic translation).
+// estimation/msckf.hpp on online extrinsic translation).
 // --keyframe-m / --keyframe-rad switch on the filter's keyframe window
 // (MsckfOptions::keyframe_min_translation_m / _rotation_rad; 0 = OpenVINS'
 // sliding window, the default): a new keyframe per D metres or R radians.

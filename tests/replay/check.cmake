@@ -6,7 +6,7 @@
 # Bounds and why:
 # - rmse_pos_m < 0.03 and rmse_ori_deg < 0.5 over a 30 s square flight
 #   started from ground truth: the in-process 5 s flight test asks < 3 cm /
-#   0.5 deg (tests/test_estimation.cpp, ShortFlightIsAccurate...), and the
+#   0.5 deg (tests/test_msckf_api.cpp, ShortFlightIsAccurate...), and the
 #   paper's whole 12-minute budget is 4.4 cm; a parser that swaps an axis, a
 #   quaternion order or the T_cam_imu direction gives metres and degrees.
 # - NEES per 3-DoF block < 15: the filter is consistent at ~3 (E5); 15 is

@@ -176,11 +176,11 @@ struct MsckfOptions {
   /// position estimates are propagated values, off by the start-up velocity
   /// error, and their wrong relative displacements, seen against the
   /// estimated stereo baseline t_c1 - t_c0, feed the filter false
-  /// information on the weakly observable baseline / scale (position NEES
-  /// 10-100 with 2 mm - 2 cm translation priors; consistent with false). Keep
+  /// information on the weakly observable baseline / scale (an inconsistent
+  /// position; Msckf.OnlineExtrinsicTranslationIsConsistent checks false). Keep
   /// it true otherwise: with the translation held, first estimates keep the
   /// yaw null space exactly and the rotation / time-offset estimates are
-  /// better (tests/test_estimation.cpp).
+  /// better (tests/test_msckf_calibration.cpp).
   bool clone_position_fej = true;
   Scalar chi2_multiplier = Scalar(1);     // gate: chi2 <= mult * chi2_95(dof)
   /// Keyframe window, after the camera-state pruning of S-MSCKF (Sun et al.,
@@ -193,7 +193,8 @@ struct MsckfOptions {
   /// the dropped clones' views, which are never used (information lost,
   /// never overconfidence). Both 0 (the default): OpenVINS' sliding window,
   /// always the oldest. A translation of the order of the stereo baseline
-  /// gives each keyframe at least the stereo pair's parallax (README, E5).
+  /// gives each keyframe at least the stereo pair's parallax (E5 flies 95 mm /
+  /// 0.1 rad; its result: examples/paper/README.md).
   Scalar keyframe_min_translation_m = Scalar(0);
   Scalar keyframe_min_rotation_rad = Scalar(0);
   /// Newest clones always kept at the full frame rate: >= 1, and with
@@ -221,7 +222,7 @@ struct MsckfOptions {
   // e.g. with Kalibr). It can be estimated (a mm-level prior and
   // clone_position_fej = false), but its stereo baseline sets the scale,
   // which a slow flight observes weakly, so a free translation costs
-  // position accuracy (README, "Estimation").
+  // position accuracy (the header comment, "Online calibration").
   Scalar init_sigma_extrinsic_rot_rad = Scalar(0.02);
   Scalar init_sigma_extrinsic_pos_m = Scalar(1e-4);
   Scalar init_sigma_time_offset_s = Scalar(0.01);
@@ -1072,7 +1073,8 @@ class Msckf {
     // First estimate = the point at which this frame's H_f and B (hence P_xl)
     // were evaluated, not the corrected mean: the yaw/translation null space
     // the initial cross-covariance carries is the one at p_f (Huang et al.
-    // 2010, FEJ). Using p_w here was measured worse (README, E5).
+    // 2010, FEJ); with p_w the landmark rows saw another null space than the
+    // one the initialisation gave them.
     l.p_fej = pr.p_f;
     l.seen_seq = {0u, 0u};
     ++stats.landmarks_initialized;
@@ -1458,9 +1460,9 @@ Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, Ma
   const int slot = augment(t_clone, back_s);
   ingest(obs, n_obs, slot, stats);
   // A full window forces the tracks seen at the oldest clone into this
-  // update, also when a non-keyframe is the one dropped below. Deferring
-  // them to the oldest's own marginalisation was tried and was worse (8 cm
-  // keyframes, 720 s square flights, seeds 1-4: position RMSE 7.5 vs 5.2 cm).
+  // update, also when a non-keyframe is the one dropped below: deferred to
+  // the oldest clone's own marginalisation, its views would be used only
+  // after more of them have left the window.
   const bool full = num_clones() == MaxClones;
   const int victim = full ? choose_victim() : -1;
   const int n_sel = select_candidates(full ? oldest_slot() : -1, stats);

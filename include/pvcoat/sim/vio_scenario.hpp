@@ -36,7 +36,7 @@ struct VioScenarioOptions {
   double filter_noise_inflation = 1.2;      // the filter's noise = true * this
   double true_bg_sigma = 3e-3, true_ba_sigma = 0.03;  // initial biases drawn with these
   StereoSimOptions camera{};
-  double calibration_error_px = 0.0;        // std of the filter's intrinsics error (px); see README
+  double calibration_error_px = 0.0;        // std of the filter's intrinsics error (px)
   double nees_start_s = 1.0;                // errors are scored after this time
   // Camera-IMU calibration errors (all 0 keeps the default runs unchanged):
   double true_time_offset_s = 0.0;     // frames are stamped capture (IMU) time - this
