@@ -861,5 +861,224 @@ TYPED_TEST(ControlTest, StagesRunAtTheirOwnRates) {
   EXPECT_EQ(c.attitude_divider(), 2u);
 }
 
+// --- Issue 20, items 6-8: no input, accepted or rejected, may cut the motors.
+
+/// Hover at p_w with the setpoint on it: the force balance T = m g, level, so
+/// the rotors carry sum k_f w_i^2 = m g and spin near sqrt(m g / (4 k_f)) (a rate
+/// integrator charged by an earlier rate error leaves a small constant torque,
+/// hence the 0.1 % per rotor).
+template <typename S>
+void expect_hover_command(const control::CascadeOutput<S>& o, const char* what) {
+  const model::QuadrotorParams<S> p;
+  const double w_hover = double(p.hover_omega_rad_s(S(1.56)));
+  const double mg = 1.56 * double(kGravity<S>);
+  ASSERT_TRUE(o.omega_rad_s.allFinite()) << what;
+  const double lift = double(p.k_f) * o.omega_rad_s.template cast<double>().squaredNorm();
+  EXPECT_NEAR(lift, mg, 10 * tol<S>() * mg) << what;
+  EXPECT_TRUE(near(o.omega_rad_s.template cast<double>(), Eigen::Vector4d::Constant(w_hover),
+                   1e-3 * w_hover))
+      << what << ": " << o.omega_rad_s.transpose();
+}
+
+/// Every intermediate of an accepted step is finite.
+template <typename S>
+bool all_outputs_finite(const control::CascadeOutput<S>& o) {
+  return o.omega_rad_s.allFinite() && o.force_n.allFinite() && o.force_mixer_n.allFinite() &&
+         std::isfinite(o.thrust_n) && o.torque_b.allFinite() && o.omega_des_b.allFinite() &&
+         o.q_des_wb.coeffs().allFinite();
+}
+
+/// Feeds `bad` (one call) between valid steps; checks it is rejected with the
+/// held command, that the victim then tracks a twin that never saw it, and that
+/// 10 s of hover input later the rotors hover (no permanent cut).
+template <typename S, typename Bad>
+void expect_bad_step_is_harmless(Bad&& bad, const char* what) {
+  const auto p = vehicle<S>(1.56);
+  Cascade<S> twin, victim;
+  const model::QuadrotorState<S> x = hover_state<S>(p, Vector3<S>(S(0), S(0), S(0.25)));
+  PositionSetpoint<S> sp;
+  sp.p_w = x.p_w;
+  model::QuadrotorState<S> xr = x;
+  xr.omega_b.x() = S(0.1);  // a rate change, so the rate derivative is non-zero
+  control::CascadeOutput<S> a, b;
+  ASSERT_EQ(twin.step(x, sp, S(0.002), a), Status::kOk);
+  ASSERT_EQ(victim.step(x, sp, S(0.002), b), Status::kOk);
+  const control::CascadeOutput<S> held = victim.last_output();
+  const Status s = bad(victim, xr, sp);
+  EXPECT_NE(s, Status::kOk) << what;
+  EXPECT_TRUE(bit_equal(victim.last_output(), held)) << what;
+  EXPECT_TRUE(all_outputs_finite(victim.last_output())) << what;
+  ASSERT_EQ(twin.step(xr, sp, S(0.002), a), Status::kOk);
+  ASSERT_EQ(victim.step(xr, sp, S(0.002), b), Status::kOk);
+  EXPECT_TRUE(bit_equal(a, b)) << what << ": the rejected call changed the state";
+  for (int k = 0; k < 5000; ++k) {
+    ASSERT_EQ(victim.step(x, sp, S(0.002), b), Status::kOk) << what;
+    ASSERT_TRUE(all_outputs_finite(b)) << what << " at step " << k;
+  }
+  expect_hover_command(b, what);
+}
+
+TYPED_TEST(ControlTest, CascadeRejectsDenormalDtAndKeepsHoldingTheCommand) {
+  using S = TypeParam;
+  for (const S dt : {std::numeric_limits<S>::denorm_min(), std::numeric_limits<S>::min(),
+                     S(1e-7), S(0.5), std::numeric_limits<S>::max()}) {
+    expect_bad_step_is_harmless<S>(
+        [&](Cascade<S>& c, const model::QuadrotorState<S>& x, const PositionSetpoint<S>& sp) {
+          control::CascadeOutput<S> o;
+          const Status st = c.step(x, sp, dt, o);
+          EXPECT_TRUE(st != Status::kOk || all_outputs_finite(o));
+          if (st != Status::kOk) {
+            EXPECT_TRUE(bit_equal(o, c.last_output()));
+          }
+          return st;
+        },
+        "dt outside [1e-5, 0.1] s");
+  }
+}
+
+TYPED_TEST(ControlTest, CascadeRejectsAbsurdGyroAndSetpointAndKeepsHoldingTheCommand) {
+  using S = TypeParam;
+  const S big = std::numeric_limits<S>::max() / S(4);
+  for (int kind = 0; kind < 8; ++kind) {
+    expect_bad_step_is_harmless<S>(
+        [&](Cascade<S>& c, model::QuadrotorState<S> x, PositionSetpoint<S> sp) {
+          switch (kind) {
+            case 0: x.omega_b.x() = S(1.8e20); break;  // the float one-step cut
+            case 1: x.omega_b.y() = big; break;        // 1e306 rad/s in double
+            case 2: sp.p_w.x() = big; break;           // 3e38 m in float
+            case 3: x.p_w.z() = -big; break;
+            case 4: x.v_w.x() = big; break;
+            case 5: sp.a_w.z() = big; break;
+            case 6: sp.yaw_rate_rad_s = big; break;
+            case 7: sp.v_w.y() = S(1e20); break;
+          }
+          control::CascadeOutput<S> o;
+          return c.step(x, sp, S(0.002), o);
+        },
+        "input outside its physical range");
+  }
+}
+
+TYPED_TEST(ControlTest, CascadeConfigureRejectsParametersOutsidePhysicalRanges) {
+  using S = TypeParam;
+  Cascade<S> c;
+  const S huge = S(3.4e38);
+  for (int kind = 0; kind < 7; ++kind) {
+    auto p = vehicle<S>(1.56);
+    control::CascadeConfig<S> cfg;
+    switch (kind) {
+      case 0: cfg.rate_gains.kp.x() = huge; break;
+      case 1: p.mass_kg = std::numeric_limits<S>::min(); break;  // 1e-308 kg in double
+      case 2: cfg.rate_gains.kd.y() = huge; break;
+      case 3: cfg.attitude_gains.k_roll_pitch = huge; break;
+      case 4: cfg.position_gains.kp.z() = huge; break;
+      case 5: cfg.derive_thrust_limits_from_vehicle = false;
+              cfg.position_limits.max_thrust_n = huge; break;
+      case 6: cfg.rate_gains.derivative_cutoff_hz = huge; break;
+    }
+    EXPECT_EQ(c.configure(p, cfg), Status::kInvalidParameter) << "kind " << kind;
+    EXPECT_EQ(c.nominal_mass_kg(), S(1.56));
+    EXPECT_EQ(c.rate().gains().kp, control::RateGains<S>{}.kp);
+  }
+  // Nothing changed: the default cascade still hovers.
+  const model::QuadrotorState<S> x = hover_state<S>(vehicle<S>(1.56), Vector3<S>::Zero());
+  control::CascadeOutput<S> o;
+  ASSERT_EQ(c.step(x, PositionSetpoint<S>{}, S(0.002), o), Status::kOk);
+  expect_hover_command(o, "after rejected configure");
+}
+
+TYPED_TEST(ControlTest, CascadeNeverTurnsAMixerFailureIntoZeroSpeeds) {
+  using S = TypeParam;
+  // Every finite input either gives finite rotor speeds (kOk) or the held,
+  // finite command: seeded random states and setpoints spread over 80 orders of
+  // magnitude (both scalars) including values beyond the accepted ranges.
+  std::mt19937 rng(20);
+  std::uniform_real_distribution<double> e(-40.0, 40.0), sign(-1.0, 1.0);
+  const auto draw = [&] { return S((sign(rng) < 0 ? -1.0 : 1.0) * std::pow(10.0, e(rng))); };
+  Cascade<S> c;
+  const auto p = vehicle<S>(1.56);
+  int ok = 0;
+  for (int k = 0; k < 3000; ++k) {
+    model::QuadrotorState<S> x = hover_state<S>(p, Vector3<S>::Zero());
+    PositionSetpoint<S> sp;
+    const int which = k % 6;
+    if (which == 0) x.omega_b = Vector3<S>(draw(), draw(), draw());
+    if (which == 1) x.p_w = Vector3<S>(draw(), draw(), draw());
+    if (which == 2) sp.p_w = Vector3<S>(draw(), draw(), draw());
+    if (which == 3) sp.a_w = Vector3<S>(draw(), draw(), draw());
+    if (which == 4) x.v_w = Vector3<S>(draw(), draw(), draw());
+    const S dt = which == 5 ? std::abs(draw()) : S(0.002);
+    control::CascadeOutput<S> o;
+    const Status s = c.step(x, sp, dt, o);
+    ASSERT_TRUE(o.omega_rad_s.allFinite()) << k;
+    if (s == Status::kOk) {
+      ++ok;
+      ASSERT_TRUE(all_outputs_finite(o)) << k;
+    }
+    ASSERT_TRUE(all_outputs_finite(c.last_output())) << k;
+  }
+  EXPECT_GT(ok, 0);
+  // And it still flies: hover input gives hover speeds.
+  control::CascadeOutput<S> o;
+  c.reset();
+  const model::QuadrotorState<S> x = hover_state<S>(p, Vector3<S>::Zero());
+  for (int k = 0; k < 5000; ++k) ASSERT_EQ(c.step(x, PositionSetpoint<S>{}, S(0.002), o), Status::kOk);
+  expect_hover_command(o, "after the random inputs");
+}
+
+TYPED_TEST(ControlTest, RateControllerRejectsDenormalDtAndAbsurdRatesAndKeepsItsState) {
+  using S = TypeParam;
+  RateController<S> twin, victim;
+  Vector3<S> ta, tb;
+  ASSERT_EQ(twin.update(Vector3<S>::Zero(), Vector3<S>::Zero(), S(0.002), ta), Status::kOk);
+  ASSERT_EQ(victim.update(Vector3<S>::Zero(), Vector3<S>::Zero(), S(0.002), tb), Status::kOk);
+  const Vector3<S> w = Vector3<S>(S(0.1), S(0), S(0));
+  const Vector3<S> held = victim.last_command();
+  for (const S dt : {std::numeric_limits<S>::denorm_min(), S(1e-7), S(0.5)}) {
+    Vector3<S> t;
+    EXPECT_EQ(victim.update(w, Vector3<S>::Zero(), dt, t), Status::kOutOfRange);
+    EXPECT_EQ(t, held);
+  }
+  Vector3<S> t;
+  EXPECT_EQ(victim.update(Vector3<S>::Constant(std::numeric_limits<S>::max() / S(4)),
+                          Vector3<S>::Zero(), S(0.002), t), Status::kOutOfRange);
+  EXPECT_EQ(victim.update(Vector3<S>::Zero(), Vector3<S>::Constant(S(1e20)), S(0.002), t),
+            Status::kOutOfRange);
+  EXPECT_EQ(t, held);
+  // The state is unchanged: the next valid update matches the twin, and it is
+  // the analytic P+I+D torque of a 0.1 rad/s measured-rate step.
+  ASSERT_EQ(twin.update(w, Vector3<S>::Zero(), S(0.002), ta), Status::kOk);
+  ASSERT_EQ(victim.update(w, Vector3<S>::Zero(), S(0.002), tb), Status::kOk);
+  EXPECT_EQ(ta, tb);
+  EXPECT_TRUE(tb.allFinite());
+  const control::RateGains<S> g;
+  const double k = 1 - std::exp(-2 * 3.14159265358979 * double(g.derivative_cutoff_hz) * 0.002);
+  const double alpha = -double(g.kp.x()) * 0.1 - double(g.ki.x()) * 0.1 * 0.002 -
+                       double(g.kd.x()) * k * 0.1 / 0.002;
+  EXPECT_NEAR(double(tb.x()), 6.6e-3 * alpha, 1e3 * tol<S>() * std::abs(6.6e-3 * alpha));
+}
+
+TYPED_TEST(ControlTest, StageGainsOutsidePhysicalRangesAreRejected) {
+  using S = TypeParam;
+  const S huge = S(3.4e38);
+  control::RateGains<S> rg;
+  rg.kp.x() = huge;
+  EXPECT_EQ(rg.validate(), Status::kInvalidParameter);
+  RateController<S> rc;
+  EXPECT_EQ(rc.configure(rg), Status::kInvalidParameter);
+  EXPECT_EQ(rc.set_inertia(Matrix3<S>::Identity() * huge), Status::kInvalidParameter);
+  control::AttitudeGains<S> ag;
+  ag.max_yaw_rate_rad_s = huge;
+  EXPECT_EQ(ag.validate(), Status::kInvalidParameter);
+  control::PositionGains<S> pg;
+  pg.ki.y() = huge;
+  EXPECT_EQ(pg.validate(), Status::kInvalidParameter);
+  // The defaults are inside.
+  EXPECT_EQ(control::RateGains<S>{}.validate(), Status::kOk);
+  EXPECT_EQ(control::AttitudeGains<S>{}.validate(), Status::kOk);
+  EXPECT_EQ(control::PositionGains<S>{}.validate(), Status::kOk);
+  EXPECT_EQ(control::PositionLimits<S>{}.validate(), Status::kOk);
+}
+
 }  // namespace
 }  // namespace pvcoat

@@ -1,6 +1,7 @@
 // Mixer: exact inverse of eq. (1)-(2) when feasible; saturation priority
 // (yaw, then thrust, then roll/pitch) checked against its definition.
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -180,6 +181,113 @@ TEST_F(MixerSaturation, MixDoesNotAllocate) {
     for (int i = 0; i < 100; ++i) (void)mixer.mix(20.0 + i, Eigen::Vector3d(0.5, -0.2, 0.3), out);
   });
   EXPECT_EQ(n, 0u);
+}
+
+// Issue 20, item 9: a finite demand far outside what the rotors can deliver is
+// saturated like any other infeasible demand: finite forces, the right flags.
+TYPED_TEST(MixerTyped, HugeFiniteRollTorqueSaturatesToFullRollAtTheRequestedSide) {
+  using S = TypeParam;
+  const model::QuadrotorParams<S> p;
+  const Mixer<S> mixer;
+  const S fmax = p.max_rotor_thrust_n();
+  MixerOutput<S> out;
+  // float: 2e38 N m overflows A^-1 tau; double: the same at 1e307 with a = 0.12.
+  const S huge = std::is_same<S, float>::value ? S(2e38) : S(1e307);
+  ASSERT_EQ(mixer.mix(S(15), Vector3<S>(huge, S(0), S(0)), out), Status::kOk);
+  ASSERT_TRUE(out.force_n.allFinite());
+  ASSERT_TRUE(out.omega_rad_s.allFinite());
+  // +tau_x wants rotors 2, 3 (left, y > 0) up and 0, 1 down (eq. (2) roll row):
+  // scaled to the full range and shifted into it, that is (0, 0, F_max, F_max).
+  const double tol = std::is_same<S, float>::value ? 1e-5 : 1e-12;
+  EXPECT_TRUE(near(out.force_n.template cast<double>(),
+                   Eigen::Vector4d(0, 0, double(fmax), double(fmax)), tol * double(fmax), 0.0));
+  EXPECT_TRUE((out.saturation & allocation::kSaturationRollPitch) != 0);
+  EXPECT_TRUE((out.saturation & allocation::kSaturationThrust) != 0);
+}
+
+TYPED_TEST(MixerTyped, HugeFiniteYawTorqueGetsTheLargestFeasibleYaw) {
+  using S = TypeParam;
+  const model::QuadrotorParams<S> p;
+  const Mixer<S> mixer;
+  const S fmax = p.max_rotor_thrust_n();
+  MixerOutput<S> out;
+  const S huge = std::is_same<S, float>::value ? S(3e37) : S(1e307);
+  ASSERT_EQ(mixer.mix(S(15), Vector3<S>(S(0), S(0), huge), out), Status::kOk);
+  ASSERT_TRUE(out.force_n.allFinite());
+  ASSERT_TRUE(out.omega_rad_s.allFinite());
+  // T = 15 N is feasible (3.75 N a rotor); +yaw raises rotors 0, 2 until they
+  // reach F_max, the others drop by the same amount (thrust kept).
+  const double hi = double(fmax), lo = 7.5 - double(fmax);
+  const double tol = std::is_same<S, float>::value ? 1e-5 : 1e-12;
+  EXPECT_TRUE(near(out.force_n.template cast<double>(), Eigen::Vector4d(hi, lo, hi, lo),
+                   tol * double(fmax), 0.0));
+  EXPECT_EQ(out.saturation, allocation::kSaturationYaw);
+}
+
+TYPED_TEST(MixerTyped, HugeThrustDoesNotRoundRollAwayWithoutTheFlag) {
+  using S = TypeParam;
+  const model::QuadrotorParams<S> p;
+  const Mixer<S> mixer;
+  const S fmax = p.max_rotor_thrust_n();
+  const S a = p.moment_arm_m();
+  // A roll torque the rotors can deliver at full thrust: a force difference of
+  // F_max / 2 between the left and right pairs, tau_x = 4 a (F_max / 4).
+  const S tau_x = a * fmax;
+  MixerOutput<S> out;
+  ASSERT_EQ(mixer.mix(S(1e5) * fmax, Vector3<S>(tau_x, S(0), S(0)), out), Status::kOk);
+  // Thrust saturates high; the roll torque is delivered in full (the left pair at
+  // F_max, the right pair F_max / 2 below), so no roll/pitch flag and the
+  // achieved roll torque equals the demand.
+  EXPECT_EQ(out.saturation, allocation::kSaturationThrust);
+  const double tol = std::is_same<S, float>::value ? 1e-5 : 1e-12;
+  EXPECT_NEAR(double(out.achieved_wrench(1)), double(tau_x), tol * double(fmax));
+  EXPECT_NEAR(double(out.force_n(2)), double(fmax), tol * double(fmax));
+  EXPECT_NEAR(double(out.force_n(0)), double(fmax) / 2, tol * double(fmax));
+}
+
+TYPED_TEST(MixerTyped, SpeedsFromNonFiniteForcesAreRejectedAndTheOutputKept) {
+  using S = TypeParam;
+  const model::QuadrotorParams<S> p;
+  const Mixer<S> mixer;
+  Vector4<S> w = Vector4<S>::Constant(S(500));
+  for (const S bad : {std::numeric_limits<S>::quiet_NaN(), std::numeric_limits<S>::infinity(),
+                      -std::numeric_limits<S>::infinity()}) {
+    Vector4<S> f = Vector4<S>::Constant(S(3));
+    f(1) = bad;
+    EXPECT_EQ(mixer.speeds_from_forces(f, w), Status::kNonFinite);
+    EXPECT_EQ(w, Vector4<S>::Constant(S(500)));
+  }
+  // Finite forces: w = sqrt(F / k_f) (paper Sec. IV), clamped to the speed range.
+  ASSERT_EQ(mixer.speeds_from_forces(Vector4<S>(S(3), S(-1), S(1e30), S(0)), w), Status::kOk);
+  const double tol = std::is_same<S, float>::value ? 1e-6 : 1e-14;
+  EXPECT_NEAR(double(w(0)), std::sqrt(3.0 / double(p.k_f)), tol * double(p.omega_max_rad_s));
+  EXPECT_EQ(w(1), p.omega_min_rad_s);
+  EXPECT_EQ(w(2), p.omega_max_rad_s);
+  EXPECT_EQ(w(3), p.omega_min_rad_s);
+}
+
+TEST(MixerParameters, ValidateRejectsParametersOutsidePhysicalRanges) {
+  // Each of these passed `> 0` and finite but made the mixer produce NaN or
+  // infinite forces (F_max = k_f w_max^2 = inf, k_m / k_f overflowing 1/c^2).
+  model::QuadrotorParams<double> p;
+  p.omega_max_rad_s = 1e200;
+  EXPECT_EQ(p.validate(), Status::kInvalidParameter);
+  p = {};
+  p.arm_length_m = 3.4e38;
+  EXPECT_EQ(p.validate(), Status::kInvalidParameter);
+  p = {};
+  p.mass_kg = 1e-308;
+  EXPECT_EQ(p.validate(), Status::kInvalidParameter);
+  model::QuadrotorParams<float> q;
+  q.k_m = 3.4e38f;
+  EXPECT_EQ(q.validate(), Status::kInvalidParameter);
+  Mixer<float> m;
+  const float fmax = m.max_force_n();
+  EXPECT_EQ(m.configure(q), Status::kInvalidParameter);
+  EXPECT_EQ(m.max_force_n(), fmax);
+  // The paper's vehicle lies well inside the ranges.
+  EXPECT_EQ(model::QuadrotorParams<float>{}.validate(), Status::kOk);
+  EXPECT_EQ(model::QuadrotorParams<double>{}.validate(), Status::kOk);
 }
 
 }  // namespace

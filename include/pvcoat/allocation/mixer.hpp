@@ -67,26 +67,47 @@ class Mixer {
     omega_max_ = p.omega_max_rad_s;
     f_min_ = p.min_rotor_thrust_n();
     f_max_ = p.max_rotor_thrust_n();
+    const Scalar a = p.moment_arm_m(), c = p.k_m / p.k_f;
+    thrust_bound_n_ = Scalar(8) * f_max_;
+    roll_pitch_bound_nm_ = Scalar(1e6) * a * f_max_;
+    yaw_bound_nm_ = Scalar(1e6) * c * f_max_;
     return Status::kOk;
   }
 
   /// Allocates collective thrust `thrust_n` (N, along body z) and body torque
   /// `torque_b` (N m). On a non-finite demand returns kNonFinite and leaves `out`.
+  /// Every finite demand is accepted and saturated as above; the forces and
+  /// speeds written on kOk are finite.
   Status mix(Scalar thrust_n, const Vector3<Scalar>& torque_b, MixerOutput<Scalar>& out) const {
     if (!is_finite(thrust_n) || !all_finite(torque_b)) return Status::kNonFinite;
     std::uint8_t sat = kSaturationNone;
     const Scalar range = f_max_ - f_min_;
 
+    // Far beyond what the rotors can deliver, a demand is first brought back to
+    // a bound where the saturation below acts the same (exactly, in real
+    // arithmetic) and nothing overflows: A^-1 tau no longer reaches inf (inf * 0
+    // = NaN below), and T/4 no longer swamps the roll/pitch spread in rounding.
+    // |T| > 8 F_max puts every rotor outside [F_min, F_max] for any yaw
+    // fraction, so the thrust shift moves the result back to the same forces;
+    // roll/pitch and yaw beyond 1e6 times what the rotors can produce are scaled
+    // (direction kept) and saturate as before. The bounds are never reached in
+    // flight, so in-range demands are untouched bit for bit.
+    const Scalar t = clamp(thrust_n, -thrust_bound_n_, thrust_bound_n_);
+    Vector3<Scalar> tau = torque_b;
+    const Scalar rp = std::fmax(std::abs(tau(0)), std::abs(tau(1)));
+    if (rp > roll_pitch_bound_nm_) tau.template head<2>() *= roll_pitch_bound_nm_ / rp;
+    tau(2) = clamp(tau(2), -yaw_bound_nm_, yaw_bound_nm_);
+
     // 1. roll/pitch alone must fit in the force range.
-    Vector4<Scalar> d_rp = A_inv_.col(1) * torque_b(0) + A_inv_.col(2) * torque_b(1);
+    Vector4<Scalar> d_rp = A_inv_.col(1) * tau(0) + A_inv_.col(2) * tau(1);
     const Scalar spread = d_rp.maxCoeff() - d_rp.minCoeff();
     if (spread > range) {
       d_rp *= range / spread;
       sat |= kSaturationRollPitch;
     }
     // 2.-3. thrust shift delta and yaw amount u over the rotor pairs P and N.
-    const Vector4<Scalar> base = d_rp + A_inv_.col(0) * thrust_n;
-    const Vector4<Scalar> d_yaw = A_inv_.col(3) * torque_b(2);  // (+q, -q, +q, -q)
+    const Vector4<Scalar> base = d_rp + A_inv_.col(0) * t;
+    const Vector4<Scalar> d_yaw = A_inv_.col(3) * tau(2);  // (+q, -q, +q, -q)
     const Scalar q = d_yaw(0);
     const bool even_up = q >= Scalar(0);  // rotors 0, 2 are P when yaw raises them
     const Scalar y = std::abs(q);
@@ -102,7 +123,7 @@ class Mixer {
     const Scalar sum_max = std::fmin(pH, nH + Scalar(2) * y) + std::fmin(nH, pH);
     const Scalar lo = sum_min / Scalar(2), hi = sum_max / Scalar(2);
     const Scalar delta = lo > Scalar(0) ? lo : (hi < Scalar(0) ? hi : Scalar(0));
-    if (delta != Scalar(0)) sat |= kSaturationThrust;
+    if (delta != Scalar(0) || t != thrust_n) sat |= kSaturationThrust;
     Scalar u = std::fmin(y, std::fmin(pH - delta, delta - nL));
     u = clamp(u, Scalar(0), y);
     if (u < y) sat |= kSaturationYaw;
@@ -111,18 +132,26 @@ class Mixer {
     Vector4<Scalar> force = (base.array() + delta).matrix() + s * d_yaw;
     // Rounding in the steps above may leave a rotor a few ulp outside.
     force = force.cwiseMax(f_min_).cwiseMin(f_max_);
+    Vector4<Scalar> omega;
+    // Unreachable with validated parameters and the bounds above; kept so that
+    // kOk can never carry a non-finite force.
+    if (speeds_from_forces(force, omega) != Status::kOk) return Status::kNonFinite;
     out.force_n = force;
-    out.omega_rad_s = speeds_from_forces(force);
+    out.omega_rad_s = omega;
     out.achieved_wrench = A_ * force;
     out.saturation = sat;
     return Status::kOk;
   }
 
   /// w_i = sqrt(F_i / k_f), clamped to [omega_min, omega_max] (F = k_f w^2,
-  /// paper Sec. IV). Forces below F_min map to omega_min.
-  Vector4<Scalar> speeds_from_forces(const Vector4<Scalar>& force_n) const {
+  /// paper Sec. IV). Forces below F_min map to omega_min. A non-finite force
+  /// returns kNonFinite and leaves `omega_rad_s` unchanged: there is no speed
+  /// that is a safe answer to NaN, so the caller must hold its last command.
+  Status speeds_from_forces(const Vector4<Scalar>& force_n, Vector4<Scalar>& omega_rad_s) const {
+    if (!all_finite(force_n)) return Status::kNonFinite;
     const Vector4<Scalar> f = force_n.cwiseMax(f_min_).cwiseMin(f_max_);
-    return (f / k_f_).cwiseSqrt().cwiseMax(omega_min_).cwiseMin(omega_max_);
+    omega_rad_s = (f / k_f_).cwiseSqrt().cwiseMax(omega_min_).cwiseMin(omega_max_);
+    return Status::kOk;
   }
 
   /// Forward map, paper eq. (1)-(2): rotor forces -> [T, tau_x, tau_y, tau_z].
@@ -139,6 +168,9 @@ class Mixer {
   Scalar omega_max_ = Scalar(1);
   Scalar f_min_ = Scalar(0);
   Scalar f_max_ = Scalar(1);
+  Scalar thrust_bound_n_ = Scalar(8);
+  Scalar roll_pitch_bound_nm_ = Scalar(1e6);
+  Scalar yaw_bound_nm_ = Scalar(1e6);
 };
 
 }  // namespace pvcoat::allocation

@@ -28,6 +28,10 @@
 // overshoot (tests/test_control.cpp). k_yaw = 3 s^-1: yaw has
 // ~10x less torque authority (k_m/k_f = 12.7 mm vs 120 mm moment arm) and does
 // not matter for the coating height (30 deg yaw step: ~0.49 s rise).
+//
+// Accepted ranges: gains k_rp, k_yaw in [0, 1e3] s^-1, rate limits in (0, 1e3]
+// rad/s (kInvalidParameter otherwise); feed-forward |omega_ff_b| <= 1e3 rad/s per
+// axis (kOutOfRange). Within them the law is finite for every unit quaternion.
 #pragma once
 
 #include <cmath>
@@ -54,8 +58,9 @@ struct AttitudeGains {
         !is_finite(max_yaw_rate_rad_s)) {
       return Status::kNonFinite;
     }
-    if (k_roll_pitch < Scalar(0) || k_yaw < Scalar(0) || !(max_roll_pitch_rate_rad_s > Scalar(0)) ||
-        !(max_yaw_rate_rad_s > Scalar(0))) {
+    if (!within(k_roll_pitch, Scalar(0), Scalar(1e3)) || !within(k_yaw, Scalar(0), Scalar(1e3)) ||
+        !(max_roll_pitch_rate_rad_s > Scalar(0)) || !(max_roll_pitch_rate_rad_s <= Scalar(1e3)) ||
+        !(max_yaw_rate_rad_s > Scalar(0)) || !(max_yaw_rate_rad_s <= Scalar(1e3))) {
       return Status::kInvalidParameter;
     }
     return Status::kOk;
@@ -91,6 +96,9 @@ inline TiltYawSplit<Scalar> split_tilt_yaw(const Quaternion<Scalar>& q_e) {
 template <typename Scalar>
 class AttitudeController {
  public:
+  /// Largest accepted feed-forward rate per axis (rad/s).
+  static constexpr Scalar kMaxRate = Scalar(1e3);
+
   AttitudeController() = default;
 
   Status configure(const AttitudeGains<Scalar>& g) {
@@ -111,6 +119,10 @@ class AttitudeController {
     if (!all_finite(q_wb) || !all_finite(q_des_wb) || !all_finite(omega_ff_b)) {
       omega_des_b = last_;
       return Status::kNonFinite;
+    }
+    if (!all_within(omega_ff_b, kMaxRate)) {
+      omega_des_b = last_;
+      return Status::kOutOfRange;
     }
     const Scalar n2 = q_wb.squaredNorm(), nd2 = q_des_wb.squaredNorm();
     if (!(n2 >= Scalar(0.25) && n2 <= Scalar(4)) || !(nd2 >= Scalar(0.25) && nd2 <= Scalar(4))) {

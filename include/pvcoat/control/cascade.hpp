@@ -29,12 +29,30 @@
 // its own scheduler can call the stages directly (position(), attitude(),
 // rate(), mixer()) or use any one controller class alone.
 //
-// Bad input — a non-finite state or setpoint, a non-unit-ish quaternion or
-// dt <= 0 — returns the Status, leaves every stage's state (integrators,
-// filters, rate counters) unchanged and writes the last valid output to `out`:
-// the cascade HOLDS THE LAST VALID ROTOR-SPEED COMMAND. Before the first valid
-// step that command is level hover at the nominal mass. Nothing non-finite can
-// reach the motor speeds: every input is checked before it is used.
+// Bad input — a non-finite state or setpoint, a non-unit-ish quaternion,
+// dt <= 0 or anything outside the ranges below — returns the Status, leaves
+// every stage's state (integrators, filters, rate counters) unchanged and
+// writes the last valid output to `out`: the cascade HOLDS THE LAST VALID
+// ROTOR-SPEED COMMAND. Before the first valid step that command is level hover
+// at the nominal mass. A step either returns kOk with every intermediate
+// (thrust, q_des, rate setpoint, torque, forces, speeds) finite, or a Status
+// and the held command; a mixer failure is never turned into rotor speeds.
+//
+// Accepted ranges (kOutOfRange outside; kNonPositiveStep for dt <= 0 or NaN):
+//   dt_s in [1e-5, 0.1] s. 1e-5 s (100 kHz) is above any IMU or ESC rate; below
+//     it the rate derivative dw / dt of a 0.1 rad/s change is no longer
+//     meaningful (and at 1e-310 s it is inf). 0.1 s is the slowest step at which
+//     the rate loop (wn = 29 rad/s, rate_controller.hpp) is still stable.
+//   |omega_b| <= 1e3 rad/s per axis (gyros saturate at 35-70 rad/s).
+//   |p_w|, |p_ref| <= 1e5 m, |v_w|, |v_ref| <= 1e3 m/s, |a_ref| <= 1e3 m/s^2,
+//     |yaw| <= 1e4 rad, |yaw rate| <= 1e3 rad/s (position_controller.hpp).
+//   Vehicle parameters: QuadrotorParams::validate(); gains: the ranges stated
+//     in the stage headers; configure() returns kInvalidParameter outside.
+//   A mass policy's value outside [1e-3, 1e3] kg is replaced by the nominal
+//     mass (mass_status kOutOfRange).
+// Within these ranges every intermediate is finite by construction; the step
+// still checks them before it commits, and on a non-finite one restores every
+// stage and returns kOutOfRange with the held command.
 // No heap allocation anywhere (fixed-size Eigen, no containers).
 #pragma once
 
@@ -184,7 +202,7 @@ class Cascade {
     tick_ = 0;
     dt_since_position_ = Scalar(0);
     allocation::MixerOutput<Scalar> m;
-    mixer_.mix(thrust_n_, torque_b_, m);  // finite by construction
+    mixer_.mix(thrust_n_, torque_b_, m);  // hover at a validated mass: finite
     last_ = Output{};
     last_.omega_rad_s = m.omega_rad_s;
     last_.force_n = m.force_n;
@@ -202,6 +220,8 @@ class Cascade {
       out = last_;
       return st;
     }
+    // Every stage as it was, to restore if an intermediate is not finite.
+    const Snapshot saved = snapshot();
     Output o;
     o.stages = kStageRate;
     Quaternion<Scalar> q_wb = x.q_wb;
@@ -242,7 +262,13 @@ class Cascade {
     torque_b_ = rate_.last_command();
 
     allocation::MixerOutput<Scalar> m;
-    mixer_.mix(thrust_n_, torque_b_, m);
+    if (!is_finite(thrust_n_) || !all_finite(torque_b_) || !all_finite(omega_des_b_) ||
+        !all_finite(pos_cmd_.q_des_wb) || !all_finite(pos_cmd_.thrust_w) ||
+        mixer_.mix(thrust_n_, torque_b_, m) != Status::kOk) {
+      restore(saved);
+      out = last_;
+      return Status::kOutOfRange;
+    }
     mixer_saturation_ = m.saturation;
 
     // Paper eq. (6): F_comp_i = ratio_i F_i, then w_i = sqrt(F_comp_i / k_f).
@@ -262,7 +288,11 @@ class Cascade {
     o.force_mixer_n = m.force_n;
     o.force_ratio = ratio;
     o.force_n = m.force_n.cwiseProduct(ratio);
-    o.omega_rad_s = mixer_.speeds_from_forces(o.force_n);
+    if (mixer_.speeds_from_forces(o.force_n, o.omega_rad_s) != Status::kOk) {
+      restore(saved);
+      out = last_;
+      return Status::kOutOfRange;
+    }
     o.thrust_n = thrust_n_;
     o.torque_b = torque_b_;
     o.omega_des_b = omega_des_b_;
@@ -312,7 +342,37 @@ class Cascade {
     return Status::kOk;
   }
 
+  /// What step() may change, for restoring it when an intermediate is not finite.
+  struct Snapshot {
+    PositionController<Scalar> position;
+    AttitudeController<Scalar> attitude;
+    RateController<Scalar> rate;
+    PositionCommand<Scalar> pos_cmd;
+    Vector3<Scalar> omega_des_b;
+    Scalar thrust_n;
+    Vector3<Scalar> torque_b;
+    std::uint8_t mixer_saturation;
+    Scalar dt_since_position;
+  };
+  Snapshot snapshot() const {
+    return Snapshot{position_, attitude_,   rate_,     pos_cmd_,          omega_des_b_,
+                    thrust_n_, torque_b_, mixer_saturation_, dt_since_position_};
+  }
+  void restore(const Snapshot& s) {
+    position_ = s.position;
+    attitude_ = s.attitude;
+    rate_ = s.rate;
+    pos_cmd_ = s.pos_cmd;
+    omega_des_b_ = s.omega_des_b;
+    thrust_n_ = s.thrust_n;
+    torque_b_ = s.torque_b;
+    mixer_saturation_ = s.mixer_saturation;
+    dt_since_position_ = s.dt_since_position;
+  }
+
   static Status check(const State& x, const Setpoint& sp, Scalar dt_s) {
+    using Pos = PositionController<Scalar>;
+    using Rate = RateController<Scalar>;
     if (!is_finite(dt_s) || !(dt_s > Scalar(0))) return Status::kNonPositiveStep;
     // One pass over all 27 inputs: v * 0 is 0 for finite v and NaN for NaN or
     // +-Inf (IEEE 754), so the sum is 0 exactly when every input is finite.
@@ -324,6 +384,13 @@ class Cascade {
     if (!(z == Scalar(0))) return Status::kNonFinite;
     const Scalar n2 = x.q_wb.squaredNorm();
     if (!(n2 >= Scalar(0.25) && n2 <= Scalar(4))) return Status::kInvalidParameter;
+    if (!within(dt_s, Rate::kMinDt, Rate::kMaxDt) || !all_within(x.omega_b, Rate::kMaxRate) ||
+        !all_within(x.p_w, Pos::kMaxPosition) || !all_within(sp.p_w, Pos::kMaxPosition) ||
+        !all_within(x.v_w, Pos::kMaxVelocity) || !all_within(sp.v_w, Pos::kMaxVelocity) ||
+        !all_within(sp.a_w, Pos::kMaxAcceleration) || !within(sp.yaw_rad, Pos::kMaxYaw) ||
+        !within(sp.yaw_rate_rad_s, Pos::kMaxYawRate)) {
+      return Status::kOutOfRange;
+    }
     return Status::kOk;
   }
 
@@ -339,6 +406,10 @@ class Cascade {
     }
     if (!(m > Scalar(0))) {
       status = Status::kInvalidParameter;
+      return nominal_mass_kg_;
+    }
+    if (!within(m, PositionController<Scalar>::kMinMass, PositionController<Scalar>::kMaxMass)) {
+      status = Status::kOutOfRange;
       return nominal_mass_kg_;
     }
     return m;

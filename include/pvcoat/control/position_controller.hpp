@@ -36,6 +36,15 @@
 //       Routh: Kd Kp > Ki holds with a margin > 10; z poles -0.38, -1, -2.62 s^-1.
 //   Integrator limit 1 (xy) / 1.5 (z) m/s^2: covers the 150 g payload (0.9 m/s^2)
 //       and ~6 % ground-effect thrust (0.6 m/s^2).
+//
+// Accepted ranges (update(); outside: kOutOfRange, state and command unchanged):
+//   |p_w|, |p_ref| <= 1e5 m per axis (100 km; float still resolves 8 mm there),
+//   |v_w|, |v_ref| <= 1e3 m/s, |a_ff| <= 1e3 m/s^2, |yaw| <= 1e4 rad (unwrapped
+//   headings), |yaw rate| <= 1e3 rad/s, mass in [1e-3, 1e3] kg (<= 0:
+//   kInvalidParameter), dt > 0 (it only scales the integrator increment).
+//   Gains kp <= 1e4 s^-2, kd <= 1e3 s^-1, ki <= 1e5 s^-3, integrator limit <= 1e3
+//   m/s^2 (all >= 0), max_thrust_n <= 1e7 N (kInvalidParameter otherwise).
+// Within them |f_w| stays below ~1e13 N and |f_w|^2 below 1e26, finite in float.
 #pragma once
 
 #include <cmath>
@@ -80,8 +89,9 @@ struct PositionGains {
     if (!all_finite(kp) || !all_finite(kd) || !all_finite(ki) || !all_finite(integral_limit_m_s2)) {
       return Status::kNonFinite;
     }
-    if ((kp.array() < Scalar(0)).any() || (kd.array() < Scalar(0)).any() ||
-        (ki.array() < Scalar(0)).any() || (integral_limit_m_s2.array() < Scalar(0)).any()) {
+    if (!all_within(kp, Scalar(0), Scalar(1e4)) || !all_within(kd, Scalar(0), Scalar(1e3)) ||
+        !all_within(ki, Scalar(0), Scalar(1e5)) ||
+        !all_within(integral_limit_m_s2, Scalar(0), Scalar(1e3))) {
       return Status::kInvalidParameter;
     }
     return Status::kOk;
@@ -110,7 +120,8 @@ struct PositionLimits {
       return Status::kNonFinite;
     }
     if (!(max_tilt_rad > Scalar(0)) || !(max_tilt_rad < kPi<Scalar> / Scalar(2)) ||
-        !(min_thrust_n > Scalar(0)) || !(max_thrust_n > min_thrust_n)) {
+        !(min_thrust_n > Scalar(0)) || !(max_thrust_n > min_thrust_n) ||
+        !(max_thrust_n <= Scalar(1e7))) {
       return Status::kInvalidParameter;
     }
     return Status::kOk;
@@ -178,6 +189,15 @@ class PositionController {
  public:
   using State = model::QuadrotorState<Scalar>;
 
+  /// Accepted input ranges (header comment).
+  static constexpr Scalar kMaxPosition = Scalar(1e5);       // m
+  static constexpr Scalar kMaxVelocity = Scalar(1e3);       // m/s
+  static constexpr Scalar kMaxAcceleration = Scalar(1e3);   // m/s^2
+  static constexpr Scalar kMaxYaw = Scalar(1e4);            // rad
+  static constexpr Scalar kMaxYawRate = Scalar(1e3);        // rad/s
+  static constexpr Scalar kMinMass = Scalar(1e-3);          // kg
+  static constexpr Scalar kMaxMass = Scalar(1e3);           // kg
+
   PositionController() { reset(model::QuadrotorParams<Scalar>{}.mass_kg); }
 
   /// Adopts gains and limits (validated; unchanged on failure).
@@ -207,7 +227,8 @@ class PositionController {
   bool integrator_enabled() const { return gains_.integrator_enabled; }
 
   /// One update with mass `mass_kg` over `dt_s`. On bad input (non-finite
-  /// state/setpoint/mass, mass <= 0, dt <= 0) returns the Status, leaves the
+  /// state/setpoint/mass, mass <= 0, dt <= 0, outside the header comment's
+  /// ranges) returns the Status, leaves the
   /// integrator unchanged and writes the last valid command (initially level
   /// hover) to `out`.
   Status update(const State& x, const PositionSetpoint<Scalar>& sp, Scalar mass_kg, Scalar dt_s,
@@ -319,6 +340,12 @@ class PositionController {
       return Status::kNonFinite;
     }
     if (!(mass_kg > Scalar(0))) return Status::kInvalidParameter;
+    if (!all_within(x.p_w, kMaxPosition) || !all_within(sp.p_w, kMaxPosition) ||
+        !all_within(x.v_w, kMaxVelocity) || !all_within(sp.v_w, kMaxVelocity) ||
+        !all_within(sp.a_w, kMaxAcceleration) || !within(sp.yaw_rad, kMaxYaw) ||
+        !within(sp.yaw_rate_rad_s, kMaxYawRate) || !within(mass_kg, kMinMass, kMaxMass)) {
+      return Status::kOutOfRange;
+    }
     return Status::kOk;
   }
 

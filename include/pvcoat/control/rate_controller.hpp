@@ -31,6 +31,21 @@
 // Integrator limit 20 rad/s^2 (0.13 N m, ~1.1 N of rotor-force difference)
 // roll/pitch, 5 rad/s^2 yaw.
 // Derivative filter 40 Hz: 6x above the loop's wn, well below the 250 Hz Nyquist.
+//
+// Accepted ranges (anything else: a Status, state and held torque unchanged):
+//   dt_s in [1e-5, 0.1] s: 100 kHz is above any gyro's output rate (<= 32 kHz);
+//     below 10 Hz this loop (wn = 29 rad/s) cannot be stable. The lower bound is
+//     what keeps the measured-rate derivative dw / dt finite: at dt = 1e-310 s
+//     (or 1e-45 s in float) a 0.1 rad/s change is inf, and the filter then holds
+//     NaN for ever. dt <= 0 or NaN: kNonPositiveStep; else outside: kOutOfRange.
+//   |omega_b|, |omega_des_b| <= 1e3 rad/s per axis (gyros saturate at 35-70 rad/s):
+//     kNonFinite for NaN/Inf, kOutOfRange beyond.
+//   gains: kp <= 1e4 s^-1, ki <= 1e6 s^-2, kd <= 1e2, integral limit <= 1e6
+//     rad/s^2 (all >= 0), derivative cut-off in (0, 1e5] Hz; inertia entries
+//     |J_ij| <= 1e4 kg m^2 with the diagonal >= 1e-9 kg m^2.
+// Within them every intermediate is bounded (|dw/dt| <= 2e8 rad/s^2, |tau| below
+// 1e17 N m) and finite in float as in double; update() also checks the result
+// before it commits anything.
 #pragma once
 
 #include <cmath>
@@ -59,9 +74,11 @@ struct RateGains {
         !all_finite(integral_limit_rad_s2) || !is_finite(derivative_cutoff_hz)) {
       return Status::kNonFinite;
     }
-    if ((kp.array() < Scalar(0)).any() || (ki.array() < Scalar(0)).any() ||
-        (kd.array() < Scalar(0)).any() || (integral_limit_rad_s2.array() < Scalar(0)).any() ||
-        !(derivative_cutoff_hz > Scalar(0))) {
+    // Physical ranges of the header comment.
+    if (!all_within(kp, Scalar(0), Scalar(1e4)) || !all_within(ki, Scalar(0), Scalar(1e6)) ||
+        !all_within(kd, Scalar(0), Scalar(1e2)) ||
+        !all_within(integral_limit_rad_s2, Scalar(0), Scalar(1e6)) ||
+        !(derivative_cutoff_hz > Scalar(0)) || !(derivative_cutoff_hz <= Scalar(1e5))) {
       return Status::kInvalidParameter;
     }
     return Status::kOk;
@@ -74,6 +91,11 @@ class RateController {
   /// Axis mask for `update`: the mixer could not deliver this axis last step,
   /// so its integrator may only shrink (anti-windup against actuator limits).
   enum Axis : unsigned { kAxisNone = 0, kAxisX = 1u, kAxisY = 2u, kAxisZ = 4u };
+
+  /// Accepted step and rate ranges (header comment).
+  static constexpr Scalar kMinDt = Scalar(1e-5);
+  static constexpr Scalar kMaxDt = Scalar(0.1);
+  static constexpr Scalar kMaxRate = Scalar(1e3);
 
   RateController() { set_inertia(Vector3<Scalar>(Scalar(6.6e-3), Scalar(6.6e-3), Scalar(1.14e-2)).asDiagonal()); }
 
@@ -88,7 +110,7 @@ class RateController {
   /// symmetric and positive definite on the diagonal; unchanged on failure.
   Status set_inertia(const Matrix3<Scalar>& J) {
     if (!all_finite(J)) return Status::kNonFinite;
-    if (!(J.diagonal().array() > Scalar(0)).all() ||
+    if (!(J.diagonal().array() >= Scalar(1e-9)).all() || !all_within(J, Scalar(1e4)) ||
         !((J - J.transpose()).cwiseAbs().maxCoeff() <= ScalarTraits<Scalar>::kNormTolerance *
                                                            J.cwiseAbs().maxCoeff())) {
       return Status::kInvalidParameter;
@@ -108,20 +130,38 @@ class RateController {
 
   /// Torque for measured rates `omega_b` and desired rates `omega_des_b` over
   /// `dt_s`. `saturated_axes` (Axis bits) marks axes the allocator limited.
-  /// On bad input (non-finite, dt <= 0) returns the Status, leaves the state
-  /// unchanged and writes the last valid torque (initially zero) to `torque_b`.
+  /// On bad input (non-finite, dt <= 0, outside the ranges of the header
+  /// comment) returns the Status, leaves the state unchanged and writes the last
+  /// valid torque (initially zero) to `torque_b`.
   Status update(const Vector3<Scalar>& omega_b, const Vector3<Scalar>& omega_des_b, Scalar dt_s,
                 Vector3<Scalar>& torque_b, unsigned saturated_axes = kAxisNone) {
-    if (!is_finite(dt_s) || !(dt_s > Scalar(0))) {
+    const Status st = check(omega_b, omega_des_b, dt_s);
+    if (st != Status::kOk) {
       torque_b = last_;
-      return Status::kNonPositiveStep;
+      return st;
     }
-    if (!all_finite(omega_b) || !all_finite(omega_des_b)) {
+    // Commit only a finite result (unreachable within the ranges; the backstop
+    // for the contract "no input leaves non-finite state behind").
+    RateController next = *this;
+    next.update_checked(omega_b, omega_des_b, dt_s, saturated_axes);
+    if (!next.state_finite()) {
       torque_b = last_;
-      return Status::kNonFinite;
+      return Status::kOutOfRange;
     }
-    update_checked(omega_b, omega_des_b, dt_s, saturated_axes);
+    *this = next;
     torque_b = last_;
+    return Status::kOk;
+  }
+
+  /// The checks of update(), for callers that run update_checked() themselves.
+  static Status check(const Vector3<Scalar>& omega_b, const Vector3<Scalar>& omega_des_b,
+                      Scalar dt_s) {
+    if (!is_finite(dt_s) || !(dt_s > Scalar(0))) return Status::kNonPositiveStep;
+    if (!all_finite(omega_b) || !all_finite(omega_des_b)) return Status::kNonFinite;
+    if (!within(dt_s, kMinDt, kMaxDt) || !all_within(omega_b, kMaxRate) ||
+        !all_within(omega_des_b, kMaxRate)) {
+      return Status::kOutOfRange;
+    }
     return Status::kOk;
   }
 
@@ -133,6 +173,11 @@ class RateController {
  private:
   template <typename, typename, typename>
   friend class Cascade;
+
+  bool state_finite() const {
+    return all_finite(last_) && all_finite(integral_) && all_finite(d_filtered_) &&
+           is_finite(filter_k_);
+  }
 
   /// update() after its checks passed.
   void update_checked(const Vector3<Scalar>& omega_b, const Vector3<Scalar>& omega_des_b,

@@ -23,4 +23,29 @@ inline bool all_finite(const Eigen::Quaternion<Scalar, Options>& q) {
   return q.coeffs().allFinite();
 }
 
+/// |x| <= bound; false for NaN (every comparison with NaN is false).
+template <typename Scalar>
+inline bool within(Scalar x, Scalar bound) {
+  return std::abs(x) <= bound;
+}
+
+/// lo <= x <= hi; false for NaN.
+template <typename Scalar>
+inline bool within(Scalar x, Scalar lo, Scalar hi) {
+  return x >= lo && x <= hi;
+}
+
+/// Every |m_ij| <= bound; false if any entry is NaN.
+template <typename Derived>
+inline bool all_within(const Eigen::DenseBase<Derived>& m, typename Derived::Scalar bound) {
+  return (m.derived().array().abs() <= bound).all();
+}
+
+/// Every entry in [lo, hi]; false if any entry is NaN.
+template <typename Derived>
+inline bool all_within(const Eigen::DenseBase<Derived>& m, typename Derived::Scalar lo,
+                       typename Derived::Scalar hi) {
+  return (m.derived().array() >= lo).all() && (m.derived().array() <= hi).all();
+}
+
 }  // namespace pvcoat

@@ -5,6 +5,20 @@
 // 3 front-left, each on an arm of length `arm_length_m` at 45 deg to x_b.
 // Rotors 0 and 2 produce +z reaction torque (k_m w^2), 1 and 3 produce -z
 // (paper eq. (2), third row).
+//
+// Accepted ranges (validate(); anything else is kInvalidParameter). They span
+// a 1 g micro-quadrotor to a 1 t heavy-lift vehicle with margin, and are what
+// keeps every derived quantity (F_max = k_f w_max^2, A^-1 with 1 / a^2 and
+// 1 / c^2, c = k_m / k_f) finite and well above the float underflow limit:
+//   mass_kg                [1e-3, 1e3] kg
+//   arm_length_m           [1e-3, 10] m
+//   rotor_radius_m         [1e-3, 10] m
+//   k_f                    [1e-12, 1] N s^2/rad^2
+//   k_m / k_f              [1e-5, 1] m   (real propellers: 5-30 mm)
+//   omega_max_rad_s        (omega_min, 1e5] rad/s (1e5 rad/s is ~1 Mrpm)
+//   F_max = k_f w_max^2    [1e-4, 1e6] N
+//   inertia eigenvalues    [1e-9, 1e4] kg m^2
+//   motor_time_constant_s  [0, 10] s
 #pragma once
 
 #include <cmath>
@@ -88,6 +102,16 @@ struct QuadrotorParams {
         !(motor_time_constant_s >= 0)) {
       return Status::kInvalidParameter;
     }
+    // Physical ranges of the header comment (positivity alone let 1e-308 kg or
+    // w_max = 1e200 through, and the mixer then produced NaN).
+    const auto in = [](Scalar x, Scalar lo, Scalar hi) { return x >= lo && x <= hi; };
+    const Scalar f_max = max_rotor_thrust_n();
+    if (!in(mass_kg, Scalar(1e-3), Scalar(1e3)) || !in(arm_length_m, Scalar(1e-3), Scalar(10)) ||
+        !in(rotor_radius_m, Scalar(1e-3), Scalar(10)) || !in(k_f, Scalar(1e-12), Scalar(1)) ||
+        !in(k_m / k_f, Scalar(1e-5), Scalar(1)) || !(omega_max_rad_s <= Scalar(1e5)) ||
+        !in(f_max, Scalar(1e-4), Scalar(1e6)) || !(motor_time_constant_s <= Scalar(10))) {
+      return Status::kInvalidParameter;
+    }
     // Inertia must be symmetric positive definite and obey the triangle
     // inequality of principal moments (a physical rigid body).
     const Matrix3<Scalar> J = inertia_kgm2;
@@ -97,7 +121,8 @@ struct QuadrotorParams {
     }
     Eigen::SelfAdjointEigenSolver<Matrix3<Scalar>> es(J, Eigen::EigenvaluesOnly);
     const Vector3<Scalar> ev = es.eigenvalues();
-    if (!(ev(0) > 0) || ev(0) + ev(1) < ev(2) * (Scalar(1) - ScalarTraits<Scalar>::kNormTolerance)) {
+    if (!(ev(0) >= Scalar(1e-9)) || !(ev(2) <= Scalar(1e4)) ||
+        ev(0) + ev(1) < ev(2) * (Scalar(1) - ScalarTraits<Scalar>::kNormTolerance)) {
       return Status::kInvalidParameter;
     }
     return Status::kOk;
