@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -547,6 +548,113 @@ TYPED_TEST(PlanningTest, StageManagerBadInputAndAllocations) {
   });
   EXPECT_EQ(n, 0u);
   EXPECT_EQ(d.sm.stage(), Stage::kApproach);  // converged; 10 s is within the approach timeout
+}
+
+// --- Issue 20, items 1-4: the planner's counts and times stay in range.
+
+/// The plan of the paper's panel with the default options, to check that a
+/// refused plan kept it.
+template <typename S>
+void expect_plan_kept(const CoveragePath<S, 64>& path, S duration, int legs) {
+  EXPECT_EQ(path.duration_s(), duration);
+  EXPECT_EQ(path.leg_count(), legs);
+}
+
+TYPED_TEST(PlanningTest, SwathFarBelowAMillimetreIsRefusedNotOverflowed) {
+  using S = TypeParam;
+  const Panel<S> panel = make_panel<S>(kCases[0], Eigen::Vector3d(0, 0, 0.8));  // 2.3 x 1.1 m
+  auto path = std::make_unique<CoveragePath<S, 64>>();
+  const Vector3<S> start(S(-2), S(0), S(0.3));
+  CoverageOptions<S> opt;
+  opt.swath_m = S(0.1);
+  ASSERT_EQ(path->plan(panel, start, opt), Status::kOk);
+  // ceil(2.3 / 0.1) = 23 sweeps, spacing 2.3 / 23 = 0.1 m.
+  EXPECT_EQ(path->sweep_count(), 23);
+  const S duration = path->duration_s();
+  const int legs = path->leg_count();
+  // 1.5e9 sweeps: 2 n + 2 overflowed int and the 64-slot array was overrun;
+  // 1e-300: the float-to-int cast was undefined and gave one 2.3 m sweep.
+  for (const double swath : {2.3 / 1.5e9, 1e-300, 1e-9, 5e-4}) {
+    CoverageOptions<S> bad = opt;
+    bad.swath_m = S(swath);
+    if (!(bad.swath_m > S(0))) continue;  // 1e-300 is 0 in float: the > 0 check
+    EXPECT_EQ(path->plan(panel, start, bad), Status::kInvalidParameter) << swath;
+    expect_plan_kept(*path, duration, legs);
+  }
+}
+
+TYPED_TEST(PlanningTest, HugePanelsAreOutOfRangeAndSweepCountsAreComparedBeforeConversion) {
+  using S = TypeParam;
+  auto path = std::make_unique<CoveragePath<S, 64>>();
+  CoverageOptions<S> opt;
+  opt.swath_m = S(1e-3);
+  const Vector3<S> start(S(-2), S(0), S(0.3));
+  // A 4000 km panel with a 1 mm swath: 4e9 sweeps, beyond INT_MAX (the cast was
+  // undefined). Its corners lie outside the accepted +-1e5 m.
+  const Panel<S> huge = make_panel<S>(PanelCase{4.0e6, 1.1e6, 0.0, 0.0}, Eigen::Vector3d(0, 0, 0));
+  EXPECT_EQ(path->plan(huge, start, opt), Status::kOutOfRange);
+  // Inside the range: the paper's panel at 1 mm needs 2300 sweeps, 4602 legs > 64.
+  const Panel<S> paper = make_panel<S>(kCases[0], Eigen::Vector3d(0, 0, 0.8));
+  EXPECT_EQ(path->plan(paper, start, opt), Status::kCapacityFull);
+  EXPECT_FALSE(path->valid());
+  EXPECT_EQ(path->leg_count(), 0);
+}
+
+TYPED_TEST(PlanningTest, OptionsOutsidePhysicalRangesAreRefusedAndThePlanKept) {
+  using S = TypeParam;
+  const Panel<S> panel = make_panel<S>(kCases[0], Eigen::Vector3d(0, 0, 0.8));
+  auto path = std::make_unique<CoveragePath<S, 64>>();
+  const Vector3<S> start(S(-2), S(0), S(0.3));
+  CoverageOptions<S> opt;
+  opt.swath_m = S(0.1);
+  ASSERT_EQ(path->plan(panel, start, opt), Status::kOk);
+  const S duration = path->duration_s();
+  const int legs = path->leg_count();
+  const S huge = std::numeric_limits<S>::max() / S(2);
+  for (int kind = 0; kind < 7; ++kind) {
+    CoverageOptions<S> bad = opt;
+    switch (kind) {
+      case 0: bad.standoff_m = huge; break;  // 1e308: the first sweep leg was skipped
+      case 1: bad.overrun_m = huge; break;
+      case 2: bad.approach_height_m = huge; break;
+      case 3: bad.sweep_speed_m_s = huge; break;
+      case 4: bad.max_accel_m_s2 = std::numeric_limits<S>::min(); break;
+      case 5: bad.exit_climb_m = huge; break;
+      case 6: bad.yaw_rad = huge; break;
+    }
+    EXPECT_EQ(path->plan(panel, start, bad), Status::kInvalidParameter) << "kind " << kind;
+    expect_plan_kept(*path, duration, legs);
+  }
+  // A start far outside any flight area: the approach leg's profile refuses it.
+  EXPECT_EQ(path->plan(panel, Vector3<S>(huge, S(0), S(0)), opt), Status::kOutOfRange);
+  expect_plan_kept(*path, duration, legs);
+}
+
+TYPED_TEST(PlanningTest, TrapezoidalProfileRefusesLengthsAndBoundsItsDurationCannotHold) {
+  using S = TypeParam;
+  pvcoat::planning::TrapezoidalProfile<S> prof;
+  // A trapezoid: ramps of v / a = 1 s and 1 m cruise: T = 2 v / a + (L - v^2 / a) / v = 3 s.
+  ASSERT_EQ(prof.plan(S(2), S(1), S(1)), Status::kOk);
+  EXPECT_EQ(prof.duration_s, S(3));
+  const S mx = std::numeric_limits<S>::max();
+  // L = v = a = max: v^2 = inf <= a L = inf took the trapezoid and gave -inf.
+  EXPECT_NE(prof.plan(mx, mx, mx), Status::kOk);
+  EXPECT_NE(prof.plan(S(1), mx, S(1)), Status::kOk);
+  EXPECT_NE(prof.plan(mx, S(1), S(1)), Status::kOk);
+  EXPECT_NE(prof.plan(S(1), std::numeric_limits<S>::denorm_min(), S(1)), Status::kOk);
+  EXPECT_NE(prof.plan(S(1), S(1), std::numeric_limits<S>::denorm_min()), Status::kOk);
+  EXPECT_EQ(prof.duration_s, S(3));
+  EXPECT_EQ(prof.length_m, S(2));
+  // Inside the ranges every duration is finite and positive: the extreme corners.
+  for (const S L : {S(1e-9), S(1e6)}) {
+    for (const S v : {S(1e-6), S(1e3)}) {
+      for (const S a : {S(1e-6), S(1e3)}) {
+        ASSERT_EQ(prof.plan(L, v, a), Status::kOk);
+        EXPECT_TRUE(std::isfinite(prof.duration_s) && prof.duration_s > S(0)) << L << " " << v << " " << a;
+        EXPECT_TRUE(std::isfinite(prof.t_cruise_s) && prof.t_cruise_s >= S(0));
+      }
+    }
+  }
 }
 
 }  // namespace

@@ -34,6 +34,15 @@
 //
 // Timing: every leg is rest to rest (trapezoidal_profile.hpp), so velocity is
 // continuous and zero at the corners and |a| <= a_max everywhere.
+//
+// Accepted option ranges (kInvalidParameter outside; finite is checked first):
+//   swath_m [1e-3, 10] m, standoff_m [1e-3, 100] m, overrun_m [0, 100] m,
+//   approach_height_m and exit_climb_m [0, 1e3] m, speeds and max_accel
+//   [1e-3, 100] (m/s, m/s^2), valve leads [0, 1] s, |yaw_rad| <= 1e4 rad.
+// The number of sweeps is compared with MaxLegs in floating point, before any
+// conversion to int (kCapacityFull). The start and the panel corners must lie
+// within 1e5 m of the world origin per axis and every leg within the profile's
+// 1e6 m (trapezoidal_profile.hpp); kOutOfRange otherwise.
 #pragma once
 
 #include <array>
@@ -81,6 +90,14 @@ struct CoverageOptions {
         close_lead_s < Scalar(0) || open_lead_s > Scalar(1) || close_lead_s > Scalar(1)) {
       return Status::kInvalidParameter;
     }
+    // Physical ranges of the header comment.
+    if (!within(swath_m, Scalar(1e-3), Scalar(10)) || !within(standoff_m, Scalar(1e-3), Scalar(100)) ||
+        !(overrun_m <= Scalar(100)) || !(approach_height_m <= Scalar(1e3)) ||
+        !(exit_climb_m <= Scalar(1e3)) || !within(sweep_speed_m_s, Scalar(1e-3), Scalar(100)) ||
+        !within(transit_speed_m_s, Scalar(1e-3), Scalar(100)) ||
+        !within(max_accel_m_s2, Scalar(1e-3), Scalar(100)) || !within(yaw_rad, Scalar(1e4))) {
+      return Status::kInvalidParameter;
+    }
     return Status::kOk;
   }
 };
@@ -120,6 +137,7 @@ template <typename Scalar, int MaxLegs = 256>
 class CoveragePath {
   static_assert(MaxLegs >= 4, "a coverage path needs room for approach, one sweep and exit");
   static constexpr std::size_t kCap = static_cast<std::size_t>(MaxLegs);
+  static constexpr Scalar kMaxCoordinate = Scalar(1e5);  // m, per axis
 
  public:
   using Sample = CoverageSample<Scalar>;
@@ -127,7 +145,8 @@ class CoveragePath {
   /// Plans the coverage of `panel` starting from start_w. kNotInitialized for
   /// an invalid panel; kNonFinite; kInvalidParameter for bad options;
   /// kCapacityFull when the sweeps need more than MaxLegs legs; kOutOfRange
-  /// when a valve lead does not fit in the overrun. The previous plan is kept
+  /// when a valve lead does not fit in the overrun or a point lies outside the
+  /// ranges of the header comment; kDegenerate when a sweep is too short to fly. The previous plan is kept
   /// on failure.
   Status plan(const geometry::Panel<Scalar>& panel, const Vector3<Scalar>& start_w,
               const CoverageOptions<Scalar>& opt) {
@@ -135,6 +154,10 @@ class CoveragePath {
     if (!all_finite(start_w)) return Status::kNonFinite;
     const Status os = opt.validate();
     if (os != Status::kOk) return os;
+    if (!all_within(start_w, kMaxCoordinate)) return Status::kOutOfRange;
+    for (const auto& corner : panel.corners_w()) {
+      if (!all_within(corner, kMaxCoordinate)) return Status::kOutOfRange;
+    }
 
     // In-plane frame from the corners: the shorter pair of opposite edges is u.
     const auto& c = panel.corners_w();
@@ -168,10 +191,12 @@ class CoveragePath {
       v_hi = -t;
     }
     const Scalar length = v_hi - v_lo;
-    const int n_sweeps_needed = static_cast<int>(std::ceil(length / opt.swath_m - Scalar(1e-4)));
+    const Scalar sweeps_needed = std::ceil(length / opt.swath_m - Scalar(1e-4));
+    // Legs: up to 2 approach, n sweeps, n - 1 turns, 1 exit. Compared before
+    // the conversion: the count may exceed any int (or be NaN).
+    if (!(Scalar(2) * sweeps_needed + Scalar(2) <= Scalar(MaxLegs))) return Status::kCapacityFull;
+    const int n_sweeps_needed = static_cast<int>(sweeps_needed);
     const int n_sweeps = n_sweeps_needed > 1 ? n_sweeps_needed : 1;
-    // Legs: up to 2 approach, n sweeps, n - 1 turns, 1 exit.
-    if (2 * n_sweeps + 2 > MaxLegs) return Status::kCapacityFull;
     const Scalar spacing = length / static_cast<Scalar>(n_sweeps);
 
     const Scalar lift = opt.jet == JetDirection::kWorldVertical ? opt.standoff_m / n.z() : opt.standoff_m;
@@ -189,10 +214,11 @@ class CoveragePath {
     int nl = 0, nv = 0;
     Scalar t = Scalar(0);
     Status st = Status::kOk;
+    // Returns false when the leg is too short to fly (and was skipped).
     auto add_leg = [&](const Vector3<Scalar>& a, const Vector3<Scalar>& b, LegKind kind, int sweep) {
       const Vector3<Scalar> d = b - a;
       const Scalar len = d.norm();
-      if (!(len > Scalar(1e-6))) return;  // nothing to fly
+      if (!(len > Scalar(1e-6))) return false;  // nothing to fly
       Leg<Scalar>& leg = legs[static_cast<std::size_t>(nl++)];
       leg.start_w = a;
       leg.dir_w = d / len;
@@ -203,6 +229,7 @@ class CoveragePath {
       const Status ps = leg.profile.plan(len, vmax, opt.max_accel_m_s2);
       if (ps != Status::kOk) st = ps;
       t += leg.profile.duration_s;
+      return true;
     };
 
     Vector3<Scalar> prev = start_w;
@@ -215,12 +242,15 @@ class CoveragePath {
       const Vector3<Scalar> a = setpoint_at(ua, vk), b = setpoint_at(ub, vk);
       if (k == 0) {
         const Vector3<Scalar> above = a + opt.approach_height_m * Vector3<Scalar>::UnitZ();
-        add_leg(prev, above, LegKind::kApproach, -1);
-        add_leg(above, a, LegKind::kApproach, -1);
+        (void)add_leg(prev, above, LegKind::kApproach, -1);
+        (void)add_leg(above, a, LegKind::kApproach, -1);
       } else {
-        add_leg(prev, a, LegKind::kTurn, -1);
+        (void)add_leg(prev, a, LegKind::kTurn, -1);
       }
-      add_leg(a, b, LegKind::kSweep, k);
+      // A sweep lost to rounding (panel coordinates far from the origin) would
+      // leave the panel uncoated and the valve window without a leg.
+      if (!add_leg(a, b, LegKind::kSweep, k)) return Status::kDegenerate;
+      if (st != Status::kOk) return st;
       const Leg<Scalar>& sw = legs[static_cast<std::size_t>(nl - 1)];
       // Arc length where the impact point crosses onto and off the panel.
       const Scalar s_on = opt.overrun_m, s_off = opt.overrun_m + (u_hi - u_lo);
@@ -235,7 +265,7 @@ class CoveragePath {
       prev = b;
       forward = !forward;
     }
-    add_leg(prev, prev + opt.exit_climb_m * Vector3<Scalar>::UnitZ(), LegKind::kExit, -1);
+    (void)add_leg(prev, prev + opt.exit_climb_m * Vector3<Scalar>::UnitZ(), LegKind::kExit, -1);
     if (st != Status::kOk) return st;
     if (nl == 0) return Status::kDegenerate;
 

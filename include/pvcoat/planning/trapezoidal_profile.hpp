@@ -5,6 +5,11 @@
 // |s''| <= a_max with s'(0) = s'(T) = 0 (e.g. Biagiotti & Melchiorri,
 // "Trajectory Planning for Automatic Machines and Robots", Springer 2008,
 // Sec. 3.2, eqs. (3.8)-(3.9)).
+//
+// Accepted ranges: length [0, 1e6] m (kOutOfRange above), v_max and a_max in
+// [1e-6, 1e3] m/s and m/s^2 (kInvalidParameter outside). Then v_max^2 and
+// a_max L stay below 1e12 and the duration below 2e12 s: finite in float, and
+// the trapezoid/triangle choice never compares inf with inf.
 #pragma once
 
 #include <cmath>
@@ -23,12 +28,15 @@ struct TrapezoidalProfile {
   Scalar t_cruise_s = Scalar(0);
   Scalar duration_s = Scalar(0);
 
-  /// kNonFinite / kInvalidParameter for length < 0, v_max <= 0 or a_max <= 0.
+  /// kNonFinite; kInvalidParameter for length < 0 or v_max, a_max outside
+  /// [1e-6, 1e3]; kOutOfRange for length > 1e6 m. Unchanged on failure.
   Status plan(Scalar length, Scalar v_max, Scalar a_max) {
     if (!is_finite(length) || !is_finite(v_max) || !is_finite(a_max)) return Status::kNonFinite;
-    if (length < Scalar(0) || !(v_max > Scalar(0)) || !(a_max > Scalar(0))) {
+    if (length < Scalar(0) || !within(v_max, Scalar(1e-6), Scalar(1e3)) ||
+        !within(a_max, Scalar(1e-6), Scalar(1e3))) {
       return Status::kInvalidParameter;
     }
+    if (length > Scalar(1e6)) return Status::kOutOfRange;
     TrapezoidalProfile p;
     p.length_m = length;
     p.a_m_s2 = a_max;
