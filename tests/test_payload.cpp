@@ -116,6 +116,67 @@ TEST(BlowdownModel, PolytropicRk4MatchesIndependentOdeSolution) {
   EXPECT_NEAR(static_cast<double>(reference_liquid(m.tank(), bp.cd_area_m2, t60, 1.3, 5e-3)), 60e-6, 2e-9);
 }
 
+// Issue 20, item 5: an open time beyond INT_MAX RK4 steps (a clock jump) is
+// integrated with the bounded 1e5 steps, not through an out-of-range cast.
+TEST(BlowdownModel, OpenTimeBeyondIntStepsUsesTheBoundedStepCount) {
+  payload::BlowdownParams<double> bp;
+  bp.polytropic_exponent = 1.4;
+  bp.cd_area_m2 = 1e-10;   // 1750x the default's drain time: ~1.4e5 s
+  bp.max_step_s = 1e-6;    // 1e4 s / 1e-6 s = 1e10 steps > INT_MAX
+  payload::BlowdownModel<double> m;
+  ASSERT_EQ(m.configure(payload::TankSpec<double>{}, bp), Status::kOk);
+  const double tau = 1e4;
+  const auto x = m.advance(m.initial_state(), tau);
+  // 1e5 steps of tau / 1e5 = 0.1 s: exactly the model with that step.
+  payload::BlowdownParams<double> coarse = bp;
+  coarse.max_step_s = tau / 1e5;
+  payload::BlowdownModel<double> mc;
+  ASSERT_EQ(mc.configure(payload::TankSpec<double>{}, coarse), Status::kOk);
+  const auto y = mc.advance(mc.initial_state(), tau);
+  EXPECT_EQ(x.gas_m3, y.gas_m3);
+  EXPECT_EQ(x.pressure_pa, y.pressure_pa);
+  // And it is the ODE's solution: the independent reference at 5 ms, and (B2).
+  const double ref = static_cast<double>(reference_liquid(m.tank(), bp.cd_area_m2, tau, 1.4, 5e-3));
+  EXPECT_NEAR(m.liquid_m3(x), ref, 1e-6 * m.tank().initial_liquid_m3);
+  EXPECT_GT(m.liquid_m3(x), 0.0);
+  EXPECT_NEAR(x.pressure_pa * std::pow(x.gas_m3, 1.4) /
+                  (m.initial_state().pressure_pa * std::pow(m.initial_state().gas_m3, 1.4)),
+              1.0, 1e-8);
+  // A step below 1 us is outside the accepted range.
+  bp.max_step_s = 1e-7;
+  EXPECT_EQ(bp.validate(), Status::kInvalidParameter);
+}
+
+TYPED_TEST(PayloadTest, ClockJumpToUnixTimeGivesAFiniteEmptyTank) {
+  using S = TypeParam;
+  payload::BlowdownParams<S> bp;
+  bp.polytropic_exponent = S(1.4);
+  payload::BlowdownModel<S> m;
+  ASSERT_EQ(m.configure(payload::TankSpec<S>{}, bp), Status::kOk);
+  // Open since t = 0, now 1.7e9 s: the flow has long stopped where the
+  // adiabatic gas reaches ambient pressure, (B2): u_stall = u0 (p0 / pa)^(1/n).
+  const auto x = m.advance(m.initial_state(), S(1.7e9));
+  EXPECT_TRUE(std::isfinite(x.gas_m3) && std::isfinite(x.pressure_pa));
+  EXPECT_TRUE(m.exhausted(x));
+  const payload::TankSpec<double> t;
+  const double p0 = t.initial_gauge_pressure_pa + t.ambient_pressure_pa;
+  const double u_stall = t.initial_gas_m3() * std::pow(p0 / t.ambient_pressure_pa, 1 / 1.4);
+  ASSERT_LT(u_stall, t.container_volume_m3);  // liquid is left behind
+  const double tol = kIsFloat<S> ? 1e-10 : 1e-15;
+  EXPECT_NEAR(double(m.liquid_m3(x)), t.container_volume_m3 - u_stall, tol);
+  EXPECT_NEAR(double(m.gauge_pressure_pa(x)), 0.0, kIsFloat<S> ? 0.1 : 1e-8);
+  // The estimator's model-only prediction over the same jump: the mass the
+  // tank keeps at the stall, m_dry + rho (V_c - u_stall).
+  payload::ThrustCorrectedMassEstimator<S> est;
+  ASSERT_EQ(est.configure(payload::TankSpec<S>{}, bp, payload::ValveLatency<S>{},
+                          payload::ThrustCorrectionParams<S>{}),
+            Status::kOk);
+  ASSERT_EQ(est.command_valve(S(0), true), Status::kOk);
+  ASSERT_EQ(est.predict(S(1.7e9)), Status::kOk);
+  const double m_stall = t.dry_mass_kg + t.fluid_density_kg_m3 * (t.container_volume_m3 - u_stall);
+  EXPECT_NEAR(double(est.mass_kg()), m_stall, kIsFloat<S> ? 1e-4 : 1e-9);
+}
+
 TYPED_TEST(PayloadTest, BlowdownAdvanceIsASemigroup) {
   using S = TypeParam;
   payload::BlowdownModel<S> m;

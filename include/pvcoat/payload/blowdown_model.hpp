@@ -42,8 +42,10 @@ struct BlowdownParams {
   Scalar cd_area_m2 = Scalar(1.75e-7);
   /// n of (B2); 1 selects the closed form.
   Scalar polytropic_exponent = Scalar(1);
-  /// Largest RK4 step (s) when n != 1; 10 ms keeps the RK4 error far below
-  /// the 1e-3 relative of the closed-form comparison in the tests.
+  /// Largest RK4 step (s) when n != 1, in [1e-6, 1] s; 10 ms keeps the RK4
+  /// error far below the 1e-3 relative of the closed-form comparison in the
+  /// tests. At most 1e5 steps are taken per advance() (bounded work), so open
+  /// times beyond 1e5 max_step_s use longer steps.
   Scalar max_step_s = Scalar(0.01);
 
   Status validate() const {
@@ -52,7 +54,8 @@ struct BlowdownParams {
       return Status::kNonFinite;
     }
     if (!(cd_area_m2 > Scalar(0)) || !(polytropic_exponent >= Scalar(1)) ||
-        !(polytropic_exponent <= Scalar(1.67)) || !(max_step_s > Scalar(0))) {
+        !(polytropic_exponent <= Scalar(1.67)) || !(max_step_s >= Scalar(1e-6)) ||
+        !(max_step_s <= Scalar(1))) {
       return Status::kInvalidParameter;
     }
     return Status::kOk;
@@ -262,9 +265,14 @@ class BlowdownModel {
   }
 
   State advance_rk4(const State& x, Scalar open_s) const {
-    int n = static_cast<int>(std::ceil(open_s / params_.max_step_s));
-    if (n < 1) n = 1;
-    if (n > 100000) n = 100000;  // bounded work; only offline calls get here
+    // The step count is bounded before the conversion: a clock jump (open
+    // since t = 0, now Unix time 1.7e9 s) gives 1.7e11 steps, beyond any int.
+    const Scalar steps = std::ceil(open_s / params_.max_step_s);
+    const bool capped = steps > Scalar(100000);  // bounded work; only offline calls get here
+    const int n = capped ? 100000 : (steps >= Scalar(1) ? static_cast<int>(steps) : 1);
+    // With capped (long) steps one RK4 step can jump past the stall volume of
+    // (B2), where the flow has stopped; the gas volume never exceeds u_end.
+    const Scalar u_limit = capped ? u_end_ : vc_;
     const Scalar h = open_s / Scalar(n);
     const Scalar np = params_.polytropic_exponent;
     Scalar u = x.gas_m3, p = x.pressure_pa;
@@ -282,7 +290,7 @@ class BlowdownModel {
       const Scalar q4 = q(p4), dp4 = -np * p4 * q4 / u4;
       u += h / Scalar(6) * (q1 + Scalar(2) * (q2 + q3) + q4);
       p += h / Scalar(6) * (dp1 + Scalar(2) * (dp2 + dp3) + dp4);
-      if (!(u < vc_)) return State{vc_, gas_pressure_pa(vc_)};
+      if (!(u < u_limit)) return State{u_limit, gas_pressure_pa(u_limit)};
       if (!(p > pa_)) return State{u, pa_};
     }
     return State{u, p};
