@@ -737,4 +737,78 @@ TEST(PanelArray, QueriesDoNotAllocate) {
   EXPECT_GT(sum, 0.0);
 }
 
+// ---------------------------------------------------------------------------
+// Issue 20, items 10-11: inputs whose squares leave the floating-point range,
+// and float accuracy relative to the disc.
+
+TEST(DiscPolygonOverlap, RadiiWhoseSquareLeavesTheRangeAreOutOfRange) {
+  Poly sq;
+  const std::array<V2, 4> unit = {V2(0, 0), V2(1, 0), V2(1, 1), V2(0, 1)};
+  ASSERT_EQ(sq.assign(unit), Status::kOk);
+  using pvcoat::geometry::disc_polygon_overlap_fraction;
+  double alpha = 42;
+  // r^2 underflowed to 0 (alpha = 0 / 0) or overflowed to inf (inf / inf).
+  for (const double r : {1e-200, 1e-5, 1e5, 1e200}) {
+    EXPECT_EQ(disc_polygon_overlap_fraction(V2(0.5, 0.5), r, sq, alpha), Status::kOutOfRange) << r;
+    EXPECT_EQ(alpha, 42.0);
+  }
+  // A centre whose distances to the vertices overflow when squared.
+  EXPECT_EQ(disc_polygon_overlap_fraction(V2(1e300, -1e300), 0.1, sq, alpha), Status::kOutOfRange);
+  EXPECT_EQ(alpha, 42.0);
+  // The ends of the range: a disc far inside (alpha 1) and the unit square
+  // inside a huge disc (alpha = 1 / (pi r^2)).
+  ASSERT_EQ(disc_polygon_overlap_fraction(V2(0.5, 0.5), 1e-4, sq, alpha), Status::kOk);
+  EXPECT_EQ(alpha, 1.0);
+  ASSERT_EQ(disc_polygon_overlap_fraction(V2(0.5, 0.5), 1e4, sq, alpha), Status::kOk);
+  EXPECT_NEAR(alpha, 1.0 / (kPiD * 1e8), 1e-14 / (kPiD * 1e8));
+  // Float: r = 1e-30 squared is 0 in float.
+  ConvexPolygon<float, 8> sf;
+  const std::array<Vector2<float>, 4> uf = {Vector2<float>(0, 0), Vector2<float>(1, 0),
+                                            Vector2<float>(1, 1), Vector2<float>(0, 1)};
+  ASSERT_EQ(sf.assign(uf), Status::kOk);
+  float af = 42.f;
+  EXPECT_EQ(disc_polygon_overlap_fraction(Vector2<float>(0.5f, 0.5f), 1e-30f, sf, af),
+            Status::kOutOfRange);
+  EXPECT_EQ(af, 42.f);
+}
+
+TEST(ConvexPolygon, CoordinatesBeyondTheRangeAreRejectedAndThePolygonKept) {
+  ConvexPolygon<float, 8> p;
+  const std::array<Vector2<float>, 3> ok = {Vector2<float>(0, 0), Vector2<float>(2, 0),
+                                            Vector2<float>(0, 1)};
+  ASSERT_EQ(p.assign(ok), Status::kOk);
+  // 2e20 m: |e|^2 = 4e40 is inf in float, so the normals were 0 and the area inf.
+  const std::array<Vector2<float>, 3> huge = {Vector2<float>(0, 0), Vector2<float>(2e20f, 0),
+                                              Vector2<float>(0, 2e20f)};
+  EXPECT_EQ(p.assign(huge), Status::kOutOfRange);
+  // A sub-micron polygon: its squared edge lengths underflow in float.
+  const std::array<Vector2<float>, 3> tiny = {Vector2<float>(0, 0), Vector2<float>(1e-25f, 0),
+                                              Vector2<float>(0, 1e-25f)};
+  EXPECT_EQ(p.assign(tiny), Status::kDegenerate);
+  EXPECT_EQ(p.size(), 3);
+  EXPECT_EQ(p.area(), 1.0f);
+  // The largest accepted polygon keeps unit normals and its exact area.
+  const std::array<Vector2<float>, 3> big = {Vector2<float>(-1e6f, -1e6f), Vector2<float>(1e6f, -1e6f),
+                                             Vector2<float>(-1e6f, 1e6f)};
+  ASSERT_EQ(p.assign(big), Status::kOk);
+  EXPECT_FLOAT_EQ(p.area(), 2e12f);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(double(p.edge_normal(i).norm()), 1.0, 1e-6);
+}
+
+TEST(Panel, RotorViewRejectsRadiiAndPositionsOutsideTheRange) {
+  Panel<float> pf;
+  std::array<Vector3<float>, 4> c = {Vector3<float>(0, 0, 0), Vector3<float>(2.3f, 0, 0),
+                                     Vector3<float>(2.3f, 1.1f, 0), Vector3<float>(0, 1.1f, 0)};
+  ASSERT_EQ(pf.from_corners(c), Status::kOk);
+  pvcoat::geometry::RotorView<float> v;
+  v.alpha = 42.f;
+  // r = 1e-30 over the panel: alpha was 0 / 0.
+  EXPECT_EQ(pf.rotor_view(Vector3<float>(1, 0.5f, 0.3f), 1e-30f, v), Status::kOutOfRange);
+  EXPECT_EQ(pf.rotor_view(Vector3<float>(1, 0.5f, 3e38f), 0.1f, v), Status::kOutOfRange);
+  EXPECT_EQ(v.alpha, 42.f);
+  ASSERT_EQ(pf.rotor_view(Vector3<float>(1, 0.5f, 0.3f), 0.1f, v), Status::kOk);
+  EXPECT_EQ(v.alpha, 1.f);
+  EXPECT_NEAR(double(v.h_m), 0.3, 1e-6);
+}
+
 }  // namespace

@@ -14,6 +14,11 @@
 // Each edge i (vertex i -> i+1) stores its outward unit normal n_i and offset
 // o_i = n_i . v_i, so "inside" is n_i . x <= o_i for all i; the overlap code
 // uses these for its fast paths.
+//
+// Accepted range: every coordinate within 1e6 m of the origin (kOutOfRange
+// beyond: at 2e20 m the squared edge lengths are inf in float and the normals
+// 0) and an extent of at least 1e-9 m (kDegenerate below: the squared edge
+// lengths would underflow). A footprint of a PV panel is metres.
 #pragma once
 
 #include <array>
@@ -51,6 +56,9 @@ class ConvexPolygon {
 
  public:
   using Point = Vector2<Scalar>;
+  /// Accepted coordinate range and smallest extent (header comment), m.
+  static constexpr Scalar kMaxCoordinate = Scalar(1e6);
+  static constexpr Scalar kMinExtent = Scalar(1e-9);
 
   /// Validates, cleans and adopts the loop pts[0..n-1] (either orientation).
   Status assign(const Point* pts, int n) {
@@ -61,13 +69,16 @@ class ConvexPolygon {
       if (!all_finite(pts[i])) return Status::kNonFinite;
       v[idx(i)] = pts[i];
     }
+    for (int i = 0; i < n; ++i) {
+      if (!all_within(pts[i], kMaxCoordinate)) return Status::kOutOfRange;
+    }
     // Extent for the relative tolerance.
     Scalar extent = Scalar(0);
     for (int i = 1; i < n; ++i) {
       const Scalar e = (v[idx(i)] - v[0]).cwiseAbs().maxCoeff();
       extent = e > extent ? e : extent;
     }
-    if (!(extent > Scalar(0))) return Status::kDegenerate;
+    if (!(extent >= kMinExtent)) return Status::kDegenerate;
     const Scalar tol = GeometryTolerance<Scalar>::kRelative * extent;
 
     // Consecutive duplicates (cyclic).

@@ -17,6 +17,11 @@
 // the inner side of every edge line -> pi r^2; exactly one edge line crossing
 // the disc -> pi r^2 minus one circular segment, A = r^2 acos(d/r) - d sqrt(r^2 - d^2)
 // (the circular-segment area: sector r^2 theta/2 minus the triangle under the chord).
+//
+// Accepted ranges (checked forms; kOutOfRange outside): r in [1e-4, 1e4] m,
+// so that pi r^2 neither underflows nor overflows in float; the centre within
+// 1e7 m of the origin per axis, so that squared distances to the polygon's
+// vertices (within 1e6 m, convex_polygon.hpp) stay finite in float.
 #pragma once
 
 #include <cmath>
@@ -107,15 +112,27 @@ inline Scalar disc_polygon_overlap_area_unchecked(const Vector2<Scalar>& centre,
   return clamp(area, Scalar(0), disc_area);
 }
 
+/// Accepted radius and centre ranges of the checked forms (header comment).
+template <typename Scalar>
+struct OverlapRange {
+  static constexpr Scalar kMinRadius = Scalar(1e-4);   // m
+  static constexpr Scalar kMaxRadius = Scalar(1e4);    // m
+  static constexpr Scalar kMaxCentre = Scalar(1e7);    // m, per axis
+};
+
 /// Checked exact overlap area. kNonFinite for a non-finite centre or radius,
-/// kInvalidParameter for r <= 0, kNotInitialized for an empty polygon; `area_m2`
-/// is written only on kOk.
+/// kInvalidParameter for r <= 0, kOutOfRange outside the ranges of the header
+/// comment, kNotInitialized for an empty polygon; `area_m2` is written only on kOk.
 template <typename Scalar, int Capacity>
 inline Status disc_polygon_overlap_area(const Vector2<Scalar>& centre, Scalar r,
                                         const ConvexPolygon<Scalar, Capacity>& poly,
                                         Scalar& area_m2) {
   if (!all_finite(centre) || !is_finite(r)) return Status::kNonFinite;
   if (!(r > Scalar(0))) return Status::kInvalidParameter;
+  if (!within(r, OverlapRange<Scalar>::kMinRadius, OverlapRange<Scalar>::kMaxRadius) ||
+      !all_within(centre, OverlapRange<Scalar>::kMaxCentre)) {
+    return Status::kOutOfRange;
+  }
   if (poly.size() < 3) return Status::kNotInitialized;
   area_m2 = disc_polygon_overlap_area_unchecked(centre, r, poly);
   return Status::kOk;

@@ -106,12 +106,19 @@ class Panel {
   }
 
   /// Checked view of the panel from a rotor at p_rotor_w with radius r.
-  /// kNotInitialized before from_corners; kNonFinite; kInvalidParameter for r <= 0.
+  /// kNotInitialized before from_corners; kNonFinite; kInvalidParameter for r <= 0;
+  /// kOutOfRange for r outside [1e-4, 1e4] m or a rotor farther than 1e7 m from
+  /// the origin on any axis (disc_polygon_overlap.hpp: alpha would be 0 / 0 or
+  /// inf / inf, and the height inf).
   Status rotor_view(const Vector3<Scalar>& p_rotor_w, Scalar radius_m,
                     RotorView<Scalar>& out) const {
     if (!valid_) return Status::kNotInitialized;
     if (!all_finite(p_rotor_w) || !is_finite(radius_m)) return Status::kNonFinite;
     if (!(radius_m > Scalar(0))) return Status::kInvalidParameter;
+    if (!within(radius_m, OverlapRange<Scalar>::kMinRadius, OverlapRange<Scalar>::kMaxRadius) ||
+        !all_within(p_rotor_w, OverlapRange<Scalar>::kMaxCentre)) {
+      return Status::kOutOfRange;
+    }
     RotorView<Scalar> v;
     v.h_m = height_above_m(p_rotor_w);
     v.point_below_w = plane_.point_below_w(p_rotor_w);
