@@ -811,4 +811,74 @@ TEST(Panel, RotorViewRejectsRadiiAndPositionsOutsideTheRange) {
   EXPECT_NEAR(double(v.h_m), 0.3, 1e-6);
 }
 
+/// Area of disc(c, r) in the quadrant x > 0, y > 0, by the midpoint rule over
+/// x of the covered chord length (independent of the edge decomposition).
+double disc_in_quadrant(const V2& c, double r) {
+  const int n = 400000;
+  const double x0 = std::max(0.0, c.x() - r), x1 = c.x() + r;
+  if (!(x1 > x0)) return 0.0;
+  const double h = (x1 - x0) / n;
+  double sum = 0;
+  for (int i = 0; i < n; ++i) {
+    const double x = x0 + (i + 0.5) * h;
+    const double half = std::sqrt(std::max(0.0, r * r - (x - c.x()) * (x - c.x())));
+    sum += std::max(0.0, c.y() + half - std::max(0.0, c.y() - half));
+  }
+  return sum * h;
+}
+
+TEST(DiscPolygonOverlap, FloatSmallDiscAtTheCornerOfALargeTriangleIsAccurate) {
+  // A 1 mm disc at the right-angle corner of a 6 m triangle: only the corner's
+  // quadrant matters. B^2 - A C of the edges to the far vertices lost
+  // eps (6 m / 1 mm)^2 of pi r^2 in float: alpha was off by up to 0.44.
+  ConvexPolygon<float, 8> tri;
+  const std::array<Vector2<float>, 3> t = {Vector2<float>(0, 0), Vector2<float>(6, 0),
+                                           Vector2<float>(0, 6)};
+  ASSERT_EQ(tri.assign(t), Status::kOk);
+  const float r = 1e-3f;
+  const Vector2<float> centres[] = {Vector2<float>(7.4073243e-05f, 3.97310941e-4f),
+                                    Vector2<float>(-8e-4f, -8e-4f),  // outside: 0
+                                    Vector2<float>(-7.1e-4f, -7.1e-4f),
+                                    Vector2<float>(0, 0),            // on the apex: a quarter
+                                    Vector2<float>(5e-4f, -3e-4f), Vector2<float>(-2e-4f, 9e-4f)};
+  for (const Vector2<float>& c : centres) {
+    float alpha = -1.f;
+    ASSERT_EQ(pvcoat::geometry::disc_polygon_overlap_fraction(c, r, tri, alpha), Status::kOk);
+    const double rd = double(r);
+    const double ref = disc_in_quadrant(V2(double(c.x()), double(c.y())), rd) / (kPiD * rd * rd);
+    EXPECT_NEAR(double(alpha), ref, 2e-5) << c.transpose();
+  }
+}
+
+TEST(Panel, FloatOverlapIsAccurateFarFromTheOrigin) {
+  // The paper's 2.3 x 1.1 m panel, yawed 0.3 rad, 100 m from the origin; a
+  // 0.1 m rotor disc crossing its first edge only. Reference: the circular
+  // segment formula in double at the centre's distance to that edge line,
+  // computed in double from the float inputs (exactly representable), so only
+  // the overlap's float arithmetic is measured. n . c - o lost eps 100 m.
+  const double cy = std::cos(0.3), sy = std::sin(0.3), X0 = 70.7, Y0 = 70.7;
+  auto at = [&](double u, double v) {
+    return Vector2<float>(float(X0 + cy * u - sy * v), float(Y0 + sy * u + cy * v));
+  };
+  const std::array<Vector2<float>, 4> c = {at(0, 0), at(2.3, 0), at(2.3, 1.1), at(0, 1.1)};
+  ConvexPolygon<float, 8> pf;
+  ASSERT_EQ(pf.assign(c), Status::kOk);
+  const V2 v0 = c[0].cast<double>(), e = (c[1].cast<double>() - v0).normalized();
+  const float r = 0.1f;
+  double worst = 0;
+  for (int i = 0; i <= 20; ++i) {
+    for (int k = 0; k <= 40; ++k) {
+      const Vector2<float> centre = at(0.3 + 0.07 * i, -0.095 + 0.00475 * k);
+      float alpha = -1.f;
+      ASSERT_EQ(pvcoat::geometry::disc_polygon_overlap_fraction(centre, r, pf, alpha), Status::kOk);
+      const V2 q = centre.cast<double>() - v0;
+      const double d = e.x() * q.y() - e.y() * q.x();  // distance inside the edge line
+      const double rd = double(r);
+      const double ref = 1.0 - hand_segment(rd, d) / (kPiD * rd * rd);
+      worst = std::max(worst, std::abs(double(alpha) - ref));
+    }
+  }
+  EXPECT_LT(worst, 5e-6);
+}
+
 }  // namespace

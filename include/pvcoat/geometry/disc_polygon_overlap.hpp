@@ -18,6 +18,14 @@
 // the disc -> pi r^2 minus one circular segment, A = r^2 acos(d/r) - d sqrt(r^2 - d^2)
 // (the circular-segment area: sector r^2 theta/2 minus the triangle under the chord).
 //
+// Precision: everything is computed relative to the disc centre, so that the
+// error is relative to r, not to the coordinates' size. The edge-line distances
+// are n_i . (c - v_i), not n_i . c - o_i (at 100 m from the origin the latter
+// loses eps 100 m, 1e-4 of alpha for a 0.1 m disc in float). The quadratic's
+// discriminant B^2 - A C is evaluated as A r^2 - cross(a, d)^2 (Lagrange's
+// identity |a|^2 |d|^2 - (a . d)^2 = cross(a, d)^2), whose two terms are of size
+// |d|^2 r^2 instead of |d|^2 |a|^2: B^2 - A C lost eps (|a| / r)^2 of pi r^2.
+//
 // Accepted ranges (checked forms; kOutOfRange outside): r in [1e-4, 1e4] m,
 // so that pi r^2 neither underflows nor overflows in float; the centre within
 // 1e7 m of the origin per axis, so that squared distances to the polygon's
@@ -60,7 +68,8 @@ inline Scalar disc_triangle_area(const Vector2<Scalar>& a, const Vector2<Scalar>
   // |a + t d|^2 = r^2  <=>  A t^2 + 2 B t + C = 0
   const Scalar B = a.dot(d);
   const Scalar C = a.squaredNorm() - r2;
-  const Scalar disc = B * B - A * C;
+  const Scalar ad = cross2<Scalar>(a, d);
+  const Scalar disc = A * r2 - ad * ad;  // = B^2 - A C (Lagrange's identity)
   if (!(disc > Scalar(0))) return sector_area(a, b, r2);  // line misses or touches the circle
   const Scalar sq = std::sqrt(disc);
   // Roots without cancellation (Press et al., Numerical Recipes, Sec. 5.6).
@@ -94,7 +103,7 @@ inline Scalar disc_polygon_overlap_area_unchecked(const Vector2<Scalar>& centre,
   int crossing = 0;
   Scalar crossing_depth = Scalar(0);
   for (int i = 0; i < n; ++i) {
-    const Scalar s = poly.edge_normal(i).dot(centre) - poly.edge_offset(i);
+    const Scalar s = poly.edge_normal(i).dot(centre - poly.vertex(i));
     if (s >= r) return Scalar(0);  // the whole disc beyond this edge's line
     if (s > -r) {
       ++crossing;
