@@ -18,6 +18,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 
 #include <gtest/gtest.h>
 #include <Eigen/Cholesky>
@@ -361,6 +362,115 @@ TEST(MsckfTheory, ImplicitFeatureChi2EqualsExplicitNullSpaceProjection) {
     }
   }
   EXPECT_EQ(checked, 20);
+}
+
+// ---------------------------------------------------------------------------
+// Issue 20, item 12 (the imu_propagation part): steps outside the physical
+// ranges are refused before they reach the covariance; the checked forms
+// commit only finite results.
+
+template <typename S>
+class ImuStepTyped : public ::testing::Test {};
+using ImuScalars = ::testing::Types<float, double>;
+TYPED_TEST_SUITE(ImuStepTyped, ImuScalars, );
+
+TYPED_TEST(ImuStepTyped, ImuStepsOutsidePhysicalRangesAreRefusedAndTheOutputsKept) {
+  using S = TypeParam;
+  using V3 = Vector3<S>;
+  const ImuState<S> x;
+  const ImuNoise<S> noise;
+  const V3 w(S(0.1), S(-0.2), S(0.3)), a(S(0), S(0), S(9.81));
+  ImuState<S> out;
+  out.p_w = V3::Constant(S(7));
+  TransitionBlocks<S> F;
+  F.set_identity();
+  ProcessNoise<S> Q;
+  Q.nav.setConstant(S(3));
+  const S big = std::numeric_limits<S>::max() / S(4);
+  struct Case { S dt; V3 w, a; Status expect; };
+  const Case cases[] = {
+      {std::numeric_limits<S>::denorm_min(), w, a, Status::kOutOfRange},  // 5e-324: sigma^2 / dt = inf
+      {S(1e-7), w, a, Status::kOutOfRange},
+      {S(2), w, a, Status::kOutOfRange},
+      {big, w, a, Status::kOutOfRange},                                   // dt^6 overflows
+      {S(0), w, a, Status::kNonPositiveStep},
+      {S(0.005), V3(big, S(0), S(0)), a, Status::kOutOfRange},           // 1e157 rad/s in double
+      {S(0.005), w, V3(S(0), S(2e4), S(0)), Status::kOutOfRange},
+      {S(0.005), V3(std::numeric_limits<S>::quiet_NaN(), S(0), S(0)), a, Status::kNonFinite},
+  };
+  for (const Case& c : cases) {
+    EXPECT_EQ(check_imu_step(x, c.w, c.a, c.dt), c.expect) << c.dt;
+    EXPECT_EQ(propagate_imu_checked(x, c.w, c.a, c.dt, noise, x.p_w, x.v_w, out, F, Q), c.expect);
+    EXPECT_EQ(out.p_w, V3::Constant(S(7)));
+    EXPECT_EQ(F.dt, S(0));
+    EXPECT_EQ(Q.nav(0, 0), S(3));
+  }
+  // Biases are part of the step: a diverged bias is refused as well.
+  ImuState<S> xb;
+  xb.bg_b.z() = S(2e3);
+  EXPECT_EQ(check_imu_step(xb, w, a, S(0.005)), Status::kOutOfRange);
+}
+
+TYPED_TEST(ImuStepTyped, CheckedImuStepEqualsTheUncheckedOneAndItsNoiseIsKalibrs) {
+  using S = TypeParam;
+  using V3 = Vector3<S>;
+  const ImuState<S> x;
+  const ImuNoise<S> noise;
+  const V3 zero = V3::Zero();
+  // At rest (w = 0, a = 0), the theta block of Q is sigma_g^2 / dt * dt^2 I =
+  // sigma_g^2 dt I (Kalibr's discretisation), at both ends of the dt range.
+  for (const S dt : {ImuStepRange<S>::kMinDt, S(0.005), ImuStepRange<S>::kMaxDt}) {
+    ImuState<S> o1, o2;
+    TransitionBlocks<S> F1, F2;
+    ProcessNoise<S> Q1, Q2;
+    ASSERT_EQ(propagate_imu_checked(x, zero, zero, dt, noise, x.p_w, x.v_w, o1, F1, Q1),
+              Status::kOk);
+    propagate_imu(x, zero, zero, dt, noise, x.p_w, x.v_w, o2, F2, Q2);
+    EXPECT_EQ(o1.p_w, o2.p_w);
+    EXPECT_EQ(Q1.nav, Q2.nav);
+    EXPECT_EQ(F1.p_ba, F2.p_ba);
+    const double expect = double(noise.gyro_noise_density) * double(noise.gyro_noise_density) * double(dt);
+    const double tol = std::is_same<S, float>::value ? 1e-6 : 1e-14;
+    EXPECT_NEAR(double(Q1.nav(0, 0)), expect, tol * expect) << dt;
+    // Free fall from rest: p = g dt^2 / 2 exactly (closed-form mean).
+    EXPECT_NEAR(double(o1.p_w.z()), -0.5 * double(kGravity<S>) * double(dt) * double(dt),
+                tol * double(dt) * double(dt) * 10);
+  }
+  // The unchecked form on the rejected 5e-324 s step leaves non-finite noise:
+  // the reason the checked form exists.
+  if (std::is_same<S, double>::value) {
+    ImuState<S> o;
+    TransitionBlocks<S> F;
+    ProcessNoise<S> Q;
+    propagate_imu(x, zero, zero, std::numeric_limits<S>::denorm_min(), noise, x.p_w,
+                  x.v_w, o, F, Q);
+    Eigen::Matrix<S, 15, 15> P = Eigen::Matrix<S, 15, 15>::Identity();
+    propagate_imu_covariance(F, Q, P);
+    EXPECT_FALSE(P.allFinite());
+  }
+}
+
+TYPED_TEST(ImuStepTyped, CheckedCovariancePropagationKeepsTheCovarianceWhenItWouldOverflow) {
+  using S = TypeParam;
+  using V3 = Vector3<S>;
+  const ImuState<S> x;
+  const ImuNoise<S> noise;
+  ImuState<S> o;
+  TransitionBlocks<S> F;
+  ProcessNoise<S> Q;
+  ASSERT_EQ(propagate_imu_checked(x, V3(S(0.3), S(0), S(0)), V3(S(0), S(0), S(9.81)), S(1), noise,
+                                  x.p_w, x.v_w, o, F, Q),
+            Status::kOk);
+  // A covariance already at the edge of the range: Phi P Phi^T overflows.
+  Eigen::Matrix<S, 15, 15> P = Eigen::Matrix<S, 15, 15>::Identity() * (std::numeric_limits<S>::max() / S(2));
+  const Eigen::Matrix<S, 15, 15> P0 = P;
+  EXPECT_EQ(propagate_imu_covariance_checked(F, Q, P), Status::kNonFinite);
+  EXPECT_EQ(P, P0);
+  // A normal covariance: the same as the unchecked form, bit for bit.
+  Eigen::Matrix<S, 15, 15> A = Eigen::Matrix<S, 15, 15>::Identity() * S(1e-2), B = A;
+  ASSERT_EQ(propagate_imu_covariance_checked(F, Q, A), Status::kOk);
+  propagate_imu_covariance(F, Q, B);
+  EXPECT_EQ(A, B);
 }
 
 }  // namespace

@@ -21,6 +21,21 @@
 // keeps the yaw/position null space of the true linearised system.
 // The gyro/accel white noise enters exactly like dbg/dba (columns of Phi),
 // with discrete covariance sigma^2/dt (Kalibr), the random walks as sigma_b^2 dt.
+//
+// Accepted ranges (check_imu_step; the *_checked forms return its Status and
+// leave their outputs unchanged):
+//   dt in [1e-6, 1] s: no MEMS IMU samples faster than ~32 kHz, and below 1e-6 s
+//     sigma^2 / dt leaves any meaningful range (at dt = 5e-324 s it is inf and
+//     the covariance NaN for ever); an IMU silent for more than 1 s has failed
+//     (the terms in dt^6 of Q overflow near dt = 1e53 s). kNonPositiveStep for
+//     dt <= 0 or NaN, kOutOfRange outside.
+//   |omega_m|, |bg| <= 1e3 rad/s and |accel_m|, |ba| <= 1e4 m/s^2 per axis
+//     (IMU full scales are ~35 rad/s and ~160 m/s^2; at 1e157 rad/s the
+//     rotation angle's square overflows). kNonFinite / kOutOfRange.
+// Within the ranges every term is finite in float and double; the checked
+// forms also verify the mean, Phi, Q and the propagated covariance before
+// committing, and return kNonFinite if any is not finite (noise densities are
+// validated elsewhere, imu_noise.hpp, but only as > 0).
 #pragma once
 
 #include <cmath>
@@ -28,7 +43,9 @@
 
 #include <Eigen/Core>
 
+#include "pvcoat/core/finite.hpp"
 #include "pvcoat/core/scalar.hpp"
+#include "pvcoat/core/status.hpp"
 #include "pvcoat/core/so3.hpp"
 #include "pvcoat/core/types.hpp"
 #include "pvcoat/estimation/imu_noise.hpp"
@@ -296,6 +313,77 @@ inline void propagate_imu(const ImuState<Scalar>& x, const Vector3<Scalar>& omeg
   ProcessNoise<Scalar> q;
   propagate_imu(x, omega_m, accel_m, dt, noise, p_fej, v_fej, out, F, q);
   Q = q.dense();
+}
+
+/// Accepted step ranges (header comment).
+template <typename Scalar>
+struct ImuStepRange {
+  static constexpr Scalar kMinDt = Scalar(1e-6);    // s
+  static constexpr Scalar kMaxDt = Scalar(1);       // s
+  static constexpr Scalar kMaxRate = Scalar(1e3);   // rad/s, per axis
+  static constexpr Scalar kMaxAccel = Scalar(1e4);  // m/s^2, per axis
+};
+
+/// Whether propagate_imu may take this step: kOk, or the Status of the header
+/// comment's ranges for dt, the measurements and the state's biases.
+template <typename Scalar>
+inline Status check_imu_step(const ImuState<Scalar>& x, const Vector3<Scalar>& omega_m,
+                             const Vector3<Scalar>& accel_m, Scalar dt) {
+  using Range = ImuStepRange<Scalar>;
+  if (!is_finite(dt) || !(dt > Scalar(0))) return Status::kNonPositiveStep;
+  if (!all_finite(omega_m) || !all_finite(accel_m) || !all_finite(x.bg_b) || !all_finite(x.ba_b)) {
+    return Status::kNonFinite;
+  }
+  if (!within(dt, Range::kMinDt, Range::kMaxDt) || !all_within(omega_m, Range::kMaxRate) ||
+      !all_within(x.bg_b, Range::kMaxRate) || !all_within(accel_m, Range::kMaxAccel) ||
+      !all_within(x.ba_b, Range::kMaxAccel)) {
+    return Status::kOutOfRange;
+  }
+  return Status::kOk;
+}
+
+/// propagate_imu after check_imu_step, committing `out`, `F` and `Q` only when
+/// every entry of them is finite (kNonFinite otherwise); on any Status but kOk
+/// the outputs are unchanged.
+template <typename Scalar>
+inline Status propagate_imu_checked(const ImuState<Scalar>& x, const Vector3<Scalar>& omega_m,
+                                    const Vector3<Scalar>& accel_m, Scalar dt,
+                                    const ImuNoise<Scalar>& noise, const Vector3<Scalar>& p_fej,
+                                    const Vector3<Scalar>& v_fej, ImuState<Scalar>& out,
+                                    TransitionBlocks<Scalar>& F, ProcessNoise<Scalar>& Q) {
+  const Status s = check_imu_step(x, omega_m, accel_m, dt);
+  if (s != Status::kOk) return s;
+  if (!all_finite(x.p_w) || !all_finite(x.v_w) || !all_finite(x.q_wb) || !all_finite(p_fej) ||
+      !all_finite(v_fej)) {
+    return Status::kNonFinite;
+  }
+  ImuState<Scalar> o;
+  TransitionBlocks<Scalar> f;
+  ProcessNoise<Scalar> q;
+  propagate_imu(x, omega_m, accel_m, dt, noise, p_fej, v_fej, o, f, q);
+  const bool finite = all_finite(o.p_w) && all_finite(o.v_w) && all_finite(o.q_wb) &&
+                      all_finite(f.th_bg) && all_finite(f.p_th) && all_finite(f.p_bg) &&
+                      all_finite(f.p_ba) && all_finite(f.v_th) && all_finite(f.v_bg) &&
+                      all_finite(f.v_ba) && all_finite(q.nav) && is_finite(q.bg_var) &&
+                      is_finite(q.ba_var);
+  if (!finite) return Status::kNonFinite;
+  out = o;
+  F = f;
+  Q = q;
+  return Status::kOk;
+}
+
+/// propagate_imu_covariance into a copy of the 15x15 block, committed only when
+/// every entry is finite; kNonFinite (P unchanged) otherwise.
+template <typename Scalar, typename Derived>
+inline Status propagate_imu_covariance_checked(const TransitionBlocks<Scalar>& F,
+                                               const ProcessNoise<Scalar>& Q,
+                                               Eigen::MatrixBase<Derived>& P) {
+  Eigen::Matrix<Scalar, 15, 15> next = P;
+  propagate_imu_covariance(F, Q, next);
+  if (!all_finite(next)) return Status::kNonFinite;
+  P = next;
+  return Status::kOk;
 }
 
 }  // namespace pvcoat::estimation
