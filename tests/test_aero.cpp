@@ -452,4 +452,61 @@ TEST(RhoFit, FloatAgreesWithDoubleAndDoesNotAllocate) {
   EXPECT_NEAR(ff.rho, fd.rho, 1e-3 * fd.rho);
 }
 
+// ---------------------------------------------------------------------------
+// Issue 20, item 13: accepted-but-absurd parameters and positions.
+
+TEST(CheesemanBennett, ParametersAndHeightsOutsidePhysicalRangesAreRefused) {
+  double ratio = 7;
+  pvcoat::aero::GroundEffectParams<double> p;
+  // rho = 0 with r = 1e308: (r / 4h)^2 = inf and 0 * inf = NaN behind kOk.
+  p.rho = 0.0;
+  p.rotor_radius_m = 1e308;
+  EXPECT_EQ(p.validate(), Status::kInvalidParameter);
+  EXPECT_EQ(pvcoat::aero::cheeseman_bennett_ratio(0.3, p, ratio), Status::kInvalidParameter);
+  p = {};
+  p.rho = 1e6;
+  EXPECT_EQ(p.validate(), Status::kInvalidParameter);
+  // rho = 0 puts the singular height at 0: a height of 1e-300 m squared is inf.
+  p = {};
+  p.rho = 0.0;
+  EXPECT_EQ(pvcoat::aero::cheeseman_bennett_ratio(1e-300, p, ratio), Status::kOutOfRange);
+  EXPECT_EQ(ratio, 7.0);
+  // Without ground effect (rho = 0) eq. (5) is exactly 1 at any accepted height.
+  ASSERT_EQ(pvcoat::aero::cheeseman_bennett_ratio(1e-3, p, ratio), Status::kOk);
+  EXPECT_EQ(ratio, 1.0);
+}
+
+TEST(CompensationRatio, MinimumHeightWhoseSquareUnderflowsIsRefused) {
+  GroundEffectCompensationParams<double> p;
+  p.model.rho = 0.0;
+  p.min_height_m = 1e-200;  // h_min^2 = 0: w = alpha / 0 = inf, 0 * inf = NaN
+  EXPECT_EQ(p.validate(), Status::kInvalidParameter);
+  // The plain function treats invalid parameters as no compensation (1), never NaN.
+  EXPECT_EQ(pvcoat::aero::ground_effect_compensation_ratio(1.0, 1e-200, 1e-200, p), 1.0);
+  p.min_height_m = 1e3;
+  EXPECT_EQ(p.validate(), Status::kInvalidParameter);
+  // rho = 0 inside the ranges: no ground effect, ratio 1 everywhere.
+  p.min_height_m = 1e-3;
+  ASSERT_EQ(p.validate(), Status::kOk);
+  EXPECT_EQ(pvcoat::aero::ground_effect_compensation_ratio(1.0, 0.0, 0.0, p), 1.0);
+}
+
+TEST(GroundEffectCompensationPolicy, PositionsBeyondTheRangeAreRefusedAndTheRatioKept) {
+  Panel<double> panel;
+  ASSERT_EQ(panel.from_corners(rect(-1, 1, -1, 1)), Status::kOk);
+  GroundEffectCompensation<Panel<double>> comp(panel);
+  const Vector4<double> sentinel(0.1, 0.2, 0.3, 0.4);
+  Vector4<double> ratio = sentinel;
+  const Quaternion<double> I = Quaternion<double>::Identity();
+  const double big = std::numeric_limits<double>::max() / 2;  // heights were +-inf
+  const Vector3<double> p(0, 0, 0.25);
+  EXPECT_EQ(comp.rotor_force_ratio(Vector3<double>(big, -big, 0.25), I, p, ratio), Status::kOutOfRange);
+  EXPECT_EQ(comp.rotor_force_ratio(p, I, Vector3<double>(0, 0, big), ratio), Status::kOutOfRange);
+  EXPECT_EQ(ratio, sentinel);
+  // Inside: level over the middle of the panel at 0.25 m, alpha 1 and h = h_des,
+  // eq. (6) is 1 - rho (r / 4h)^2 for every rotor.
+  ASSERT_EQ(comp.rotor_force_ratio(p, I, p, ratio), Status::kOk);
+  EXPECT_TRUE(pvcoat::testing::near(ratio, Vector4<double>::Constant(hand_ratio(1.0, 0.25)), 1e-12));
+}
+
 }  // namespace

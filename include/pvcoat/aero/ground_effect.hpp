@@ -7,6 +7,12 @@
 // rho = 5.71 for its vehicle).
 // T_in: commanded thrust, T_out: thrust produced in ground effect, r: rotor
 // radius, h: vertical height of the rotor above the surface.
+//
+// Accepted ranges (kInvalidParameter / kOutOfRange outside): rho in [0, 100]
+// (Cheeseman & Bennett: 1, the paper's fit: 5.71), r in [1e-3, 10] m, and for
+// the checked eq. (5) h >= 1e-3 m as well as above the singular height. Then
+// (r / 4h)^2 <= 6.25e6 and rho (r / 4h)^2 is finite: rho = 0 with r = 1e308,
+// or h = 1e-300 m, gave 0 * inf = NaN.
 #pragma once
 
 #include <cmath>
@@ -27,8 +33,16 @@ struct GroundEffectParams {
   Status validate() const {
     if (!is_finite(rho) || !is_finite(rotor_radius_m)) return Status::kNonFinite;
     if (!(rho >= Scalar(0)) || !(rotor_radius_m > Scalar(0))) return Status::kInvalidParameter;
+    if (!(rho <= kMaxRho) || !within(rotor_radius_m, kMinRadius, kMaxRadius)) {
+      return Status::kInvalidParameter;
+    }
     return Status::kOk;
   }
+  /// Accepted ranges (header comment).
+  static constexpr Scalar kMaxRho = Scalar(100);
+  static constexpr Scalar kMinRadius = Scalar(1e-3);  // m
+  static constexpr Scalar kMaxRadius = Scalar(10);    // m
+  static constexpr Scalar kMinHeight = Scalar(1e-3);  // m
   /// Height below which eq. (5) reaches 0 (the model's singularity): r sqrt(rho) / 4.
   Scalar singular_height_m() const { return rotor_radius_m * std::sqrt(rho) / Scalar(4); }
   /// The model's regressor x(h) = (r / 4h)^2, so that eq. (5) reads 1 - rho x.
@@ -44,14 +58,16 @@ inline Scalar cheeseman_bennett_ratio(Scalar h_m, Scalar rotor_radius_m, Scalar 
 
 /// Checked eq. (5): kNonFinite for NaN/Inf, kInvalidParameter for bad params,
 /// kOutOfRange for h at or below the singular height (the model predicts no
-/// finite T_out there). `ratio` is written only on kOk.
+/// finite T_out there) or below 1 mm. `ratio` is written only on kOk.
 template <typename Scalar>
 inline Status cheeseman_bennett_ratio(Scalar h_m, const GroundEffectParams<Scalar>& p,
                                       Scalar& ratio) {
   const Status s = p.validate();
   if (s != Status::kOk) return s;
   if (!is_finite(h_m)) return Status::kNonFinite;
-  if (!(h_m > p.singular_height_m()) || !(h_m > Scalar(0))) return Status::kOutOfRange;
+  if (!(h_m > p.singular_height_m()) || !(h_m >= GroundEffectParams<Scalar>::kMinHeight)) {
+    return Status::kOutOfRange;
+  }
   ratio = cheeseman_bennett_ratio(h_m, p.rotor_radius_m, p.rho);
   return Status::kOk;
 }

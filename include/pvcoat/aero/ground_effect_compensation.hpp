@@ -19,6 +19,12 @@
 // thrust). In the plain function NaN in alpha or a height gives 1 (no
 // compensation), alpha is clamped to [0, 1] and infinite heights end at the
 // bounds; the policy rejects a non-finite pose with a Status instead.
+//
+// Accepted ranges: the model's (ground_effect.hpp), min_height_m in
+// [1e-3, 100] m (its square must not underflow: with h_min = 1e-200 and rho = 0
+// the weight alpha / h^2 was inf and 0 * inf = NaN) and min_ratio in (0, 1]
+// (kInvalidParameter); for the policy, positions within 1e7 m of the origin per
+// axis (kOutOfRange: heights near the largest double are inf).
 #pragma once
 
 #include <array>
@@ -50,7 +56,8 @@ struct GroundEffectCompensationParams {
     const Status s = model.validate();
     if (s != Status::kOk) return s;
     if (!is_finite(min_height_m) || !is_finite(min_ratio)) return Status::kNonFinite;
-    if (!(min_height_m > Scalar(0)) || !(min_ratio > Scalar(0)) || !(min_ratio <= Scalar(1))) {
+    if (!(min_height_m > Scalar(0)) || !(min_ratio > Scalar(0)) || !(min_ratio <= Scalar(1)) ||
+        !within(min_height_m, Scalar(1e-3), Scalar(100))) {
       return Status::kInvalidParameter;
     }
     return Status::kOk;
@@ -110,6 +117,8 @@ class GroundEffectCompensation {
  public:
   using Scalar = typename Surface::Scalar;
   using Params = GroundEffectCompensationParams<Scalar>;
+  /// Accepted position range per axis (header comment), m.
+  static constexpr Scalar kMaxPosition = Scalar(1e7);
 
   /// Rotors of the paper's vehicle (model::RotorLayout).
   GroundEffectCompensation() = default;
@@ -136,10 +145,14 @@ class GroundEffectCompensation {
   const Surface& surface() const { return surface_; }
 
   /// The policy call. kNonFinite for NaN/Inf inputs, kInvalidParameter for a
-  /// quaternion whose norm is off 1 by more than 1e-3; `ratio` untouched then.
+  /// quaternion whose norm is off 1 by more than 1e-3, kOutOfRange for a
+  /// position beyond 1e7 m on any axis; `ratio` untouched then.
   Status rotor_force_ratio(const Vector3<Scalar>& p_w, const Quaternion<Scalar>& q_wb,
                            const Vector3<Scalar>& p_des_w, Vector4<Scalar>& ratio) const {
     if (!all_finite(p_w) || !all_finite(q_wb) || !all_finite(p_des_w)) return Status::kNonFinite;
+    if (!all_within(p_w, kMaxPosition) || !all_within(p_des_w, kMaxPosition)) {
+      return Status::kOutOfRange;
+    }
     if (!(std::abs(q_wb.norm() - Scalar(1)) <= Scalar(1e-3))) return Status::kInvalidParameter;
     if (!enabled_) {
       ratio.setOnes();
