@@ -4,6 +4,7 @@
 // and closed-loop flights in sim::Plant for the thrust-based correction.
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 #include <string>
 #include <type_traits>
@@ -172,9 +173,69 @@ TYPED_TEST(PayloadTest, ClockJumpToUnixTimeGivesAFiniteEmptyTank) {
                           payload::ThrustCorrectionParams<S>{}),
             Status::kOk);
   ASSERT_EQ(est.command_valve(S(0), true), Status::kOk);
+  if (kIsFloat<S>) {  // beyond the float clock's range (valve_timer.hpp)
+    EXPECT_EQ(est.predict(S(1.7e9)), Status::kOutOfRange);
+    return;
+  }
   ASSERT_EQ(est.predict(S(1.7e9)), Status::kOk);
   const double m_stall = t.dry_mass_kg + t.fluid_density_kg_m3 * (t.container_volume_m3 - u_stall);
   EXPECT_NEAR(double(est.mass_kg()), m_stall, kIsFloat<S> ? 1e-4 : 1e-9);
+}
+
+// Issue 20, item 14: the constant-flow fit never returns kOk with f = inf, and
+// the valve clock states the time range where float resolves its latency.
+TYPED_TEST(PayloadTest, ConstantFlowFitRefusesSamplesBeyondPhysicalRanges) {
+  using S = TypeParam;
+  // V(t) = V0 - f t exactly: the least-squares slope is f.
+  S t[10], v[10];
+  for (int i = 0; i < 10; ++i) {
+    t[i] = S(i);
+    v[i] = S(1.5e-4) - S(2e-6) * S(i);
+  }
+  const auto ok = payload::fit_constant_flow(t, v, 10, S(20));
+  ASSERT_EQ(ok.status, Status::kOk);
+  EXPECT_NEAR(double(ok.value), 2e-6, kIsFloat<S> ? 1e-11 : 1e-17);
+  // One absurd reading (1e308 m^3 in double, 3e38 in float): f was inf.
+  v[9] = -std::numeric_limits<S>::max() / S(2);
+  EXPECT_EQ(payload::fit_constant_flow(t, v, 10, S(20)).status, Status::kOutOfRange);
+  v[9] = S(1.5e-4) - S(2e-6) * S(9);
+  t[9] = S(2e6);
+  EXPECT_EQ(payload::fit_constant_flow(t, v, 10, S(20)).status, Status::kOutOfRange);
+}
+
+TYPED_TEST(PayloadTest, ValveTimerRefusesTimesWhoseUlpExceedsAFractionOfTheLatency) {
+  using S = TypeParam;
+  payload::ValveTimer<S> v;
+  const payload::ValveLatency<S> lat{S(0.010), S(0.010)};
+  // Float at 1e5 s: ulp 7.8 ms, most of a 10 ms latency; refused. Double there
+  // resolves the pulse to rounding.
+  const S t0 = S(1e5);
+  if (kIsFloat<S>) {
+    EXPECT_EQ(v.configure(lat, t0), Status::kOutOfRange);
+    ASSERT_EQ(v.configure(lat), Status::kOk);
+    EXPECT_EQ(v.command(t0, true), Status::kOutOfRange);
+    S out = S(-1);
+    EXPECT_EQ(v.open_time_s(t0, out), Status::kOutOfRange);
+    EXPECT_EQ(out, S(-1));
+    EXPECT_FALSE(v.commanded_open());
+  } else {
+    ASSERT_EQ(v.configure(lat, t0), Status::kOk);
+    ASSERT_EQ(v.command(t0 + S(1), true), Status::kOk);
+    ASSERT_EQ(v.command(t0 + S(1.03), false), Status::kOk);
+    S out = S(-1);
+    ASSERT_EQ(v.open_time_s(t0 + S(2), out), Status::kOk);
+    EXPECT_NEAR(double(out), 0.03, 1e-9);  // (t_c + d_c) - (t_o + d_o)
+  }
+  // At the end of either range a 30 ms pulse is still resolved to one ulp
+  // (2^-11 s = 0.49 ms) per edge: 30 ms +- 1 ms.
+  const S t1 = payload::ValveTimer<S>::kMaxTime - S(10);
+  ASSERT_EQ(v.configure(lat, t1 - S(1)), Status::kOk);
+  ASSERT_EQ(v.command(t1, true), Status::kOk);
+  ASSERT_EQ(v.command(t1 + S(0.03), false), Status::kOk);
+  S out = S(-1);
+  ASSERT_EQ(v.open_time_s(t1 + S(1), out), Status::kOk);
+  EXPECT_NEAR(double(out), 0.03, 1e-3);
+  EXPECT_EQ(v.command(payload::ValveTimer<S>::kMaxTime * S(2), true), Status::kOutOfRange);
 }
 
 TYPED_TEST(PayloadTest, BlowdownAdvanceIsASemigroup) {

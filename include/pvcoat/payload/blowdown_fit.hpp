@@ -32,12 +32,22 @@
 
 namespace pvcoat::payload {
 
-/// f of paper eq. (7) (m^3/s) from the samples with t <= window_s.
+/// f of paper eq. (7) (m^3/s) from the samples with t <= window_s. Samples
+/// must lie in |t| <= 1e6 s and |V| <= 1 m^3 (a 1000 kg tank) and the result
+/// must be finite, else kOutOfRange: a 1e308 m^3 reading gave f = inf behind kOk.
 template <typename Scalar>
 Result<Scalar> fit_constant_flow(const Scalar* t_s, const Scalar* liquid_m3, std::size_t n,
                                  Scalar window_s) {
   if (t_s == nullptr || liquid_m3 == nullptr) return Result<Scalar>::failure(Status::kInvalidParameter);
   if (!std::isfinite(window_s)) return Result<Scalar>::failure(Status::kNonFinite);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!std::isfinite(t_s[i]) || !std::isfinite(liquid_m3[i])) {
+      return Result<Scalar>::failure(Status::kNonFinite);
+    }
+    if (!(std::abs(t_s[i]) <= Scalar(1e6)) || !(std::abs(liquid_m3[i]) <= Scalar(1))) {
+      return Result<Scalar>::failure(Status::kOutOfRange);
+    }
+  }
   // Two-pass mean-centred regression: no cancellation in the sums.
   Scalar st = Scalar(0), sv = Scalar(0);
   std::size_t m = 0;
@@ -62,6 +72,7 @@ Result<Scalar> fit_constant_flow(const Scalar* t_s, const Scalar* liquid_m3, std
   if (!(stt > Scalar(0))) return Result<Scalar>::failure(Status::kDegenerate);
   const Scalar f = -stv / stt;
   if (!(f > Scalar(0))) return Result<Scalar>::failure(Status::kDegenerate);
+  if (!std::isfinite(f)) return Result<Scalar>::failure(Status::kOutOfRange);
   return Result<Scalar>::success(f);
 }
 

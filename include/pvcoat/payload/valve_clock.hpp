@@ -30,9 +30,11 @@ class ValveClock {
     return Status::kOk;
   }
 
-  /// kNonFinite or kOutOfOrder unless t_s is finite and >= the last input time.
+  /// kNonFinite, kOutOfRange (valve_timer.hpp's time range) or kOutOfOrder
+  /// unless t_s is finite, in range and >= the last input time.
   Status check_time(Scalar t_s) const {
-    if (!std::isfinite(t_s)) return Status::kNonFinite;
+    const Status ts = ValveTimer<Scalar>::check_time(t_s);
+    if (ts != Status::kOk) return ts;
     if (t_s < t_s_) return Status::kOutOfOrder;
     return Status::kOk;
   }

@@ -15,9 +15,17 @@
 // summation (Higham, "Accuracy and Stability of Numerical Algorithms", 2002,
 // Sec. 4.3), so that thousands of short pulses in float lose no more than a few
 // ulp in total.
+//
+// Accepted time range: |t| <= 2^13 s (2.3 h) in float and 2^42 s in double,
+// where ulp(t) <= 0.5 ms, a twentieth of a 10 ms latency; kOutOfRange beyond.
+// A float timestamp near 1e5 s has an ulp of 7.8 ms, so each pulse edge and
+// each "still flowing" decision was off by up to one latency. Long missions
+// in float must restart the log (configure with a new origin and pass times
+// relative to it) or use double; Unix time needs double.
 #pragma once
 
 #include <cmath>
+#include <limits>
 
 #include "pvcoat/core/status.hpp"
 
@@ -41,13 +49,25 @@ struct ValveLatency {
 template <typename Scalar>
 class ValveTimer {
  public:
+  /// Largest accepted |t| (header comment): ulp(t) <= 2^-11 s below it.
+  static constexpr Scalar kMaxTime =
+      Scalar(std::numeric_limits<Scalar>::digits == 24 ? 8192.0 : 4398046511104.0);  // 2^13, 2^42
+
   ValveTimer() = default;
+
+  /// kNonFinite, kOutOfRange outside the accepted time range, else kOk.
+  static Status check_time(Scalar t_s) {
+    if (!std::isfinite(t_s)) return Status::kNonFinite;
+    if (!(std::abs(t_s) <= kMaxTime)) return Status::kOutOfRange;
+    return Status::kOk;
+  }
 
   /// Adopts the latency and clears the log (time origin t0_s).
   Status configure(const ValveLatency<Scalar>& latency, Scalar t0_s = Scalar(0)) {
     const Status s = latency.validate();
     if (s != Status::kOk) return s;
-    if (!std::isfinite(t0_s)) return Status::kNonFinite;
+    const Status ts = check_time(t0_s);
+    if (ts != Status::kOk) return ts;
     latency_ = latency;
     reset(t0_s);
     return Status::kOk;
@@ -67,7 +87,8 @@ class ValveTimer {
   /// Logs an open (true) or close (false) command issued at t_s. Times must
   /// not decrease; a repeated command is accepted and changes nothing.
   Status command(Scalar t_s, bool open) {
-    if (!std::isfinite(t_s)) return Status::kNonFinite;
+    const Status ts = check_time(t_s);
+    if (ts != Status::kOk) return ts;
     if (t_s < t_last_s_) return Status::kOutOfOrder;
     t_last_s_ = t_s;
     if (open == commanded_open_) return Status::kOk;
@@ -89,7 +110,8 @@ class ValveTimer {
 
   /// Cumulative effective open time (s) at t_s >= the last command time.
   Status open_time_s(Scalar t_s, Scalar& out) const {
-    if (!std::isfinite(t_s)) return Status::kNonFinite;
+    const Status ts = check_time(t_s);
+    if (ts != Status::kOk) return ts;
     if (t_s < t_last_s_) return Status::kOutOfOrder;
     out = (sum_s_ - comp_s_) + pulse_length(t_s);
     return Status::kOk;
