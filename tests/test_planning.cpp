@@ -589,9 +589,11 @@ TYPED_TEST(PlanningTest, HugePanelsAreOutOfRangeAndSweepCountsAreComparedBeforeC
   CoverageOptions<S> opt;
   opt.swath_m = S(1e-3);
   const Vector3<S> start(S(-2), S(0), S(0.3));
-  // A 4000 km panel with a 1 mm swath: 4e9 sweeps, beyond INT_MAX (the cast was
-  // undefined). Its corners lie outside the accepted +-1e5 m.
-  const Panel<S> huge = make_panel<S>(PanelCase{4.0e6, 1.1e6, 0.0, 0.0}, Eigen::Vector3d(0, 0, 0));
+  // A 1900 km panel (the largest footprint geometry accepts is +-1e6 m) with a
+  // 1 mm swath: 1.9e9 sweeps, so 2 n + 2 overflowed int and the capacity check
+  // passed. Its corners lie outside the planner's +-1e5 m.
+  const Panel<S> huge = make_panel<S>(PanelCase{1.9e6, 1.1e5, 0.0, 0.0}, Eigen::Vector3d(0, 0, 0));
+  ASSERT_TRUE(huge.valid());
   EXPECT_EQ(path->plan(huge, start, opt), Status::kOutOfRange);
   // Inside the range: the paper's panel at 1 mm needs 2300 sweeps, 4602 legs > 64.
   const Panel<S> paper = make_panel<S>(kCases[0], Eigen::Vector3d(0, 0, 0.8));
