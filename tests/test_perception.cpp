@@ -448,6 +448,47 @@ TYPED_TEST(PerceptionTest, FusionRejectsOutliersConvergesAndRestarts) {
   EXPECT_FALSE(f.converged());  // one view is not enough
 }
 
+// Issue 20, item 15: converged() must mean panel() succeeds.
+TYPED_TEST(PerceptionTest, FusionRefusesViewsThatAreNoPanelSoConvergedImpliesAPanel) {
+  using S = TypeParam;
+  pvcoat::sim::Random rng(3);
+  const Rect3 r = make_rect(Eigen::Vector3d(1, 2, 0.5), 2.3, 1.1, 0.3, 0.2);
+  PanelFusion<S> f;
+  ASSERT_EQ(f.configure({}), Status::kOk);
+  // Absurd but finite views: all corners on one line, or a corner 1e30 m away
+  // (beyond the footprint range). Identical views gave zero spread, so
+  // converged() was true while panel() returned kDegenerate.
+  auto line = view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng);
+  for (int k = 0; k < 4; ++k) {
+    line.corners_w[static_cast<std::size_t>(k)] = Vector3<S>(S(k), S(0), S(0.5));
+  }
+  auto far = view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng);
+  far.corners_w[2] = Vector3<S>(S(1e30), S(1e30), S(0.5));
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_NE(f.add(line, 500, S(0.005)), Status::kOk);
+    EXPECT_NE(f.add(far, 500, S(0.005)), Status::kOk);
+  }
+  EXPECT_FALSE(f.has_estimate());
+  EXPECT_FALSE(f.converged());
+  pvcoat::geometry::Panel<S> panel;
+  EXPECT_EQ(f.panel(panel), Status::kNotInitialized);
+  // Exact views of a real panel: converged, and the panel is that rectangle.
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_EQ(f.add(view_of<S>(r, Eigen::Vector3d::Zero(), i, 0.0, rng), 500, S(0.005)), Status::kOk);
+  }
+  ASSERT_TRUE(f.converged());
+  ASSERT_EQ(f.panel(panel), Status::kOk);
+  const auto truth = r.corners();
+  const double tol = std::is_same<S, float>::value ? 1e-5 : 1e-12;
+  for (int k = 0; k < 4; ++k) {
+    double best = 1e9;  // the panel stores its corners CCW from above, any start
+    for (const auto& t : truth) {
+      best = std::min(best, (panel.corners_w()[static_cast<std::size_t>(k)].template cast<double>() - t).norm());
+    }
+    EXPECT_LT(best, tol);
+  }
+}
+
 // ---------------------------------------------------------------------------
 // The depth simulator itself
 

@@ -659,4 +659,32 @@ TYPED_TEST(PlanningTest, TrapezoidalProfileRefusesLengthsAndBoundsItsDurationCan
   }
 }
 
+// Issue 20, item 15: times near the largest value made the time in stage inf.
+TYPED_TEST(PlanningTest, StageManagerRefusesTimesAndStatesWhoseDifferencesOverflow) {
+  using S = TypeParam;
+  pvcoat::mission::StageManager<S> sm;
+  pvcoat::mission::StageInputs<S> in;
+  pvcoat::mission::StageOutput<S> out;
+  const S mx = std::numeric_limits<S>::max();
+  in.t_s = -mx;
+  EXPECT_EQ(sm.step(in, out), Status::kOutOfRange);
+  in.t_s = mx;
+  EXPECT_EQ(sm.step(in, out), Status::kOutOfRange);
+  EXPECT_EQ(out.time_in_stage_s, S(0));
+  in.t_s = S(0);
+  in.v_w.x() = mx;  // |v| was inf
+  EXPECT_EQ(sm.step(in, out), Status::kOutOfRange);
+  in.v_w.setZero();
+  in.p_w.z() = -mx;
+  EXPECT_EQ(sm.step(in, out), Status::kOutOfRange);
+  EXPECT_EQ(sm.stage(), Stage::kIdle);
+  // Inside the range: time in stage is the elapsed time since the stage began.
+  in.p_w.setZero();
+  in.t_s = S(-1e6);
+  ASSERT_EQ(sm.step(in, out), Status::kOk);
+  in.t_s = S(1e6);
+  ASSERT_EQ(sm.step(in, out), Status::kOk);
+  EXPECT_EQ(out.time_in_stage_s, S(2e6));
+}
+
 }  // namespace

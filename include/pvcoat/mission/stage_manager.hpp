@@ -36,6 +36,9 @@
 // flown without a state estimate. Hold freezes the mission (the caller
 // hovers at hold_w) and resumes the stage it interrupted; its time in stage
 // restarts on resume.
+//
+// Accepted inputs: |t| <= 1e12 s, |p| <= 1e7 m, |v| <= 1e4 m/s per axis
+// (kOutOfRange otherwise, nothing changes).
 #pragma once
 
 #include <cstdint>
@@ -156,13 +159,26 @@ class StageManager {
     started_ = false;
   }
 
-  /// One step. kNonFinite for NaN/Inf time or state, kOutOfOrder for time
-  /// going backwards; on failure the stage is unchanged and `out` gets the
-  /// last valid output.
+  /// Accepted input ranges: |t_s| <= 1e12 s, |p_w| <= 1e7 m and |v_w| <= 1e4
+  /// m/s per axis, so that time in stage, heights and speeds stay finite (with
+  /// t_s near -max then +max the time in stage was inf). In float, ulp(t) is
+  /// t * 6e-8: pass mission time, not a wall clock.
+  static constexpr Scalar kMaxTime = Scalar(1e12);
+  static constexpr Scalar kMaxPosition = Scalar(1e7);
+  static constexpr Scalar kMaxVelocity = Scalar(1e4);
+
+  /// One step. kNonFinite for NaN/Inf time or state, kOutOfRange outside the
+  /// ranges above, kOutOfOrder for time going backwards; on failure the stage
+  /// is unchanged and `out` gets the last valid output.
   Status step(const StageInputs<Scalar>& in, StageOutput<Scalar>& out) {
     if (!is_finite(in.t_s) || !all_finite(in.p_w) || !all_finite(in.v_w)) {
       out = out_;
       return Status::kNonFinite;
+    }
+    if (!within(in.t_s, kMaxTime) || !all_within(in.p_w, kMaxPosition) ||
+        !all_within(in.v_w, kMaxVelocity)) {
+      out = out_;
+      return Status::kOutOfRange;
     }
     if (started_ && in.t_s < last_t_s_) {
       out = out_;

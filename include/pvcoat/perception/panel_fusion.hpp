@@ -23,7 +23,13 @@
 // improved method", CACM 22(9), 1979) divided by the effective number of
 // views (Kish: n_eff = (sum w)^2 / sum w^2) gives each fused corner's standard
 // error; the estimate is converged when at least min_views were accepted and
-// every corner's standard error is below converged_m.
+// every corner's standard error is below converged_m, and the fused corners
+// form a valid geometry::Panel (so converged() implies panel() == kOk).
+//
+// A view whose corners do not form a valid Panel (degenerate, non-convex,
+// outside the +-1e6 m footprint range of geometry/convex_polygon.hpp) is
+// refused with Panel::from_corners' Status and changes nothing: identical
+// absurd views used to converge with zero spread while panel() failed.
 #pragma once
 
 #include <array>
@@ -84,6 +90,7 @@ class PanelFusion {
     views_ = 0;
     rejected_in_row_ = 0;
     rejected_total_ = 0;
+    fused_valid_ = false;
     w_sum_ = Scalar(0);
     w2_sum_ = Scalar(0);
   }
@@ -101,11 +108,17 @@ class PanelFusion {
     if (inlier_count < 3 || rms_m < Scalar(0) || !(view.plane.normal_w.norm() > Scalar(0.5))) {
       return Status::kInvalidParameter;
     }
+    {
+      geometry::Panel<Scalar> as_panel;
+      const Status ps = as_panel.from_corners(view.corners_w);
+      if (ps != Status::kOk) return ps;
+    }
     const Scalar rms = rms_m > opt_.min_rms_m ? rms_m : opt_.min_rms_m;
     const Scalar w = static_cast<Scalar>(inlier_count) / square(rms);
     const Vector3<Scalar> n_view = view.plane.normal_w.normalized();
     if (views_ == 0) {
       start(view, n_view, w);
+      update_fused_valid();
       if (outcome != nullptr) *outcome = FusionOutcome::kAccepted;
       return Status::kOk;
     }
@@ -130,6 +143,7 @@ class PanelFusion {
       ++rejected_total_;
       if (++rejected_in_row_ >= opt_.max_consecutive_rejections) {
         start(view, n_view, w);
+        update_fused_valid();
         if (outcome != nullptr) *outcome = FusionOutcome::kRestarted;
       } else if (outcome != nullptr) {
         *outcome = FusionOutcome::kRejected;
@@ -151,6 +165,7 @@ class PanelFusion {
     w_sum_ = w_new;
     w2_sum_ += w * w;
     ++views_;
+    update_fused_valid();
     if (outcome != nullptr) *outcome = FusionOutcome::kAccepted;
     return Status::kOk;
   }
@@ -166,7 +181,7 @@ class PanelFusion {
     return std::sqrt((var > Scalar(0) ? var : Scalar(0)) / n_eff);
   }
   bool converged() const {
-    if (views_ < opt_.min_views || views_ < 2) return false;
+    if (views_ < opt_.min_views || views_ < 2 || !fused_valid_) return false;
     for (int k = 0; k < 4; ++k) {
       if (!(corner_standard_error_m(k) <= opt_.converged_m)) return false;
     }
@@ -198,6 +213,12 @@ class PanelFusion {
  private:
   static constexpr std::size_t u(int k) { return static_cast<std::size_t>(k % 4); }
 
+  /// Whether the fused corners form a valid Panel (cached for converged()).
+  void update_fused_valid() {
+    geometry::Panel<Scalar> p;
+    fused_valid_ = p.from_corners(corners_w()) == Status::kOk;
+  }
+
   void start(const PanelCorners<Scalar>& view, const Vector3<Scalar>& n_view, Scalar w) {
     for (int k = 0; k < 4; ++k) {
       mean_c_[u(k)] = view.corners_w[u(k)];
@@ -220,6 +241,7 @@ class PanelFusion {
   int views_ = 0;
   int rejected_in_row_ = 0;
   int rejected_total_ = 0;
+  bool fused_valid_ = false;
 };
 
 }  // namespace pvcoat::perception
