@@ -68,7 +68,7 @@ class Mixer {
     f_min_ = p.min_rotor_thrust_n();
     f_max_ = p.max_rotor_thrust_n();
     const Scalar a = p.moment_arm_m(), c = p.k_m / p.k_f;
-    thrust_bound_n_ = Scalar(8) * f_max_;
+    thrust_bound_n_ = Scalar(64) * f_max_;
     roll_pitch_bound_nm_ = Scalar(1e6) * a * f_max_;
     yaw_bound_nm_ = Scalar(1e6) * c * f_max_;
     return Status::kOk;
@@ -87,11 +87,13 @@ class Mixer {
     // a bound where the saturation below acts the same (exactly, in real
     // arithmetic) and nothing overflows: A^-1 tau no longer reaches inf (inf * 0
     // = NaN below), and T/4 no longer swamps the roll/pitch spread in rounding.
-    // |T| > 8 F_max puts every rotor outside [F_min, F_max] for any yaw
+    // Already |T| > 8 F_max puts every rotor outside [F_min, F_max] for any yaw
     // fraction, so the thrust shift moves the result back to the same forces;
-    // roll/pitch and yaw beyond 1e6 times what the rotors can produce are scaled
-    // (direction kept) and saturate as before. The bounds are never reached in
-    // flight, so in-range demands are untouched bit for bit.
+    // the bound is 64 F_max (16 times the largest collective thrust) so that no
+    // demand a controller can mean is touched, while T / 4 stays within 16 F_max
+    // of the roll/pitch spread (float keeps it to 1e-6 F_max). Roll/pitch and yaw
+    // beyond 1e6 times what the rotors can produce are scaled (direction kept)
+    // and saturate as before. Demands inside the bounds are untouched bit for bit.
     const Scalar t = clamp(thrust_n, -thrust_bound_n_, thrust_bound_n_);
     Vector3<Scalar> tau = torque_b;
     const Scalar rp = std::fmax(std::abs(tau(0)), std::abs(tau(1)));
@@ -168,7 +170,7 @@ class Mixer {
   Scalar omega_max_ = Scalar(1);
   Scalar f_min_ = Scalar(0);
   Scalar f_max_ = Scalar(1);
-  Scalar thrust_bound_n_ = Scalar(8);
+  Scalar thrust_bound_n_ = Scalar(64);
   Scalar roll_pitch_bound_nm_ = Scalar(1e6);
   Scalar yaw_bound_nm_ = Scalar(1e6);
 };
