@@ -40,7 +40,7 @@ const Streams& streams() {
     lo.n_ground = 1600;
     lo.n_walls = 2300;
     field->generate(lo, 3);
-    sim::StereoSimOptions so;
+    sim::StereoSimParams so;
     so.max_features = 250;
     so.track_loss_prob = 0.005;
     const auto rig = estimation::StereoRig<double>::d455_like();

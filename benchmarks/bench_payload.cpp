@@ -72,7 +72,7 @@ void BM_Payload_ThrustCorrectedUpdate(benchmark::State& state) {
     if (++i == kRestartEvery) {
       i = 0;
       est.configure(payload::TankSpec<S>{}, payload::BlowdownParams<S>{},
-                    payload::ValveLatency<S>{}, payload::ThrustCorrectionParams<S>{});
+                    payload::ValveLatency<S>{}, payload::ThrustCorrectionOptions<S>{});
       est.command_valve(S(0), true);
     }
     z.accel_z_w_m_s2 = -z.accel_z_w_m_s2;  // keep the innovation inside the gate

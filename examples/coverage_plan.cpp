@@ -52,7 +52,7 @@ int main(int argc, char** argv) {
   if (true_panel.from_corners(truth) != pvcoat::Status::kOk) return 1;
 
   using Cam = pvcoat::sim::DepthCamera<S, 160, 120>;
-  auto cam = std::make_unique<Cam>(pvcoat::sim::DepthCameraOptions{}, seed);
+  auto cam = std::make_unique<Cam>(pvcoat::sim::DepthCameraParams{}, seed);
   auto cloud = std::make_unique<Cam::Cloud>();
   auto estimator = std::make_unique<pvcoat::perception::PanelEstimator<S, 4096>>(seed);
   auto path = std::make_unique<pvcoat::planning::CoveragePath<S>>();
@@ -61,7 +61,7 @@ int main(int argc, char** argv) {
   if (deposit->configure(true_panel, 0.5 * popt.swath_m) != pvcoat::Status::kOk) return 1;
   pvcoat::sim::Random pose_noise(seed + 100);
   pvcoat::mission::StageManager<S> manager;
-  pvcoat::mission::StageConfig<S> mcfg;
+  pvcoat::mission::StageManagerOptions<S> mcfg;
   mcfg.takeoff_height_m = 2.8;  // the search hover: 2 m over the panel's centre
   if (manager.configure(mcfg) != pvcoat::Status::kOk) return 1;
 

@@ -377,7 +377,7 @@ TEST(RhoFit, RecoversRhoWithinTwoPercentFromRealisticNoise) {
     EXPECT_NEAR(f.rho, 5.71, 0.02 * 5.71) << "seed " << seed;
     // The reported standard error is a usable uncertainty: the truth lies
     // within 4 of them.
-    EXPECT_LT(std::abs(f.rho - 5.71), 4 * f.rho_std) << "seed " << seed;
+    EXPECT_LT(std::abs(f.rho - 5.71), 4 * f.sigma_rho) << "seed " << seed;
   }
 }
 
@@ -393,7 +393,7 @@ TEST(RhoFit, StandardErrorMatchesTheSpreadOverSeeds) {
     ASSERT_EQ(pvcoat::aero::fit_rho(s.data(), static_cast<int>(s.size()), 0.1, f), Status::kOk);
     sum += f.rho;
     sum2 += f.rho * f.rho;
-    se += f.rho_std;
+    se += f.sigma_rho;
   }
   const double mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
   // Unbiased (the model is linear in rho): the mean is within 4 sd/sqrt(n).

@@ -203,7 +203,7 @@ void expect_no_allocations() {
   auto field = std::make_unique<sim::LandmarkField<4096>>();
   field->generate(sim::LandmarkField<4096>::Options{}, 1);
   auto cam = std::make_unique<sim::StereoFeatureSimulator<4096, 512>>(StereoRig<double>::d455_like(), *field,
-                                                                     sim::StereoSimOptions{}, 2);
+                                                                     sim::StereoSimParams{}, 2);
   auto frame = std::make_unique<sim::StereoFeatureSimulator<4096, 512>::Frame>();
   const auto s0 = traj.sample(0.0);
   ImuState<double> x;
@@ -246,7 +246,7 @@ TEST(Msckf, BadInputIsRejectedAndLeavesStateUnchanged) {
   auto f = std::make_unique<SmallFilter>();
   EXPECT_EQ(f->propagate(0.1, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()), Status::kNotInitialized);
   auto bad = filter_options();
-  bad.pixel_sigma = -1;
+  bad.sigma_pixel_px = -1;
   EXPECT_EQ(f->configure(bad), Status::kInvalidParameter);
   ASSERT_EQ(f->configure(filter_options()), Status::kOk);
   bad = filter_options();

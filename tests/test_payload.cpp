@@ -170,7 +170,7 @@ TYPED_TEST(PayloadTest, ClockJumpToUnixTimeGivesAFiniteEmptyTank) {
   // tank keeps at the stall, m_dry + rho (V_c - u_stall).
   payload::ThrustCorrectedMassEstimator<S> est;
   ASSERT_EQ(est.configure(payload::TankSpec<S>{}, bp, payload::ValveLatency<S>{},
-                          payload::ThrustCorrectionParams<S>{}),
+                          payload::ThrustCorrectionOptions<S>{}),
             Status::kOk);
   ASSERT_EQ(est.command_valve(S(0), true), Status::kOk);
   if (kIsFloat<S>) {  // beyond the float clock's range (valve_timer.hpp)
@@ -439,8 +439,8 @@ TYPED_TEST(PayloadTest, BadInputLeavesStateUnchanged) {
   bp.cd_area_m2 = S(-1);
   EXPECT_EQ(blow.configure(payload::TankSpec<S>{}, bp), Status::kInvalidParameter);
   EXPECT_EQ(blow.mass_kg(), m_blow);
-  payload::ThrustCorrectionParams<S> tp;
-  tp.accel_sd_m_s2 = nan;
+  payload::ThrustCorrectionOptions<S> tp;
+  tp.sigma_accel_m_s2 = nan;
   EXPECT_EQ(corr.configure(payload::TankSpec<S>{}, payload::BlowdownParams<S>{},
                            payload::ValveLatency<S>{}, tp),
             Status::kNonFinite);
@@ -493,10 +493,10 @@ TYPED_TEST(PayloadTest, FitRecoversParametersOfItsOwnModel) {
   ASSERT_EQ(fit.status, Status::kOk) << to_string(fit.status);
   // 1 ml noise on 100 samples of a 150 ml curve: the linearised 1-sigma is
   // ~1 %; accept 4 sigma and check the reported sigma is of that size.
-  EXPECT_NEAR(fit.value.params.cd_area_m2 / bp.cd_area_m2, S(1), S(4) * fit.value.cd_area_rel_sd + S(1e-3));
+  EXPECT_NEAR(fit.value.params.cd_area_m2 / bp.cd_area_m2, S(1), S(4) * fit.value.sigma_cd_area_rel + S(1e-3));
   EXPECT_NEAR(fit.value.tank.initial_gauge_pressure_pa / truth.initial_gauge_pressure_pa, S(1),
-              S(4) * fit.value.pressure_rel_sd + S(1e-3));
-  EXPECT_LT(fit.value.cd_area_rel_sd, S(0.05));
+              S(4) * fit.value.sigma_pressure_rel + S(1e-3));
+  EXPECT_LT(fit.value.sigma_cd_area_rel, S(0.05));
   EXPECT_NEAR(fit.value.rms_residual_m3, S(1e-6), S(3e-7));
 }
 
@@ -696,7 +696,7 @@ void fly(Flight<S>& f) {
   payload::ThrustCorrectedMassEstimator<S> corr;
   ASSERT_EQ(paper.configure(bfit.value.tank, ffit.value, lat), Status::kOk);
   ASSERT_EQ(blow.configure(bfit.value.tank, bfit.value.params, lat), Status::kOk);
-  payload::ThrustCorrectionParams<S> cp;
+  payload::ThrustCorrectionOptions<S> cp;
   cp.thrust_lag_s = S(0.025);  // believed; the plant's motors have 30 ms
   ASSERT_EQ(corr.configure(bfit.value.tank, bfit.value.params, lat, cp), Status::kOk);
 

@@ -499,7 +499,7 @@ TYPED_TEST(PerceptionTest, DepthCameraNoiseDropoutsAndBoxAreAsSpecified) {
                                  Vector3<S>(S(1.15), S(0.55), S(1)), Vector3<S>(S(-1.15), S(0.55), S(1))};
   pvcoat::geometry::Panel<S> panel;
   ASSERT_EQ(panel.from_corners(k), Status::kOk);
-  pvcoat::sim::DepthCameraOptions o;
+  pvcoat::sim::DepthCameraParams o;
   o.outlier_fraction = 0.0;
   o.dropout_fraction = 0.1;
   using Cam = pvcoat::sim::DepthCamera<S, 160, 120>;

@@ -525,7 +525,7 @@ TYPED_TEST(PlanningTest, StageManagerTransitionTableRows) {
 TYPED_TEST(PlanningTest, StageManagerBadInputAndAllocations) {
   using S = TypeParam;
   Driver<S> d;
-  pvcoat::mission::StageConfig<S> cfg;
+  pvcoat::mission::StageManagerOptions<S> cfg;
   cfg.landed_height_m = S(2);  // above the take-off height
   EXPECT_EQ(d.sm.configure(cfg), Status::kInvalidParameter);
   cfg = {};

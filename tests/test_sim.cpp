@@ -81,7 +81,7 @@ TEST(Random, DeterministicAndStatisticallySound) {
 
 TEST(Wind, GustsHaveTheirSigmaAndCorrelationTime) {
   sim::WindParams<double> wp;
-  wp.gust_sigma_mps = 0.5;
+  wp.sigma_gust_m_s = 0.5;
   wp.gust_tau_s = 1.0;
   sim::Wind<double> wind(wp);
   sim::Random rng(4);

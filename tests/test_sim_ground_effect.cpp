@@ -224,7 +224,7 @@ TEST(GroundEffectCalibration, IdentifiedRhoDiffersFromNaiveGuessAndCompensatesAt
   EXPECT_LT(std::abs(fitted - 1.0), 0.006);
   EXPECT_GT(std::abs(naive - 1.0), 0.012);
   RecordProperty("rho_identified", std::to_string(fit.rho));
-  RecordProperty("rho_std", std::to_string(fit.rho_std));
+  RecordProperty("sigma_rho", std::to_string(fit.sigma_rho));
   RecordProperty("residual_rms_n", std::to_string(fit.residual_rms_n));
   RecordProperty("thrust_error_at_25cm_fitted", std::to_string(fitted - 1.0));
   RecordProperty("thrust_error_at_25cm_naive_5_71", std::to_string(naive - 1.0));

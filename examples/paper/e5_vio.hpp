@@ -50,7 +50,7 @@ inline E5Result run_e5(int seeds = 20, double duration_s = 720.0,
     o.duration_s = duration_s;
     o.seed = static_cast<std::uint64_t>(s);
     o.camera.max_features = 250;
-    o.camera.pixel_sigma = 1.0;
+    o.camera.sigma_pixel_px = 1.0;
     estimation::MsckfOptions<double> fo;
     if (keyframes) {
       // The scenario gives the filter this rig (sim/vio_scenario.hpp).

@@ -217,7 +217,7 @@ void configure(payload::BlowdownMassEstimator<S>& e, const Identified& id) {
   check(e.configure(id.tank, id.blowdown, datasheet_latency()), "blowdown estimator");
 }
 void configure(payload::ThrustCorrectedMassEstimator<S>& e, const Identified& id) {
-  payload::ThrustCorrectionParams<S> p;
+  payload::ThrustCorrectionOptions<S> p;
   p.thrust_lag_s = S(0.03);  // the ESC/motor time constant the flight stack believes
   check(e.configure(id.tank, id.blowdown, datasheet_latency(), p), "thrust-corrected estimator");
 }
@@ -289,7 +289,7 @@ RunResult fly(const RunSpec& spec, const Reference& ref, const Identified& id) {
   check(ge.configure(world_ge()), "world ground effect");
   sim::WindParams<S> wp;
   wp.mean_w = Vector3<S>(0.2, 0.1, 0.0);
-  wp.gust_sigma_mps = 0.15;
+  wp.sigma_gust_m_s = 0.15;
   wp.gust_tau_s = 2.0;
   sim::Wind<S> wind;
   check(wind.configure(wp), "wind");
@@ -750,7 +750,7 @@ int main(int argc, char** argv) {
               o.runs);
   std::printf("identified: rho = %.2f +- %.2f (paper 5.71) from %d hovers at %.2f-%.2f m; bench: f = %.2f ml/s "
               "(paper eq. 7), blowdown Cd A = %.3g m^2, p0 = %.0f kPa (fit rms %.2f ml)\n",
-              id.rho.rho, id.rho.rho_std, id.rho.samples, calibration_heights(o.low_heights).front(),
+              id.rho.rho, id.rho.sigma_rho, id.rho.samples, calibration_heights(o.low_heights).front(),
               calibration_heights(o.low_heights).back(), id.flow_m3_s * 1e6, id.blowdown.cd_area_m2,
               id.tank.initial_gauge_pressure_pa * 1e-3, id.blowdown_rms_ml);
   if (!e1.empty()) print_table("E1  line along x at 25 cm over a flat 1.1 x 2.3 m panel, z RMSE while over the panel (GE comp on/off)", e1);

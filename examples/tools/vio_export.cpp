@@ -122,7 +122,7 @@ int main(int argc, char** argv) {
   const auto rig = estimation::StereoRig<double>::d455_like();
   auto field = std::make_unique<sim::LandmarkField<4096>>();
   field->generate(sim::LandmarkField<4096>::Options{}, seed);
-  auto camsim = std::make_unique<sim::StereoFeatureSimulator<4096, 512>>(rig, *field, sim::StereoSimOptions{},
+  auto camsim = std::make_unique<sim::StereoFeatureSimulator<4096, 512>>(rig, *field, sim::StereoSimParams{},
                                                                        seed * 31 + 5);
   auto frame = std::make_unique<sim::StereoFeatureSimulator<4096, 512>::Frame>();
   sim::Random rng(seed * 7919 + 17);

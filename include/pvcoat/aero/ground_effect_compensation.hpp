@@ -153,7 +153,7 @@ class GroundEffectCompensation {
     if (!all_within(p_w, kMaxPosition) || !all_within(p_des_w, kMaxPosition)) {
       return Status::kOutOfRange;
     }
-    if (!(std::abs(q_wb.norm() - Scalar(1)) <= Scalar(1e-3))) return Status::kInvalidParameter;
+    if (!(std::abs(q_wb.norm() - Scalar(1)) <= ScalarTraits<Scalar>::kUnitNormBand)) return Status::kInvalidParameter;
     if (!enabled_) {
       ratio.setOnes();
       return Status::kOk;

@@ -29,7 +29,7 @@ template <typename Scalar>
 struct RhoFit {
   Scalar rho = Scalar(0);
   Scalar residual_rms_n = Scalar(0);  // RMS of T_in - m g (1 - rho x)
-  Scalar rho_std = Scalar(0);         // standard error of rho
+  Scalar sigma_rho = Scalar(0);         // standard error of rho
   int samples = 0;
   int informative_samples = 0;        // samples with h <= max_informative_height_over_r * r
 };
@@ -88,7 +88,7 @@ inline Status fit_rho(const HoverSample<Scalar>* samples, int n, Scalar rotor_ra
   RhoFit<Scalar> f;
   f.rho = rho;
   f.residual_rms_n = std::sqrt(rss / static_cast<Scalar>(n));
-  f.rho_std = std::sqrt(rss / static_cast<Scalar>(n - 1) / sxx);
+  f.sigma_rho = std::sqrt(rss / static_cast<Scalar>(n - 1) / sxx);
   f.samples = n;
   f.informative_samples = informative;
   out = f;

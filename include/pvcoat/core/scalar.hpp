@@ -25,6 +25,13 @@ struct ScalarTraits {
   /// Relative tolerance for "is this a unit quaternion / rotation" checks.
   static constexpr Scalar kNormTolerance =
       std::is_same<Scalar, float>::value ? Scalar(1e-4) : Scalar(1e-10);
+  /// Largest | |v| - 1 | accepted for a unit quaternion or direction that
+  /// comes in from a caller (an estimate, a parameter): wide enough for one
+  /// renormalised in float or after a few float operations, narrow enough that
+  /// accepting it and normalising changes a rotation by under 1e-3 relative.
+  /// The cascade normalises any quaternion with norm in [0.5, 2] instead
+  /// (control/cascade.hpp: a controller must not refuse an estimate).
+  static constexpr Scalar kUnitNormBand = Scalar(1e-3);
 };
 
 /// Standard gravity used throughout (paper eq. (3): g = 9.81 m/s^2).

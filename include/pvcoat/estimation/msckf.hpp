@@ -148,6 +148,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 
+#include "pvcoat/core/scalar.hpp"
 #include "pvcoat/core/finite.hpp"
 #include "pvcoat/core/so3.hpp"
 #include "pvcoat/core/status.hpp"
@@ -167,7 +168,7 @@ template <typename Scalar>
 struct MsckfOptions {
   ImuNoise<Scalar> imu;
   StereoRig<Scalar> rig;
-  Scalar pixel_sigma = Scalar(1);         // px, isotropic, both cameras
+  Scalar sigma_pixel_px = Scalar(1);         // px, isotropic, both cameras
   TriangulationOptions<Scalar> triangulation;
   bool first_estimate_jacobians = true;   // Li & Mourikis IJRR 2013
   /// With first_estimate_jacobians: false linearises the clones' camera rows
@@ -230,9 +231,9 @@ struct MsckfOptions {
   Scalar init_sigma_tilt_rad = Scalar(0.02);
   Scalar init_sigma_yaw_rad = Scalar(1e-3);
   Scalar init_sigma_pos_m = Scalar(1e-3);
-  Scalar init_sigma_vel_mps = Scalar(0.05);
+  Scalar init_sigma_vel_m_s = Scalar(0.05);
   Scalar init_sigma_bg_rad_s = Scalar(5e-3);
-  Scalar init_sigma_ba_mps2 = Scalar(0.05);
+  Scalar init_sigma_ba_m_s2 = Scalar(0.05);
 
   Status validate() const {
     Status s = imu.validate();
@@ -240,9 +241,9 @@ struct MsckfOptions {
     s = rig.validate();
     if (s != Status::kOk) return s;
     if (!std::isfinite(time_offset_s)) return Status::kNonFinite;
-    const Scalar v[11] = {pixel_sigma,         chi2_multiplier,    init_sigma_tilt_rad,
-                          init_sigma_yaw_rad,  init_sigma_pos_m,   init_sigma_vel_mps,
-                          init_sigma_bg_rad_s, init_sigma_ba_mps2, init_sigma_extrinsic_rot_rad,
+    const Scalar v[11] = {sigma_pixel_px,         chi2_multiplier,    init_sigma_tilt_rad,
+                          init_sigma_yaw_rad,  init_sigma_pos_m,   init_sigma_vel_m_s,
+                          init_sigma_bg_rad_s, init_sigma_ba_m_s2, init_sigma_extrinsic_rot_rad,
                           init_sigma_extrinsic_pos_m, init_sigma_time_offset_s};
     for (Scalar x : v) {
       if (!std::isfinite(x)) return Status::kNonFinite;
@@ -426,8 +427,8 @@ class Msckf {
   /// since the previous sample is integrated with the mean of both samples.
   Status propagate(double t_s, const Vector3<Scalar>& omega_m, const Vector3<Scalar>& accel_m);
 
-  /// A zero-velocity pseudo-measurement v_w = 0 with std sigma_mps.
-  Status update_zero_velocity(Scalar sigma_mps);
+  /// A zero-velocity pseudo-measurement v_w = 0 with std sigma_m_s.
+  Status update_zero_velocity(Scalar sigma_m_s);
 
   /// One stereo frame at t_s (not before the latest IMU sample's time minus
   /// nothing: t_s >= time_s(); the gap is bridged with the latest sample).
@@ -1309,7 +1310,7 @@ Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, Ma
   if (keyframes && opt.keyframe_recent_clones > MaxClones - 2) return Status::kInvalidParameter;
   opt_ = opt;
   for (int c = 0; c < 2; ++c) {
-    sigma_n_[c] = opt.pixel_sigma / std::sqrt(opt.rig.cam[c].fx * opt.rig.cam[c].fy);
+    sigma_n_[c] = opt.sigma_pixel_px / std::sqrt(opt.rig.cam[c].fx * opt.rig.cam[c].fy);
   }
   reset_calibration();
   return Status::kOk;
@@ -1322,7 +1323,7 @@ Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, Ma
       !all_finite(x.bg_b) || !all_finite(x.ba_b) || !all_finite(P_imu)) {
     return Status::kNonFinite;
   }
-  if (std::abs(x.q_wb.norm() - Scalar(1)) > Scalar(1e-3)) return Status::kInvalidParameter;
+  if (std::abs(x.q_wb.norm() - Scalar(1)) > ScalarTraits<Scalar>::kUnitNormBand) return Status::kInvalidParameter;
   if (!((P_imu - P_imu.transpose()).cwiseAbs().maxCoeff() <=
         Scalar(1e-6) * (Scalar(1) + P_imu.cwiseAbs().maxCoeff()))) {
     return Status::kInvalidParameter;
@@ -1364,9 +1365,9 @@ Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, Ma
   P0.diagonal().template segment<2>(kTheta).setConstant(square(opt_.init_sigma_tilt_rad));
   P0(kTheta + 2, kTheta + 2) = square(opt_.init_sigma_yaw_rad);
   P0.diagonal().template segment<3>(kPos).setConstant(square(opt_.init_sigma_pos_m));
-  P0.diagonal().template segment<3>(kVel).setConstant(square(opt_.init_sigma_vel_mps));
+  P0.diagonal().template segment<3>(kVel).setConstant(square(opt_.init_sigma_vel_m_s));
   P0.diagonal().template segment<3>(kBg).setConstant(square(opt_.init_sigma_bg_rad_s));
-  P0.diagonal().template segment<3>(kBa).setConstant(square(opt_.init_sigma_ba_mps2));
+  P0.diagonal().template segment<3>(kBa).setConstant(square(opt_.init_sigma_ba_m_s2));
   return initialize(t_s, x, P0);
 }
 
@@ -1402,15 +1403,15 @@ Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, Ma
 
 template <typename Scalar, int MaxClones, int MaxTracks, int MaxFeaturesPerUpdate, typename Calibration,
           int MaxLandmarks>
-Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, MaxLandmarks>::update_zero_velocity(Scalar sigma_mps) {
+Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, MaxLandmarks>::update_zero_velocity(Scalar sigma_m_s) {
   if (!initialized_) return Status::kNotInitialized;
-  if (!std::isfinite(sigma_mps)) return Status::kNonFinite;
-  if (!(sigma_mps > Scalar(0))) return Status::kInvalidParameter;
+  if (!std::isfinite(sigma_m_s)) return Status::kNonFinite;
+  if (!(sigma_m_s > Scalar(0))) return Status::kInvalidParameter;
   flush();
   P_backup_ = P_;
   using namespace layout;
   Matrix3<Scalar> S = P_.template block<3, 3>(kVel, kVel);
-  S.diagonal().array() += sigma_mps * sigma_mps;
+  S.diagonal().array() += sigma_m_s * sigma_m_s;
   Eigen::LLT<Matrix3<Scalar>> llt(S);
   if (llt.info() != Eigen::Success) return Status::kDegenerate;
   // K = P H^T S^-1 with H = [0 0 I 0 ...]
@@ -1423,7 +1424,7 @@ Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, Ma
   Mfull_.noalias() -= Kv_ * P_.template middleRows<3>(kVel);
   P_ = Mfull_;
   P_.noalias() -= Mfull_.template middleCols<3>(kVel) * Kv_.transpose();
-  P_.noalias() += (sigma_mps * sigma_mps) * Kv_ * Kv_.transpose();
+  P_.noalias() += (sigma_m_s * sigma_m_s) * Kv_ * Kv_.transpose();
   return finish_update();
 }
 

@@ -26,8 +26,8 @@ class StaticInitializer {
  public:
   /// Limits on the norm of the per-axis sample standard deviations; a
   /// 500 Hz EuRoC-class IMU at rest shows ~0.08 m/s^2 and ~0.007 rad/s.
-  Scalar max_accel_std_mps2 = Scalar(0.3);
-  Scalar max_gyro_std_rad_s = Scalar(0.05);
+  Scalar max_sigma_accel_m_s2 = Scalar(0.3);
+  Scalar max_sigma_gyro_rad_s = Scalar(0.05);
 
   /// Adds one sample (rejects non-finite values; the window is a ring).
   Status add(const Vector3<Scalar>& omega_m, const Vector3<Scalar>& accel_m) {
@@ -56,7 +56,7 @@ class StaticInitializer {
     }
     vw /= Scalar(Window - 1);
     va /= Scalar(Window - 1);
-    if (std::sqrt(va) > max_accel_std_mps2 || std::sqrt(vw) > max_gyro_std_rad_s) {
+    if (std::sqrt(va) > max_sigma_accel_m_s2 || std::sqrt(vw) > max_sigma_gyro_rad_s) {
       return Status::kOutOfRange;
     }
     const Scalar an = am.norm();

@@ -84,7 +84,7 @@ constexpr const char* to_string(Stage s) {
 }
 
 template <typename Scalar>
-struct StageConfig {
+struct StageManagerOptions {
   Scalar takeoff_height_m = Scalar(1.5);
   Scalar position_tolerance_m = Scalar(0.15);
   Scalar speed_tolerance_m_s = Scalar(0.2);
@@ -143,7 +143,7 @@ template <typename Scalar>
 class StageManager {
  public:
   StageManager() = default;
-  Status configure(const StageConfig<Scalar>& cfg) {
+  Status configure(const StageManagerOptions<Scalar>& cfg) {
     const Status s = cfg.validate();
     if (s != Status::kOk) return s;
     cfg_ = cfg;
@@ -263,7 +263,7 @@ class StageManager {
     entered_s_ = in.t_s;
   }
 
-  StageConfig<Scalar> cfg_{};
+  StageManagerOptions<Scalar> cfg_{};
   StageOutput<Scalar> out_{};
   Stage resume_to_ = Stage::kIdle;
   Scalar entered_s_ = Scalar(0);

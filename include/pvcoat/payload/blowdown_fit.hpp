@@ -83,7 +83,7 @@ struct BlowdownFitOptions {
   /// n of the model that is fitted (1: isothermal closed form).
   Scalar polytropic_exponent = Scalar(1);
   /// 1-sigma of one volume reading (m^3): a 1 g scale reading is 1 ml of water.
-  Scalar volume_sd_m3 = Scalar(1e-6);
+  Scalar sigma_volume_m3 = Scalar(1e-6);
   /// Largest accepted relative 1-sigma of an identified parameter.
   Scalar max_relative_sd = Scalar(0.1);
   int max_iterations = 60;
@@ -93,8 +93,8 @@ template <typename Scalar>
 struct BlowdownFit {
   TankSpec<Scalar> tank{};            // nominal, with the identified initial pressure
   BlowdownParams<Scalar> params{};    // identified Cd A, the given n
-  Scalar cd_area_rel_sd = Scalar(0);  // linearised relative 1-sigma
-  Scalar pressure_rel_sd = Scalar(0); // 0 when not fitted
+  Scalar sigma_cd_area_rel = Scalar(0);  // linearised relative 1-sigma
+  Scalar sigma_pressure_rel = Scalar(0); // 0 when not fitted
   Scalar rms_residual_m3 = Scalar(0);
   int iterations = 0;
 };
@@ -137,11 +137,11 @@ Result<BlowdownFit<Scalar>> fit_blowdown(const TankSpec<Scalar>& nominal, const 
   if (t_s == nullptr || liquid_m3 == nullptr) return R::failure(Status::kInvalidParameter);
   Status s = nominal.validate();
   if (s != Status::kOk) return R::failure(s);
-  if (!std::isfinite(opt.volume_sd_m3) || !std::isfinite(opt.max_relative_sd) ||
+  if (!std::isfinite(opt.sigma_volume_m3) || !std::isfinite(opt.max_relative_sd) ||
       !std::isfinite(opt.polytropic_exponent)) {
     return R::failure(Status::kNonFinite);
   }
-  if (!(opt.volume_sd_m3 > Scalar(0)) || !(opt.max_relative_sd > Scalar(0)) ||
+  if (!(opt.sigma_volume_m3 > Scalar(0)) || !(opt.max_relative_sd > Scalar(0)) ||
       opt.max_iterations < 1 || n > kMaxSamples) {
     return R::failure(Status::kInvalidParameter);
   }
@@ -153,7 +153,7 @@ Result<BlowdownFit<Scalar>> fit_blowdown(const TankSpec<Scalar>& nominal, const 
   if (n < std::size_t(np + 1)) return R::failure(Status::kDegenerate);
   // No visible outflow: nothing to identify.
   const Scalar drop = nominal.initial_liquid_m3 - liquid_m3[n - 1];
-  if (!(drop > Scalar(3) * opt.volume_sd_m3) || !(t_s[n - 1] > Scalar(0))) {
+  if (!(drop > Scalar(3) * opt.sigma_volume_m3) || !(t_s[n - 1] > Scalar(0))) {
     return R::failure(Status::kDegenerate);
   }
 
@@ -242,18 +242,18 @@ Result<BlowdownFit<Scalar>> fit_blowdown(const TankSpec<Scalar>& nominal, const 
   // Linearised covariance of the log-parameters: sigma^2 (J^T J)^-1.
   const Scalar dof = Scalar(n) - Scalar(np);
   Scalar sigma2 = ssr / dof;
-  if (sigma2 < opt.volume_sd_m3 * opt.volume_sd_m3) sigma2 = opt.volume_sd_m3 * opt.volume_sd_m3;
+  if (sigma2 < opt.sigma_volume_m3 * opt.sigma_volume_m3) sigma2 = opt.sigma_volume_m3 * opt.sigma_volume_m3;
   BlowdownFit<Scalar> out;
   if (np == 1) {
     if (!(A[0][0] > Scalar(0))) return R::failure(Status::kDegenerate);
-    out.cd_area_rel_sd = std::sqrt(sigma2 / A[0][0]);
+    out.sigma_cd_area_rel = std::sqrt(sigma2 / A[0][0]);
   } else {
     const Scalar det = A[0][0] * A[1][1] - A[0][1] * A[0][1];
     if (!(det > Scalar(0))) return R::failure(Status::kDegenerate);
-    out.cd_area_rel_sd = std::sqrt(sigma2 * A[1][1] / det);
-    out.pressure_rel_sd = std::sqrt(sigma2 * A[0][0] / det);
+    out.sigma_cd_area_rel = std::sqrt(sigma2 * A[1][1] / det);
+    out.sigma_pressure_rel = std::sqrt(sigma2 * A[0][0] / det);
   }
-  if (!(out.cd_area_rel_sd <= opt.max_relative_sd) || !(out.pressure_rel_sd <= opt.max_relative_sd)) {
+  if (!(out.sigma_cd_area_rel <= opt.max_relative_sd) || !(out.sigma_pressure_rel <= opt.max_relative_sd)) {
     return R::failure(Status::kDegenerate);
   }
   out.tank = nominal;

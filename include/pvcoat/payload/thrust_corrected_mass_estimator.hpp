@@ -71,18 +71,18 @@
 namespace pvcoat::payload {
 
 template <typename Scalar>
-struct ThrustCorrectionParams {
+struct ThrustCorrectionOptions {
   /// Initial 1-sigmas.
-  Scalar mass_sd_kg = Scalar(0.002);     // take-off mass weighed on a 1 g scale
-  Scalar flow_scale_sd = Scalar(0.35);   // +-30 % flow errors must be inside 1 sigma
-  Scalar thrust_scale_sd = Scalar(0.05); // k_f known to a few percent
-  Scalar ge_error_sd = Scalar(0.3);      // ground-effect coefficient known to ~30 %
+  Scalar sigma_mass_kg = Scalar(0.002);     // take-off mass weighed on a 1 g scale
+  Scalar sigma_flow_scale = Scalar(0.35);   // +-30 % flow errors must be inside 1 sigma
+  Scalar sigma_thrust_scale = Scalar(0.05); // k_f known to a few percent
+  Scalar sigma_ge_error = Scalar(0.3);      // ground-effect coefficient known to ~30 %
   /// Random-walk densities (per sqrt(s)); mass and flow only while liquid flows.
-  Scalar mass_rate_sd = Scalar(2e-4);        // kg/sqrt(s): drips, sloshing
-  Scalar flow_scale_rate_sd = Scalar(0.02);  // 1/sqrt(s): a nozzle clogging in flight
-  Scalar thrust_scale_rate_sd = Scalar(2e-4);// 1/sqrt(s): battery sag
+  Scalar sigma_mass_rate = Scalar(2e-4);        // kg/sqrt(s): drips, sloshing
+  Scalar sigma_flow_scale_rate = Scalar(0.02);  // 1/sqrt(s): a nozzle clogging in flight
+  Scalar sigma_thrust_scale_rate = Scalar(2e-4);// 1/sqrt(s): battery sag
   /// 1-sigma of one vertical acceleration sample incl. vibration (m/s^2).
-  Scalar accel_sd_m_s2 = Scalar(0.3);
+  Scalar sigma_accel_m_s2 = Scalar(0.3);
   /// Motor time constant the flight stack believes (s); 0: no lag.
   Scalar thrust_lag_s = Scalar(0.03);
   /// Innovation gate (standard deviations).
@@ -93,14 +93,14 @@ struct ThrustCorrectionParams {
   Scalar max_gap_s = Scalar(0.1);
 
   Status validate() const {
-    const Scalar v[] = {mass_sd_kg, flow_scale_sd, thrust_scale_sd, ge_error_sd, mass_rate_sd,
-                        flow_scale_rate_sd, thrust_scale_rate_sd, accel_sd_m_s2, thrust_lag_s,
+    const Scalar v[] = {sigma_mass_kg, sigma_flow_scale, sigma_thrust_scale, sigma_ge_error, sigma_mass_rate,
+                        sigma_flow_scale_rate, sigma_thrust_scale_rate, sigma_accel_m_s2, thrust_lag_s,
                         gate_sigma, min_tilt_cos, max_gap_s};
     for (Scalar x : v) {
       if (!std::isfinite(x)) return Status::kNonFinite;
       if (x < Scalar(0)) return Status::kInvalidParameter;
     }
-    if (!(accel_sd_m_s2 > Scalar(0)) || !(gate_sigma > Scalar(0)) || !(max_gap_s > Scalar(0)) ||
+    if (!(sigma_accel_m_s2 > Scalar(0)) || !(gate_sigma > Scalar(0)) || !(max_gap_s > Scalar(0)) ||
         min_tilt_cos > Scalar(1)) {
       return Status::kInvalidParameter;
     }
@@ -134,13 +134,13 @@ class ThrustCorrectedMassEstimator {
 
   ThrustCorrectedMassEstimator() {
     configure(TankSpec<Scalar>{}, BlowdownParams<Scalar>{}, ValveLatency<Scalar>{},
-              ThrustCorrectionParams<Scalar>{});
+              ThrustCorrectionOptions<Scalar>{});
   }
 
   /// Adopts the tank, the identified blowdown parameters, valve latency and
   /// filter tuning; restarts full at t0_s. Unchanged on failure.
   Status configure(const TankSpec<Scalar>& tank, const BlowdownParams<Scalar>& blowdown,
-                   const ValveLatency<Scalar>& latency, const ThrustCorrectionParams<Scalar>& p,
+                   const ValveLatency<Scalar>& latency, const ThrustCorrectionOptions<Scalar>& p,
                    Scalar t0_s = Scalar(0)) {
     BlowdownModel<Scalar> model;
     Status s = model.configure(tank, blowdown);
@@ -159,8 +159,8 @@ class ThrustCorrectedMassEstimator {
     // dF_jet/dm = 2 Cd A dP/dm, dP/dm = n p / (u rho) from (B2), u = V_c - V_l.
     jet_dm_coef_ = Scalar(2) * blowdown.cd_area_m2 * blowdown.polytropic_exponent * inv_rho_;
     x_ << tank.initial_mass_kg(), Scalar(1), Scalar(1), Scalar(0);
-    P_ = Vec(square(p.mass_sd_kg), square(p.flow_scale_sd), square(p.thrust_scale_sd),
-             square(p.ge_error_sd))
+    P_ = Vec(square(p.sigma_mass_kg), square(p.sigma_flow_scale), square(p.sigma_thrust_scale),
+             square(p.sigma_ge_error))
              .asDiagonal();
     t_meas_s_ = t0_s;
     have_thrust_ = false;
@@ -206,7 +206,7 @@ class ThrustCorrectedMassEstimator {
     }
     if (t_s < clock_.time_s()) return Status::kOutOfOrder;
     if (z.thrust_cmd_n < Scalar(0) || !(z.ge_ratio >= Scalar(0.5)) || !(z.ge_ratio <= Scalar(2)) ||
-        std::abs(z.q_wb.squaredNorm() - Scalar(1)) > Scalar(2e-3)) {
+        std::abs(z.q_wb.norm() - Scalar(1)) > ScalarTraits<Scalar>::kUnitNormBand) {
       return Status::kOutOfRange;
     }
     Scalar open_s;
@@ -259,7 +259,7 @@ class ThrustCorrectedMassEstimator {
         PH.coeffRef(i) = P.coeff(i, 0) * H.coeff(0) + P.coeff(i, 1) * H.coeff(1) +
                          P.coeff(i, 2) * H.coeff(2) + P.coeff(i, 3) * H.coeff(3);
       }
-      const Scalar inv_s = Scalar(1) / (H.dot(PH) + square(params_.accel_sd_m_s2));
+      const Scalar inv_s = Scalar(1) / (H.dot(PH) + square(params_.sigma_accel_m_s2));
       nis = nu * nu * inv_s;
       if (nis <= square(params_.gate_sigma)) {
         const Vec K = PH * inv_s;
@@ -290,7 +290,7 @@ class ThrustCorrectedMassEstimator {
   }
 
   Scalar mass_kg() const { return x_(kMass); }
-  Scalar mass_sd_kg() const { return std::sqrt(P_(kMass, kMass)); }
+  Scalar sigma_mass_kg() const { return std::sqrt(P_(kMass, kMass)); }
   Scalar remaining_liquid_m3() const { return liquid_of(x_(kMass)); }
   bool empty() const {
     return !(x_(kMass) > model_.tank().dry_mass_kg) ||
@@ -326,7 +326,7 @@ class ThrustCorrectedMassEstimator {
   /// Prediction over dt_s of which open_s with liquid flowing; `g` returns the
   /// tank state at the predicted mass.
   void propagate(Scalar open_s, Scalar dt_s, Vec& x, Mat& P, GasState<Scalar>& g) const {
-    if (dt_s > Scalar(0)) P(kThrust, kThrust) += square(params_.thrust_scale_rate_sd) * dt_s;
+    if (dt_s > Scalar(0)) P(kThrust, kThrust) += square(params_.sigma_thrust_scale_rate) * dt_s;
     const Scalar rho = model_.tank().fluid_density_kg_m3;
     const GasState<Scalar> g0 = model_.state_at_liquid(liquid_of(x(kMass)));
     g = g0;
@@ -347,8 +347,8 @@ class ThrustCorrectedMassEstimator {
       P.coeffRef(kMass, i) = row[i];
       P.coeffRef(i, kMass) = row[i];
     }
-    P.coeffRef(kMass, kMass) = pmm + square(params_.mass_rate_sd) * open_s;
-    P.coeffRef(kFlow, kFlow) += square(params_.flow_scale_rate_sd) * open_s;
+    P.coeffRef(kMass, kMass) = pmm + square(params_.sigma_mass_rate) * open_s;
+    P.coeffRef(kFlow, kFlow) += square(params_.sigma_flow_scale_rate) * open_s;
     // dm <= 0 and m >= m_dry after the outflow model: only the lower bound can bite.
     if (x(kMass) < m_dry_) {
       x(kMass) = m_dry_;
@@ -374,7 +374,7 @@ class ThrustCorrectedMassEstimator {
 
   BlowdownModel<Scalar> model_{};
   ValveClock<Scalar> clock_{};
-  ThrustCorrectionParams<Scalar> params_{};
+  ThrustCorrectionOptions<Scalar> params_{};
   Vec x_ = Vec::Zero();
   Mat P_ = Mat::Identity();
   Scalar t_meas_s_ = Scalar(0);

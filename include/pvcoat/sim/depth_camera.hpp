@@ -12,7 +12,7 @@
 //   sigma_z = z^2 sigma_d / (f b)
 // (disparity noise sigma_d, focal length f, baseline b; e.g. Keselman et al.,
 // "Intel RealSense stereoscopic depth cameras", CVPR-W 2017, eq. (1)). Here
-// sigma_z = depth_sigma_at_1m_m * z^2 with a floor, applied along the ray.
+// sigma_z = sigma_depth_at_1m_m * z^2 with a floor, applied along the ray.
 // Outliers take a uniform random depth between 30 % and 120 % of the true one
 // (specular reflections that match a wrong disparity); dropouts are NaN.
 // The simulator never sees the estimator's parameters: it renders the true
@@ -34,10 +34,10 @@
 
 namespace pvcoat::sim {
 
-struct DepthCameraOptions {
+struct DepthCameraParams {
   double hfov_rad = 87.0 * kPi<double> / 180.0;  // RealSense D455 depth field of view
-  double depth_sigma_at_1m_m = 0.005;
-  double depth_sigma_floor_m = 0.001;
+  double sigma_depth_at_1m_m = 0.005;
+  double sigma_depth_floor_m = 0.001;
   double outlier_fraction = 0.02;
   double dropout_fraction = 0.02;
   double max_range_m = 6.0;
@@ -62,7 +62,7 @@ class DepthCamera {
   static constexpr int kWidth = Width, kHeight = Height;
   using Cloud = std::array<Vector3<Scalar>, kN>;
 
-  explicit DepthCamera(const DepthCameraOptions& opt = {}, std::uint64_t seed = 7)
+  explicit DepthCamera(const DepthCameraParams& opt = {}, std::uint64_t seed = 7)
       : opt_(opt), rng_(seed) {
     fx_ = 0.5 * static_cast<double>(Width) / std::tan(0.5 * opt_.hfov_rad);
     cx_ = 0.5 * static_cast<double>(Width);
@@ -115,7 +115,7 @@ class DepthCamera {
           if (fate < opt_.dropout_fraction + opt_.outlier_fraction) {
             zm = outlier * z;
           } else {
-            const double sigma = std::max(opt_.depth_sigma_floor_m, opt_.depth_sigma_at_1m_m * z * z);
+            const double sigma = std::max(opt_.sigma_depth_floor_m, opt_.sigma_depth_at_1m_m * z * z);
             zm = z + sigma * noise;
           }
           p = zm * ray_c;
@@ -157,7 +157,7 @@ class DepthCamera {
   double focal_px() const { return fx_; }
 
  private:
-  DepthCameraOptions opt_;
+  DepthCameraParams opt_;
   Random rng_;
   double fx_ = 1.0, cx_ = 0.0, cy_ = 0.0;
 };

@@ -12,10 +12,10 @@ namespace pvcoat::sim {
 
 template <typename Scalar>
 struct MocapParams {
-  Scalar position_sigma_m = Scalar(1e-3);       // "millimetre-level"
-  Scalar velocity_sigma_mps = Scalar(5e-3);     // differentiated positions, filtered
-  Scalar attitude_sigma_rad = Scalar(2e-3);     // ~0.1 deg
-  Scalar rate_sigma_rad_s = Scalar(5e-3);       // the flight controller's gyro
+  Scalar sigma_position_m = Scalar(1e-3);       // "millimetre-level"
+  Scalar sigma_velocity_m_s = Scalar(5e-3);     // differentiated positions, filtered
+  Scalar sigma_attitude_rad = Scalar(2e-3);     // ~0.1 deg
+  Scalar sigma_rate_rad_s = Scalar(5e-3);       // the flight controller's gyro
 };
 
 template <typename Scalar>
@@ -27,10 +27,10 @@ class Mocap {
   model::QuadrotorState<Scalar> measure(const model::QuadrotorState<Scalar>& truth,
                                         Random& rng) const {
     model::QuadrotorState<Scalar> m = truth;
-    m.p_w += noise3(rng, p_.position_sigma_m);
-    m.v_w += noise3(rng, p_.velocity_sigma_mps);
-    m.q_wb = so3::integrate_body_rate(truth.q_wb, noise3(rng, p_.attitude_sigma_rad), Scalar(1));
-    m.omega_b += noise3(rng, p_.rate_sigma_rad_s);
+    m.p_w += noise3(rng, p_.sigma_position_m);
+    m.v_w += noise3(rng, p_.sigma_velocity_m_s);
+    m.q_wb = so3::integrate_body_rate(truth.q_wb, noise3(rng, p_.sigma_attitude_rad), Scalar(1));
+    m.omega_b += noise3(rng, p_.sigma_rate_rad_s);
     return m;
   }
 

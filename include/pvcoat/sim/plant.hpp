@@ -8,6 +8,7 @@
 
 #include <cmath>
 
+#include "pvcoat/core/scalar.hpp"
 #include "pvcoat/core/finite.hpp"
 #include "pvcoat/core/status.hpp"
 #include "pvcoat/model/external_wrench.hpp"
@@ -36,7 +37,7 @@ class Plant {
         !all_finite(x.omega_b) || !all_finite(x.rotor_speed_rad_s) || !is_finite(t_s)) {
       return Status::kNonFinite;
     }
-    if (std::abs(x.q_wb.norm() - Scalar(1)) > Scalar(1e-3)) return Status::kInvalidParameter;
+    if (std::abs(x.q_wb.norm() - Scalar(1)) > ScalarTraits<Scalar>::kUnitNormBand) return Status::kInvalidParameter;
     if (!speeds_in_limits(x.rotor_speed_rad_s)) return Status::kOutOfRange;
     state_ = x;
     state_.q_wb.normalize();

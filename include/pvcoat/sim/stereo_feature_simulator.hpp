@@ -20,9 +20,9 @@
 
 namespace pvcoat::sim {
 
-struct StereoSimOptions {
+struct StereoSimParams {
   int max_features = 250;              // landmarks tracked at once (each up to 2 observations)
-  double pixel_sigma = 1.0;            // px
+  double sigma_pixel_px = 1.0;            // px
   double outlier_track_fraction = 0.0; // fraction of new tracks that are gross mismatches
   double outlier_jump_px = 25.0;       // typical size of a mismatch error
   double track_loss_prob = 0.01;       // per frame per track
@@ -40,7 +40,7 @@ class StereoFeatureSimulator {
   };
 
   StereoFeatureSimulator(const estimation::StereoRig<double>& rig,
-                         const LandmarkField<MaxLandmarks>& field, const StereoSimOptions& opt,
+                         const LandmarkField<MaxLandmarks>& field, const StereoSimParams& opt,
                          std::uint64_t seed)
       : rig_(rig), field_(&field), opt_(opt), rng_(seed), outlier_rng_(seed ^ 0x5DEECE66Dull) {
     id_.fill(0);
@@ -82,7 +82,7 @@ class StereoFeatureSimulator {
         ++tracked;
         for (int c = 0; c < 2; ++c) {
           if (!vis[c] || out.n >= MaxObs) continue;
-          Eigen::Vector2d px = uv[c] + opt_.pixel_sigma * rng_.normal_vector<2>();
+          Eigen::Vector2d px = uv[c] + opt_.sigma_pixel_px * rng_.normal_vector<2>();
           if (outlier_[ui]) {
             px += opt_.outlier_jump_px * outlier_rng_.uniform_vector<2>(-1, 1);
           }
@@ -110,7 +110,7 @@ class StereoFeatureSimulator {
   static constexpr std::uint64_t kIdRing = 8192;
   estimation::StereoRig<double> rig_;
   const LandmarkField<MaxLandmarks>* field_;
-  StereoSimOptions opt_;
+  StereoSimParams opt_;
   Random rng_;
   Random outlier_rng_;  // separate stream: outliers do not change the clean tracks' noise
   std::array<std::uint64_t, static_cast<std::size_t>(MaxLandmarks)> id_{};

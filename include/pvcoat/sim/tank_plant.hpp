@@ -83,7 +83,7 @@ struct TankPlantParams {
         !(fluid_density_kg_m3 > Scalar(0)) || !(dry_mass_kg > Scalar(0)) ||
         !(nozzle_cd_area_m2 > Scalar(0)) || !(polytropic_exponent >= Scalar(1)) ||
         !(tank_cross_section_m2 > Scalar(0)) || !(max_step_s > Scalar(0)) ||
-        std::abs(nozzle_dir_b.norm() - Scalar(1)) > Scalar(1e-3)) {
+        std::abs(nozzle_dir_b.norm() - Scalar(1)) > ScalarTraits<Scalar>::kUnitNormBand) {
       return Status::kInvalidParameter;
     }
     return Status::kOk;
@@ -238,19 +238,19 @@ static_assert(model::is_effect_v<TankPlant<double>, double>, "TankPlant must be 
 
 /// The bench test a user runs before flying: valve opened at t = 0, the liquid
 /// left read every `sample_period_s` (a kitchen scale under the tank, noise
-/// 1-sigma `volume_sd_m3`) for `duration_s`. Writes up to `capacity` samples
+/// 1-sigma `sigma_volume_m3`) for `duration_s`. Writes up to `capacity` samples
 /// into t_s / liquid_m3 (t ascending, the first at t = 0) and returns how many.
 /// Noise comes from sim::Random so the samples are the same on every platform.
 template <typename Scalar>
 Result<std::size_t> simulate_bench_test(const TankPlantParams<Scalar>& params, Scalar duration_s,
-                                        Scalar sample_period_s, Scalar volume_sd_m3, Random& rng,
+                                        Scalar sample_period_s, Scalar sigma_volume_m3, Random& rng,
                                         Scalar* t_s, Scalar* liquid_m3, std::size_t capacity) {
   using R = Result<std::size_t>;
   if (t_s == nullptr || liquid_m3 == nullptr) return R::failure(Status::kInvalidParameter);
-  if (!std::isfinite(duration_s) || !std::isfinite(sample_period_s) || !std::isfinite(volume_sd_m3)) {
+  if (!std::isfinite(duration_s) || !std::isfinite(sample_period_s) || !std::isfinite(sigma_volume_m3)) {
     return R::failure(Status::kNonFinite);
   }
-  if (!(duration_s > Scalar(0)) || !(sample_period_s > Scalar(0)) || volume_sd_m3 < Scalar(0)) {
+  if (!(duration_s > Scalar(0)) || !(sample_period_s > Scalar(0)) || sigma_volume_m3 < Scalar(0)) {
     return R::failure(Status::kInvalidParameter);
   }
   TankPlant<Scalar> tank;
@@ -263,7 +263,7 @@ Result<std::size_t> simulate_bench_test(const TankPlantParams<Scalar>& params, S
     if (t > duration_s) break;
     if (n > 0) tank.step(sample_period_s);
     t_s[n] = t;
-    liquid_m3[n] = tank.liquid_m3() + static_cast<Scalar>(rng.normal(0.0, static_cast<double>(volume_sd_m3)));
+    liquid_m3[n] = tank.liquid_m3() + static_cast<Scalar>(rng.normal(0.0, static_cast<double>(sigma_volume_m3)));
   }
   return R::success(n);
 }

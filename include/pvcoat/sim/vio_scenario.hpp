@@ -34,8 +34,8 @@ struct VioScenarioOptions {
   double camera_rate_hz = 30.0;
   estimation::ImuNoise<double> true_imu{};  // EuRoC-class defaults
   double filter_noise_inflation = 1.2;      // the filter's noise = true * this
-  double true_bg_sigma = 3e-3, true_ba_sigma = 0.03;  // initial biases drawn with these
-  StereoSimOptions camera{};
+  double true_sigma_bg_rad_s = 3e-3, true_sigma_ba_m_s2 = 0.03;  // initial biases drawn with these
+  StereoSimParams camera{};
   double calibration_error_px = 0.0;        // std of the filter's intrinsics error (px)
   double nees_start_s = 1.0;                // errors are scored after this time
   // Camera-IMU calibration errors (all 0 keeps the default runs unchanged):
@@ -74,8 +74,8 @@ VioScenarioResult run_vio_scenario(const VioScenarioOptions& o,
   const estimation::StereoRig<double> true_rig = estimation::StereoRig<double>::d455_like();
   auto camsim = std::make_unique<StereoFeatureSimulator<4096, 512>>(true_rig, *field, o.camera,
                                                                    o.seed * 31 + 5);
-  const Eigen::Vector3d bg0 = o.true_bg_sigma * rng.normal_vector<3>();
-  const Eigen::Vector3d ba0 = o.true_ba_sigma * rng.normal_vector<3>();
+  const Eigen::Vector3d bg0 = o.true_sigma_bg_rad_s * rng.normal_vector<3>();
+  const Eigen::Vector3d ba0 = o.true_sigma_ba_m_s2 * rng.normal_vector<3>();
   ImuSimulator imu(o.true_imu, o.imu_rate_hz, o.seed * 131 + 3, bg0, ba0);
 
   // The filter's view of the sensors.
@@ -85,9 +85,9 @@ VioScenarioResult run_vio_scenario(const VioScenarioOptions& o,
   fo.imu.accel_noise_density = Scalar(o.true_imu.accel_noise_density * k);
   fo.imu.gyro_random_walk = Scalar(o.true_imu.gyro_random_walk * k);
   fo.imu.accel_random_walk = Scalar(o.true_imu.accel_random_walk * k);
-  fo.pixel_sigma = Scalar(o.camera.pixel_sigma * k);
-  fo.init_sigma_bg_rad_s = Scalar(o.true_bg_sigma);
-  fo.init_sigma_ba_mps2 = Scalar(o.true_ba_sigma);
+  fo.sigma_pixel_px = Scalar(o.camera.sigma_pixel_px * k);
+  fo.init_sigma_bg_rad_s = Scalar(o.true_sigma_bg_rad_s);
+  fo.init_sigma_ba_m_s2 = Scalar(o.true_sigma_ba_m_s2);
   for (int c = 0; c < 2; ++c) {
     auto& dst = fo.rig.cam[c];
     const auto& src = true_rig.cam[c];
@@ -130,7 +130,7 @@ VioScenarioResult run_vio_scenario(const VioScenarioOptions& o,
   x0.p_w = (s0.p_w + double(fo.init_sigma_pos_m) *
                          rng.normal_vector<3>())
                .cast<Scalar>();
-  x0.v_w = (s0.v_w + double(fo.init_sigma_vel_mps) *
+  x0.v_w = (s0.v_w + double(fo.init_sigma_vel_m_s) *
                          rng.normal_vector<3>())
                .cast<Scalar>();
   if (filter->initialize(0.0, x0) != Status::kOk) return res;

@@ -33,10 +33,10 @@ namespace pvcoat::sim {
 template <typename Scalar>
 struct WindParams {
   Vector3<Scalar> mean_w = Vector3<Scalar>::Zero();  // mean wind (m/s), world frame
-  Scalar gust_sigma_mps = Scalar(0);                  // per-axis gust std (m/s)
+  Scalar sigma_gust_m_s = Scalar(0);                  // per-axis gust std (m/s)
   Scalar gust_tau_s = Scalar(2);                      // gust correlation time (s)
-  Scalar rotor_drag_xy_n_per_mps = Scalar(0.45);
-  Scalar rotor_drag_z_n_per_mps = Scalar(0.10);
+  Scalar rotor_drag_xy_n_s_m = Scalar(0.45);
+  Scalar rotor_drag_z_n_s_m = Scalar(0.10);
   Scalar body_cd_area_m2 = Scalar(0.045);
   Scalar air_density_kg_m3 = Scalar(1.225);
 };
@@ -48,13 +48,13 @@ class Wind {
   explicit Wind(const WindParams<Scalar>& p) { (void)configure(p); }
 
   Status configure(const WindParams<Scalar>& p) {
-    if (!all_finite(p.mean_w) || !std::isfinite(p.gust_sigma_mps) || !std::isfinite(p.gust_tau_s) ||
-        !std::isfinite(p.rotor_drag_xy_n_per_mps) || !std::isfinite(p.rotor_drag_z_n_per_mps) ||
+    if (!all_finite(p.mean_w) || !std::isfinite(p.sigma_gust_m_s) || !std::isfinite(p.gust_tau_s) ||
+        !std::isfinite(p.rotor_drag_xy_n_s_m) || !std::isfinite(p.rotor_drag_z_n_s_m) ||
         !std::isfinite(p.body_cd_area_m2) || !std::isfinite(p.air_density_kg_m3)) {
       return Status::kNonFinite;
     }
-    if (p.gust_sigma_mps < 0 || !(p.gust_tau_s > 0) || p.rotor_drag_xy_n_per_mps < 0 ||
-        p.rotor_drag_z_n_per_mps < 0 || p.body_cd_area_m2 < 0 || p.air_density_kg_m3 < 0) {
+    if (p.sigma_gust_m_s < 0 || !(p.gust_tau_s > 0) || p.rotor_drag_xy_n_s_m < 0 ||
+        p.rotor_drag_z_n_s_m < 0 || p.body_cd_area_m2 < 0 || p.air_density_kg_m3 < 0) {
       return Status::kInvalidParameter;
     }
     params_ = p;
@@ -66,7 +66,7 @@ class Wind {
   Status advance(Scalar dt, Random& rng) {
     if (!std::isfinite(dt) || !(dt > 0)) return Status::kNonPositiveStep;
     const double a = std::exp(-static_cast<double>(dt / params_.gust_tau_s));
-    const double s = static_cast<double>(params_.gust_sigma_mps) * std::sqrt(1.0 - a * a);
+    const double s = static_cast<double>(params_.sigma_gust_m_s) * std::sqrt(1.0 - a * a);
     for (int i = 0; i < 3; ++i) {
       gust_w_(i) = static_cast<Scalar>(a * static_cast<double>(gust_w_(i)) + s * rng.normal());
     }
@@ -84,9 +84,9 @@ class Wind {
   Vector3<Scalar> force_w(const Quaternion<Scalar>& q_wb, const Vector3<Scalar>& v_w) const {
     const Vector3<Scalar> v_rel_w = v_w - wind_w();
     const Vector3<Scalar> v_rel_b = q_wb.conjugate() * v_rel_w;
-    const Vector3<Scalar> f_rotor_b(-params_.rotor_drag_xy_n_per_mps * v_rel_b.x(),
-                                    -params_.rotor_drag_xy_n_per_mps * v_rel_b.y(),
-                                    -params_.rotor_drag_z_n_per_mps * v_rel_b.z());
+    const Vector3<Scalar> f_rotor_b(-params_.rotor_drag_xy_n_s_m * v_rel_b.x(),
+                                    -params_.rotor_drag_xy_n_s_m * v_rel_b.y(),
+                                    -params_.rotor_drag_z_n_s_m * v_rel_b.z());
     const Vector3<Scalar> f_body_w = -Scalar(0.5) * params_.air_density_kg_m3 *
                                      params_.body_cd_area_m2 * v_rel_w.norm() * v_rel_w;
     return q_wb * f_rotor_b + f_body_w;
