@@ -242,6 +242,39 @@ TEST(Msckf, PropagateAndUpdateDoNotAllocate) {
   expect_no_allocations<SlamFilter>();
 }
 
+TEST(Msckf, PropagateRejectsStepsAndRatesOutsidePhysicalRangesAndStaysFinite) {
+  // An outside probe's reproducers: a denormal first step (sigma^2 / dt =
+  // inf), a gap of 1e53 s and a gyro sample of 1e157 rad/s each left the
+  // covariance NaN for ever behind kOk. Each must be refused with the state
+  // and covariance unchanged, and the filter must go on as if it had not been
+  // called.
+  auto f = std::make_unique<SmallFilter>();
+  ASSERT_EQ(f->configure(filter_options()), Status::kOk);
+  ASSERT_EQ(f->initialize(0.0, ImuState<double>{}), Status::kOk);
+  const Eigen::Vector3d g(0, 0, 9.81);
+  const auto P0 = f->covariance();
+  EXPECT_EQ(f->propagate(5e-324, Eigen::Vector3d::Zero(), g), Status::kOutOfRange);
+  EXPECT_TRUE(near(f->covariance(), P0, 0.0));
+  EXPECT_EQ(f->time_s(), 0.0);
+  for (int i = 1; i <= 10; ++i) ASSERT_EQ(f->propagate(0.002 * i, Eigen::Vector3d::Zero(), g), Status::kOk);
+  const auto P1 = f->covariance();
+  const ImuState<double> x1 = f->imu_state();
+  EXPECT_EQ(f->propagate(1e53, Eigen::Vector3d::Zero(), g), Status::kOutOfRange);
+  EXPECT_EQ(f->propagate(0.022, Eigen::Vector3d(1e157, 0, 0), g), Status::kOutOfRange);
+  EXPECT_EQ(f->propagate(0.022, Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 1e5)), Status::kOutOfRange);
+  EXPECT_TRUE(near(f->covariance(), P1, 0.0));
+  EXPECT_TRUE(near(f->imu_state().p_w, x1.p_w, 0.0));
+  EXPECT_EQ(f->time_s(), 0.002 * 10);
+  // The next valid sample is taken as if the refused ones had not come.
+  auto ref = std::make_unique<SmallFilter>();
+  ASSERT_EQ(ref->configure(filter_options()), Status::kOk);
+  ASSERT_EQ(ref->initialize(0.0, ImuState<double>{}), Status::kOk);
+  for (int i = 1; i <= 11; ++i) ASSERT_EQ(ref->propagate(0.002 * i, Eigen::Vector3d::Zero(), g), Status::kOk);
+  ASSERT_EQ(f->propagate(0.022, Eigen::Vector3d::Zero(), g), Status::kOk);
+  EXPECT_TRUE(near(f->covariance(), ref->covariance(), 0.0));
+  EXPECT_TRUE(f->covariance().allFinite());
+}
+
 TEST(Msckf, BadInputIsRejectedAndLeavesStateUnchanged) {
   auto f = std::make_unique<SmallFilter>();
   EXPECT_EQ(f->propagate(0.1, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()), Status::kNotInitialized);

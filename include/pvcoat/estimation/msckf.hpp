@@ -425,6 +425,8 @@ class Msckf {
 
   /// One IMU sample at t_s (strictly after the previous one). The interval
   /// since the previous sample is integrated with the mean of both samples.
+  /// kOutOfRange (nothing changes) outside check_imu_step's ranges: a step
+  /// in [1e-6, 1] s, rates up to 1e3 rad/s, accelerations up to 1e4 m/s^2.
   Status propagate(double t_s, const Vector3<Scalar>& omega_m, const Vector3<Scalar>& accel_m);
 
   /// A zero-velocity pseudo-measurement v_w = 0 with std sigma_m_s.
@@ -1388,12 +1390,15 @@ Status Msckf<Scalar, MaxClones, MaxTracks, MaxFeaturesPerUpdate, Calibration, Ma
   if (!(t_s > t_s_)) return Status::kOutOfOrder;
   const Scalar dt = static_cast<Scalar>(t_s - t_s_);
   if (!(dt > Scalar(0))) return Status::kOutOfOrder;
-  if (have_meas_) {
-    step(dt, Vector3<Scalar>(Scalar(0.5) * (omega_last_ + omega_m)),
-         Vector3<Scalar>(Scalar(0.5) * (accel_last_ + accel_m)));
-  } else {
-    step(dt, omega_m, accel_m);
-  }
+  const Vector3<Scalar> w = have_meas_ ? Vector3<Scalar>(Scalar(0.5) * (omega_last_ + omega_m)) : omega_m;
+  const Vector3<Scalar> a = have_meas_ ? Vector3<Scalar>(Scalar(0.5) * (accel_last_ + accel_m)) : accel_m;
+  // The physical ranges of imu_propagation.hpp: a denormal step makes the
+  // discrete noise sigma^2 / dt infinite and a gap of 1e53 s its dt^6 terms,
+  // either of which leaves the covariance NaN for ever. kOutOfRange (an IMU
+  // silent for more than 1 s has failed: initialize() again).
+  const Status range = check_imu_step(x_, w, a, dt);
+  if (range != Status::kOk) return range;
+  step(dt, w, a);
   omega_last_ = omega_m;
   accel_last_ = accel_m;
   have_meas_ = true;
