@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <type_traits>
 #include <vector>
 
 #include "pvcoat/control/cascade.hpp"
@@ -685,6 +686,10 @@ TYPED_TEST(PlanningTest, StageManagerRefusesTimesAndStatesWhoseDifferencesOverfl
   in.t_s = S(1e6);
   ASSERT_EQ(sm.step(in, out), Status::kOk);
   EXPECT_EQ(out.time_in_stage_s, S(2e6));
+  // Float resolves timeouts only up to 2^20 s (ulp 0.06 s); double goes on.
+  in.t_s = S(4e6);
+  const Status expect = std::is_same<S, float>::value ? Status::kOutOfRange : Status::kOk;
+  EXPECT_EQ(sm.step(in, out), expect);
 }
 
 }  // namespace

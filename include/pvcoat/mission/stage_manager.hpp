@@ -37,11 +37,12 @@
 // hovers at hold_w) and resumes the stage it interrupted; its time in stage
 // restarts on resume.
 //
-// Accepted inputs: |t| <= 1e12 s, |p| <= 1e7 m, |v| <= 1e4 m/s per axis
-// (kOutOfRange otherwise, nothing changes).
+// Accepted inputs: |t| <= 2^20 s in float (ulp 0.06 s) and 1e12 s in double,
+// |p| <= 1e7 m, |v| <= 1e4 m/s per axis (kOutOfRange otherwise, nothing changes).
 #pragma once
 
 #include <cstdint>
+#include <limits>
 
 #include "pvcoat/core/finite.hpp"
 #include "pvcoat/core/status.hpp"
@@ -159,11 +160,13 @@ class StageManager {
     started_ = false;
   }
 
-  /// Accepted input ranges: |t_s| <= 1e12 s, |p_w| <= 1e7 m and |v_w| <= 1e4
-  /// m/s per axis, so that time in stage, heights and speeds stay finite (with
-  /// t_s near -max then +max the time in stage was inf). In float, ulp(t) is
-  /// t * 6e-8: pass mission time, not a wall clock.
-  static constexpr Scalar kMaxTime = Scalar(1e12);
+  /// Accepted input ranges: |t_s| <= 2^20 s (12 days, ulp 0.06 s) in float and
+  /// 1e12 s in double, |p_w| <= 1e7 m and |v_w| <= 1e4 m/s per axis, so that
+  /// time in stage, heights and speeds stay finite (with t_s near -max then
+  /// +max the time in stage was inf) and float still resolves the timeouts.
+  /// Pass mission time in float, not a wall clock.
+  static constexpr Scalar kMaxTime =
+      Scalar(std::numeric_limits<Scalar>::digits == 24 ? 1048576.0 : 1e12);
   static constexpr Scalar kMaxPosition = Scalar(1e7);
   static constexpr Scalar kMaxVelocity = Scalar(1e4);
 
