@@ -466,6 +466,14 @@ TYPED_TEST(ImuStepTyped, CheckedCovariancePropagationKeepsTheCovarianceWhenItWou
   const Eigen::Matrix<S, 15, 15> P0 = P;
   EXPECT_EQ(propagate_imu_covariance_checked(F, Q, P), Status::kNonFinite);
   EXPECT_EQ(P, P0);
+  // The transition product the filter accumulates between flushes stays finite
+  // over a second of 200 Hz steps, and reports overflow when it happens.
+  TransitionBlocks<S> acc;
+  acc.set_identity();
+  for (int k = 0; k < 200; ++k) acc.compose_left(F);
+  EXPECT_TRUE(acc.all_finite());
+  acc.p_bg(0, 0) = std::numeric_limits<S>::infinity();
+  EXPECT_FALSE(acc.all_finite());
   // A normal covariance: the same as the unchecked form, bit for bit.
   Eigen::Matrix<S, 15, 15> A = Eigen::Matrix<S, 15, 15>::Identity() * S(1e-2), B = A;
   ASSERT_EQ(propagate_imu_covariance_checked(F, Q, A), Status::kOk);

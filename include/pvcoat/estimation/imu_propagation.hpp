@@ -74,6 +74,13 @@ struct TransitionBlocks {
     dt = Scalar(0);
   }
 
+  /// Every block and dt finite (a product of transitions can overflow).
+  bool all_finite() const {
+    return pvcoat::all_finite(th_bg) && pvcoat::all_finite(p_th) && pvcoat::all_finite(p_bg) &&
+           pvcoat::all_finite(p_ba) && pvcoat::all_finite(v_th) && pvcoat::all_finite(v_bg) &&
+           pvcoat::all_finite(v_ba) && is_finite(dt);
+  }
+
   Eigen::Matrix<Scalar, 15, 15> dense() const {
     using namespace layout;
     Eigen::Matrix<Scalar, 15, 15> F = Eigen::Matrix<Scalar, 15, 15>::Identity();
@@ -362,9 +369,7 @@ inline Status propagate_imu_checked(const ImuState<Scalar>& x, const Vector3<Sca
   ProcessNoise<Scalar> q;
   propagate_imu(x, omega_m, accel_m, dt, noise, p_fej, v_fej, o, f, q);
   const bool finite = all_finite(o.p_w) && all_finite(o.v_w) && all_finite(o.q_wb) &&
-                      all_finite(f.th_bg) && all_finite(f.p_th) && all_finite(f.p_bg) &&
-                      all_finite(f.p_ba) && all_finite(f.v_th) && all_finite(f.v_bg) &&
-                      all_finite(f.v_ba) && all_finite(q.nav) && is_finite(q.bg_var) &&
+                      f.all_finite() && all_finite(q.nav) && is_finite(q.bg_var) &&
                       is_finite(q.ba_var);
   if (!finite) return Status::kNonFinite;
   out = o;
