@@ -148,7 +148,7 @@ TEST(BlowdownModel, OpenTimeBeyondIntStepsUsesTheBoundedStepCount) {
   EXPECT_EQ(bp.validate(), Status::kInvalidParameter);
 }
 
-TYPED_TEST(PayloadTest, ClockJumpToUnixTimeGivesAFiniteEmptyTank) {
+TYPED_TEST(PayloadTest, ClockJumpToUnixTimeEndsAtTheStallVolume) {
   using S = TypeParam;
   payload::BlowdownParams<S> bp;
   bp.polytropic_exponent = S(1.4);
