@@ -575,8 +575,12 @@ class Msckf {
       c.q_wb = so3::exp_quat(Vector3<Scalar>(-back_s * w_w)) * x_.q_wb;
       c.q_wb.normalize();
       c.p_w = x_.p_w - back_s * x_.v_w;
+      // d(clone)/d(t_d) = (w_w, v_w). Fixed-size halves, not the comma
+      // initialiser: its dynamic-size blocks make GCC 12 at -O3 see a packet
+      // load past the 3-vector (-Warray-bounds) on a path that never runs.
       Eigen::Matrix<Scalar, 6, 1> j_td;
-      j_td << w_w, x_.v_w;
+      j_td.template head<3>() = w_w;
+      j_td.template tail<3>() = x_.v_w;
       Aug_ = P_.template topRows<6>();  // J P; the slot's own columns are zero
       Aug_.template middleRows<3>(3) -= back_s * P_.template middleRows<3>(kVel);
       Aug_.noalias() += j_td * P_.row(kTimeOffsetCol);
