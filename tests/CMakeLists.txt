@@ -43,7 +43,7 @@ set(PVCOAT_MONTE_CARLO_TESTS
     "Msckf.NeesOverMonteCarloRunsIsConsistent:Msckf.KeyframeWindowKeepsItsSpacingAndStaysConsistent"
     ":Msckf.SlamLandmarksAreConsistentAndAddInformation:Msckf.OnlineExtrinsicTranslationIsConsistent"
     ":Msckf.GatingKeepsRmseWithTenPercentGrossOutlierTracks:Msckf.LandmarkLinearityBoundDecidesPromotion"
-    ":EstimationTyped/*.OnlineCalibrationConvergesFromWrongExtrinsicRotationAndTimeOffset")
+    ":CalibrationTyped/*.OnlineCalibrationConvergesFromWrongExtrinsicRotationAndTimeOffset")
 string(JOIN "" PVCOAT_MONTE_CARLO_FILTER ${PVCOAT_MONTE_CARLO_TESTS})
 gtest_discover_tests(pvcoat_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-${PVCOAT_MONTE_CARLO_FILTER}"
                      PROPERTIES LABELS unit)

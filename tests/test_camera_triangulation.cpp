@@ -28,13 +28,13 @@ using testing::near;
 using Mat15 = Eigen::Matrix<double, 15, 15>;
 
 template <typename S>
-class EstimationTyped : public ::testing::Test {};
+class CameraTyped : public ::testing::Test {};
 using Scalars = ::testing::Types<float, double>;
-TYPED_TEST_SUITE(EstimationTyped, Scalars);
+TYPED_TEST_SUITE(CameraTyped, Scalars);
 
 // ---------------------------------------------------------------- measurement
 
-TYPED_TEST(EstimationTyped, PointJacobiansMatchNumericalDerivative) {
+TYPED_TEST(CameraTyped, PointJacobiansMatchNumericalDerivative) {
   using S = TypeParam;
   sim::Random rng(11);
   const auto rig = StereoRig<double>::d455_like();
@@ -122,7 +122,7 @@ TEST(PointMeasurement, BehindCameraIsRejected) {
   EXPECT_EQ(m.depth_m, 42.0);
 }
 
-TYPED_TEST(EstimationTyped, UndistortInvertsDistort) {
+TYPED_TEST(CameraTyped, UndistortInvertsDistort) {
   using S = TypeParam;
   const auto cam = StereoRig<S>::d455_like().cam[0];
   sim::Random rng(2);

@@ -28,9 +28,9 @@ using testing::near;
 using Mat15 = Eigen::Matrix<double, 15, 15>;
 
 template <typename S>
-class EstimationTyped : public ::testing::Test {};
+class ImuPropagationTyped : public ::testing::Test {};
 using Scalars = ::testing::Types<float, double>;
-TYPED_TEST_SUITE(EstimationTyped, Scalars);
+TYPED_TEST_SUITE(ImuPropagationTyped, Scalars);
 
 // ---------------------------------------------------------------- propagation
 
@@ -115,7 +115,7 @@ TEST(ImuPropagation, SparseCovarianceNoiseAndCompositionMatchDenseForms) {
   }
 }
 
-TYPED_TEST(EstimationTyped, ConstantAccelerationMatchesClosedForm) {
+TYPED_TEST(ImuPropagationTyped, ConstantAccelerationMatchesClosedForm) {
   using S = TypeParam;
   // omega = 0: R constant, p(t) = p0 + v0 t + (R a + g) t^2 / 2 exactly.
   ImuState<S> x;
@@ -205,7 +205,7 @@ TEST(ImuPropagation, NoiseCovarianceMatchesMonteCarloOfOneStep) {
   for (int i = 0; i < 9; ++i) EXPECT_NEAR(C(i, i) / Q(i, i), 1.0, 0.05) << i;
 }
 
-TYPED_TEST(EstimationTyped, StaticInitializerRecoversTiltAndGyroBias) {
+TYPED_TEST(ImuPropagationTyped, StaticInitializerRecoversTiltAndGyroBias) {
   using S = TypeParam;
   StaticInitializer<S, 400> init;
   ImuState<S> out;

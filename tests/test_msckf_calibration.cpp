@@ -29,9 +29,9 @@ using testing::near;
 using Mat15 = Eigen::Matrix<double, 15, 15>;
 
 template <typename S>
-class EstimationTyped : public ::testing::Test {};
+class CalibrationTyped : public ::testing::Test {};
 using Scalars = ::testing::Types<float, double>;
-TYPED_TEST_SUITE(EstimationTyped, Scalars);
+TYPED_TEST_SUITE(CalibrationTyped, Scalars);
 
 
 /// A run of the fully calibrating filter (6 clones), with the calibration
@@ -52,7 +52,7 @@ CalibrationRun<S> run_recording_calibration(const sim::VioScenarioOptions& o, co
   return out;
 }
 
-TYPED_TEST(EstimationTyped, OnlineCalibrationConvergesFromWrongExtrinsicRotationAndTimeOffset) {
+TYPED_TEST(CalibrationTyped, OnlineCalibrationConvergesFromWrongExtrinsicRotationAndTimeOffset) {
   using S = TypeParam;
   // Both cameras' rotations start 1 deg off and t_d = 0 while the camera
   // stamps lag by 5 ms; priors 0.02 rad and 10 ms. The translations are right
