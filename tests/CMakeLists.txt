@@ -28,9 +28,10 @@ add_executable(pvcoat_tests
 target_include_directories(pvcoat_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # The tests' own small filters, one translation unit each (support/msckf_test_filters.hpp).
 pvcoat_add_msckf_instances(pvcoat_msckf_test_filters support/msckf_test_filters.hpp
-  pvcoat::testing::SmallMsckf<double> pvcoat::testing::SmallMsckf<float>
-  pvcoat::testing::SmallCalibratingMsckf<double> pvcoat::testing::SmallCalibratingMsckf<float>
-  pvcoat::testing::SmallLandmarkMsckf)
+  "double, 6, 256, 15" "float, 6, 256, 15"
+  "double, 6, 256, 15, pvcoat::estimation::FullOnlineCalibration"
+  "float, 6, 256, 15, pvcoat::estimation::FullOnlineCalibration"
+  "double, 6, 256, 15, pvcoat::estimation::NoOnlineCalibration, 6")
 target_include_directories(pvcoat_msckf_test_filters PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pvcoat_tests PRIVATE pvcoat::pvcoat pvcoat_msckf pvcoat_msckf_test_filters
                       pvcoat_warnings GTest::gtest GTest::gtest_main)

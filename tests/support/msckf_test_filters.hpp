@@ -14,8 +14,8 @@ using SmallCalibratingMsckf = estimation::Msckf<Scalar, 6, 256, 15, estimation::
 using SmallLandmarkMsckf = estimation::Msckf<double, 6, 256, 15, estimation::NoOnlineCalibration, 6>;
 }  // namespace pvcoat::testing
 
-PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::testing::SmallMsckf<double>)
-PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::testing::SmallMsckf<float>)
-PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::testing::SmallCalibratingMsckf<double>)
-PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::testing::SmallCalibratingMsckf<float>)
-PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::testing::SmallLandmarkMsckf)
+PVCOAT_MSCKF_INSTANTIATE(extern, double, 6, 256, 15)
+PVCOAT_MSCKF_INSTANTIATE(extern, float, 6, 256, 15)
+PVCOAT_MSCKF_INSTANTIATE(extern, double, 6, 256, 15, pvcoat::estimation::FullOnlineCalibration)
+PVCOAT_MSCKF_INSTANTIATE(extern, float, 6, 256, 15, pvcoat::estimation::FullOnlineCalibration)
+PVCOAT_MSCKF_INSTANTIATE(extern, double, 6, 256, 15, pvcoat::estimation::NoOnlineCalibration, 6)

@@ -1540,32 +1540,43 @@ using CalibratingLandmarkMsckf = Msckf<double, 11, 512, 40, FullOnlineCalibratio
 // Explicit instantiation (as Eigen's EIGEN_EXTERN_INSTANTIATIONS once did).
 // A filter configuration costs tens of seconds and over a gigabyte to
 // compile, nearly all of it in the members below (every private helper is
-// reached from them). PVCOAT_MSCKF_INSTANTIATE(extern, F) declares them for a
-// configuration F (a type name without commas, e.g. DefaultMsckf<double>),
-// PVCOAT_MSCKF_INSTANTIATE(, F) defines them. With PVCOAT_EXTERN_INSTANTIATIONS
-// defined, every translation unit that includes this header sees the
-// declarations for the shipped configurations and compiles none of it; one
-// translation unit of the program must then hold the definitions, e.g.
+// reached from them). PVCOAT_MSCKF_INSTANTIATE(extern, <Msckf's template
+// arguments>) declares them for one configuration, and
+// PVCOAT_MSCKF_INSTANTIATE(, <arguments>) defines them (the class is named by
+// its template-id: an explicit instantiation may not name it through an
+// alias). With PVCOAT_EXTERN_INSTANTIATIONS defined, every translation unit
+// that includes this header sees the declarations for the shipped
+// configurations and compiles none of it; one translation unit of the program
+// must then hold the definitions, e.g.
 //   #include <pvcoat/estimation/msckf.hpp>
-//   PVCOAT_MSCKF_INSTANTIATE(, pvcoat::estimation::DefaultMsckf<double>)
+//   PVCOAT_MSCKF_INSTANTIATE(, double)  // DefaultMsckf<double>
 // for each configuration the program uses. The members defined in the class
 // (accessors, constructor) stay inline and are compiled where they are used.
-#define PVCOAT_MSCKF_INSTANTIATE(ext, F)                                                      \
-  ext template pvcoat::Status F::configure(const F::Options&);                                \
-  ext template pvcoat::Status F::initialize(double, const F::State&, const F::Matrix15&);     \
-  ext template pvcoat::Status F::initialize(double, const F::State&);                         \
-  ext template const F::Covariance& F::covariance();                                          \
-  ext template pvcoat::Status F::propagate(double, const F::Vector3s&, const F::Vector3s&);   \
-  ext template pvcoat::Status F::update_zero_velocity(F::ScalarType);                         \
-  ext template pvcoat::Status F::update(double, const F::Observation*, int,                   \
-                                        pvcoat::estimation::MsckfFrameStats*);
+#define PVCOAT_MSCKF_INSTANTIATE(ext, ...)                                                        \
+  ext template pvcoat::Status pvcoat::estimation::Msckf<__VA_ARGS__>::configure(                  \
+      const pvcoat::estimation::Msckf<__VA_ARGS__>::Options&);                                    \
+  ext template pvcoat::Status pvcoat::estimation::Msckf<__VA_ARGS__>::initialize(                 \
+      double, const pvcoat::estimation::Msckf<__VA_ARGS__>::State&,                               \
+      const pvcoat::estimation::Msckf<__VA_ARGS__>::Matrix15&);                                   \
+  ext template pvcoat::Status pvcoat::estimation::Msckf<__VA_ARGS__>::initialize(                 \
+      double, const pvcoat::estimation::Msckf<__VA_ARGS__>::State&);                              \
+  ext template const pvcoat::estimation::Msckf<__VA_ARGS__>::Covariance&                          \
+  pvcoat::estimation::Msckf<__VA_ARGS__>::covariance();                                           \
+  ext template pvcoat::Status pvcoat::estimation::Msckf<__VA_ARGS__>::propagate(                  \
+      double, const pvcoat::estimation::Msckf<__VA_ARGS__>::Vector3s&,                           \
+      const pvcoat::estimation::Msckf<__VA_ARGS__>::Vector3s&);                                   \
+  ext template pvcoat::Status pvcoat::estimation::Msckf<__VA_ARGS__>::update_zero_velocity(       \
+      pvcoat::estimation::Msckf<__VA_ARGS__>::ScalarType);                                        \
+  ext template pvcoat::Status pvcoat::estimation::Msckf<__VA_ARGS__>::update(                     \
+      double, const pvcoat::estimation::Msckf<__VA_ARGS__>::Observation*, int,                   \
+      pvcoat::estimation::MsckfFrameStats*);
 
 #if defined(PVCOAT_EXTERN_INSTANTIATIONS)
-PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::estimation::DefaultMsckf<double>)
-PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::estimation::DefaultMsckf<float>)
-PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::estimation::CalibratingMsckf<double>)
+PVCOAT_MSCKF_INSTANTIATE(extern, double)  // DefaultMsckf<double>
+PVCOAT_MSCKF_INSTANTIATE(extern, float)   // DefaultMsckf<float>
+PVCOAT_MSCKF_INSTANTIATE(extern, double, 11, 512, 40, pvcoat::estimation::FullOnlineCalibration)
 #if EIGEN_STACK_ALLOCATION_LIMIT >= 1048576
-PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::estimation::LandmarkMsckf)
-PVCOAT_MSCKF_INSTANTIATE(extern, pvcoat::estimation::CalibratingLandmarkMsckf)
+PVCOAT_MSCKF_INSTANTIATE(extern, double, 11, 512, 40, pvcoat::estimation::NoOnlineCalibration, 40)
+PVCOAT_MSCKF_INSTANTIATE(extern, double, 11, 512, 40, pvcoat::estimation::FullOnlineCalibration, 40)
 #endif
 #endif
