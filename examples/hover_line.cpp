@@ -51,7 +51,7 @@ int usage(const char* argv0, int status) {
 
 int main(int argc, char** argv) {
   S physics_hz = 1000, control_hz = 500;
-  for (int i = 1; i < argc; ++i) {
+  for (int i = 1; i < argc; i += 2) {
     if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) return usage(argv[0], 0);
     if (i + 1 >= argc) return usage(argv[0], 2);
     char* end = nullptr;
@@ -67,7 +67,6 @@ int main(int argc, char** argv) {
     } else {
       return usage(argv[0], 2);
     }
-    ++i;
   }
   pvcoat::sim::RateDivider control_rate;
   if (control_rate.configure(physics_hz, control_hz) != pvcoat::Status::kOk) {
