@@ -111,7 +111,9 @@ inline Scalar disc_polygon_overlap_area_unchecked(const Vector2<Scalar>& centre,
     }
   }
   if (crossing == 0) return disc_area;
-  if (crossing == 1) return disc_area - circular_segment_area(r, crossing_depth);
+  // One edge line crosses the disc: the disc minus the segment beyond it,
+  // clamped as below (at a depth near -r the difference rounds below 0).
+  if (crossing == 1) return clamp(disc_area - circular_segment_area(r, crossing_depth), Scalar(0), disc_area);
   // General case: sum of disc ∩ triangle(centre, v_i, v_i+1).
   Scalar area = Scalar(0);
   for (int i = 0; i < n; ++i) {
