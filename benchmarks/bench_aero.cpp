@@ -70,6 +70,8 @@ void BM_AeroCompensation4Rotors(benchmark::State& state) {
   pvcoat::geometry::PanelArray<S, N> arr;
   for (int k = 0; k < N; ++k) (void)arr.add_from_corners(panel_corners<S>(k));
   pvcoat::aero::GroundEffectCompensation<pvcoat::geometry::PanelArray<S, N>> comp(arr);
+  // The paper's rho and vehicle, set explicitly (unconfigured it returns kNotInitialized).
+  (void)comp.configure(pvcoat::aero::GroundEffectCompensationParams<S>{}, pvcoat::model::paper_vehicle<S>());
   const auto p = poses<S>();
   const Quaternion<S> q(Eigen::AngleAxis<S>(S(0.05), Vector3<S>::UnitX()));
   Vector4<S> ratio;
@@ -87,6 +89,8 @@ void BM_AeroCompensation4RotorsOnePanel(benchmark::State& state) {
   pvcoat::geometry::Panel<S> panel;
   (void)panel.from_corners(panel_corners<S>(0));
   pvcoat::aero::GroundEffectCompensation<pvcoat::geometry::Panel<S>> comp(panel);
+  // The paper's rho and vehicle, set explicitly (unconfigured it returns kNotInitialized).
+  (void)comp.configure(pvcoat::aero::GroundEffectCompensationParams<S>{}, pvcoat::model::paper_vehicle<S>());
   const auto p = poses<S>();
   const Quaternion<S> q(Eigen::AngleAxis<S>(S(0.05), Vector3<S>::UnitX()));
   Vector4<S> ratio;

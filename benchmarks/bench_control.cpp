@@ -33,6 +33,15 @@ geometry::Panel<S> bench_panel() {
 template <typename S>
 using BenchGroundEffect = aero::GroundEffectCompensation<geometry::Panel<S>>;
 
+/// Over the tilted panel with the paper's rho, set explicitly (the policy has
+/// no default rho; the cascade's configure() gives it the vehicle).
+template <typename S>
+BenchGroundEffect<S> bench_ground_effect() {
+  BenchGroundEffect<S> ge(bench_panel<S>());
+  (void)ge.configure(aero::GroundEffectCompensationParams<S>{});
+  return ge;
+}
+
 /// Constant-flow mass estimate, paper eq. (7), 12 s into a spray.
 template <typename S>
 payload::ConstantFlowMassEstimator<S> bench_mass() {
@@ -72,7 +81,7 @@ void run(benchmark::State& st, Cascade& c, const Vector3<S>& p_w = Vector3<S>(S(
 template <typename S>
 void BM_CascadeFull(benchmark::State& st) {
   control::Cascade<S, BenchGroundEffect<S>, payload::ConstantFlowMassEstimator<S>> c(
-      BenchGroundEffect<S>(bench_panel<S>()), bench_mass<S>());
+      bench_ground_effect<S>(), bench_mass<S>());
   run<decltype(c), S>(st, c);
 }
 /// Crossing the panel's long edge (y = 0.537 m): two rotors partly over it,
@@ -80,7 +89,7 @@ void BM_CascadeFull(benchmark::State& st) {
 template <typename S>
 void BM_CascadeFullEdge(benchmark::State& st) {
   control::Cascade<S, BenchGroundEffect<S>, payload::ConstantFlowMassEstimator<S>> c(
-      BenchGroundEffect<S>(bench_panel<S>()), bench_mass<S>());
+      bench_ground_effect<S>(), bench_mass<S>());
   run<decltype(c), S>(st, c, Vector3<S>(S(0.1), S(0.45), S(0.36)));
 }
 template <typename S>

@@ -9,6 +9,7 @@ add_executable(pvcoat_tests
   test_aero.cpp
   test_core.cpp
   test_experiments.cpp
+  test_flight_stack.cpp
   test_geometry.cpp
   test_camera_triangulation.cpp
   test_imu_propagation.cpp

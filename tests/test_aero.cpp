@@ -34,6 +34,16 @@ using pvcoat::testing::rect;
 using pvcoat::testing::SplitMix;
 using Corners = std::array<Vector3<double>, 4>;
 
+// The paper's rho 5.71 and vehicle, stated here: the policy has no silent
+// defaults (kNotInitialized until both are set).
+template <typename Surface>
+::testing::AssertionResult configure_paper(GroundEffectCompensation<Surface>& c) {
+  using S = typename Surface::Scalar;
+  const Status s = c.configure(GroundEffectCompensationParams<S>{}, pvcoat::model::paper_vehicle<S>());
+  if (s == Status::kOk) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << pvcoat::to_string(s);
+}
+
 // ---------------------------------------------------------------------------
 // Paper eq. (5)
 
@@ -137,6 +147,7 @@ TEST(GroundEffectCompensationPolicy, LevelHoverOverFlatPanel) {
   Panel<double> panel;
   ASSERT_EQ(panel.from_corners(rect(-0.55, 0.55, -1.15, 1.15, 0.1)), Status::kOk);
   GroundEffectCompensation<Panel<double>> comp(panel);
+  ASSERT_TRUE(configure_paper(comp));
   const Vector3<double> p(0.05, -0.1, 0.35);  // 25 cm above the panel
   Vector4<double> ratio;
   ASSERT_EQ(comp.rotor_force_ratio(p, Quaternion<double>::Identity(), p, ratio), Status::kOk);
@@ -163,6 +174,7 @@ TEST(GroundEffectCompensationPolicy, TiltedPanelAndRolledVehicleMatchHandGeometr
   Panel<double> panel;
   ASSERT_EQ(panel.from_corners(c), Status::kOk);
   GroundEffectCompensation<Panel<double>> comp(panel);
+  ASSERT_TRUE(configure_paper(comp));
   const Vector3<double> p(0, 0, 0.25);  // 25 cm above the panel centre (vertically)
   Vector4<double> ratio;
   ASSERT_EQ(comp.rotor_force_ratio(p, Quaternion<double>::Identity(), p, ratio), Status::kOk);
@@ -206,6 +218,7 @@ TEST(GroundEffectCompensationPolicy, PaperFigure4WithThePaperVehicle) {
   const double px = (d - rotor_b(0).dot(n_in)) / std::cos(yaw);
   const Vector3<double> p(px, 0, 0.25);
   GroundEffectCompensation<Panel<double>> comp(panel);
+  ASSERT_TRUE(configure_paper(comp));
   Vector4<double> ratio;
   ASSERT_EQ(comp.rotor_force_ratio(p, Quaternion<double>::Identity(), p, ratio), Status::kOk);
   const double alpha[4] = {0.78, 0.0, 0.0, 1.0};
@@ -223,6 +236,8 @@ TEST(GroundEffectCompensationPolicy, NoPanelUnderThePlaneAndHalvesEqualWhole) {
   ASSERT_EQ(halves.add_from_corners(rect(-1, 0.02, -0.5, 0.5)), Status::kOk);
   ASSERT_EQ(halves.add_from_corners(rect(0.02, 1, -0.5, 0.5)), Status::kOk);
   GroundEffectCompensation<PanelArray<double, 4>> cw(whole), ch(halves);
+  ASSERT_TRUE(configure_paper(cw));
+  ASSERT_TRUE(configure_paper(ch));
   SplitMix rng(17);
   for (int k = 0; k < 200; ++k) {
     const Vector3<double> p(rng.uniform(-1.3, 1.3), rng.uniform(-0.8, 0.8), rng.uniform(0.12, 0.6));
@@ -245,6 +260,7 @@ TEST(GroundEffectCompensationPolicy, NoPanelUnderThePlaneAndHalvesEqualWhole) {
   EXPECT_EQ(ratio, Vector4<double>::Ones());
   // The "none" surface.
   GroundEffectCompensation<pvcoat::geometry::NoSurface<double>> none;
+  ASSERT_TRUE(configure_paper(none));
   ASSERT_EQ(none.rotor_force_ratio(Vector3<double>(0, 0, 0.3), Quaternion<double>::Identity(),
                                    Vector3<double>(0, 0, 0.3), ratio),
             Status::kOk);
@@ -255,6 +271,7 @@ TEST(GroundEffectCompensationPolicy, BadInputGivesStatusAndLeavesRatio) {
   Panel<double> panel;
   ASSERT_EQ(panel.from_corners(rect(-1, 1, -1, 1)), Status::kOk);
   GroundEffectCompensation<Panel<double>> comp(panel);
+  ASSERT_TRUE(configure_paper(comp));
   const Vector4<double> sentinel(0.1, 0.2, 0.3, 0.4);
   Vector4<double> ratio = sentinel;
   const Vector3<double> p(0, 0, 0.25), bad(0, std::nan(""), 0.25);
@@ -291,7 +308,9 @@ TEST(GroundEffectCompensationPolicy, FloatAgreesWithDoubleAndDoesNotAllocate) {
     ASSERT_EQ(af.add_from_corners(cf), Status::kOk);
   }
   GroundEffectCompensation<PanelArray<double, 4>> cd(ad);
+  ASSERT_TRUE(configure_paper(cd));
   GroundEffectCompensation<PanelArray<float, 4>> cf(af);
+  ASSERT_TRUE(configure_paper(cf));
   SplitMix rng(23);
   for (int k = 0; k < 300; ++k) {
     const Vector3<double> p(rng.uniform(-1.4, 1.4), rng.uniform(-0.7, 0.8), rng.uniform(0.1, 0.6));
@@ -495,6 +514,7 @@ TEST(GroundEffectCompensationPolicy, PositionsBeyondTheRangeAreRefusedAndTheRati
   Panel<double> panel;
   ASSERT_EQ(panel.from_corners(rect(-1, 1, -1, 1)), Status::kOk);
   GroundEffectCompensation<Panel<double>> comp(panel);
+  ASSERT_TRUE(configure_paper(comp));
   const Vector4<double> sentinel(0.1, 0.2, 0.3, 0.4);
   Vector4<double> ratio = sentinel;
   const Quaternion<double> I = Quaternion<double>::Identity();

@@ -20,6 +20,17 @@
 // compensation), alpha is clamped to [0, 1] and infinite heights end at the
 // bounds; the policy rejects a non-finite pose with a Status instead.
 //
+// Configuration (one path, no silent defaults): the policy is NOT CONFIGURED
+// until both configure(params) — rho is the vehicle's own fit (aero/rho_fit.hpp),
+// not the paper's 5.71 — and set_vehicle(vehicle) — rotor positions and radius —
+// have succeeded (or configure(params, vehicle)); until then rotor_force_ratio
+// returns kNotInitialized, so a Cascade flies uncompensated and says so in
+// CascadeOutput::compensation_status. control::Cascade::configure(vehicle, ...)
+// calls set_vehicle itself (aero/thrust_compensation.hpp), so inside a cascade
+// only the params are the user's call. The two must agree on the rotor radius
+// (relative 1e-6): whichever call comes second returns kInvalidParameter
+// otherwise and changes nothing.
+//
 // Accepted ranges: the model's (ground_effect.hpp), min_height_m in
 // [1e-3, 100] m (its square must not underflow: with h_min = 1e-200 and rho = 0
 // the weight alpha / h^2 was inf and 0 * inf = NaN) and min_ratio in (0, 1]
@@ -120,22 +131,52 @@ class GroundEffectCompensation {
   /// Accepted position range per axis (header comment), m.
   static constexpr Scalar kMaxPosition = Scalar(1e7);
 
-  /// Rotors of the paper's vehicle (model::RotorLayout).
+  /// Not configured (header comment): configure() and set_vehicle() first.
   GroundEffectCompensation() = default;
   explicit GroundEffectCompensation(const Surface& surface) : surface_(surface) {}
 
   /// Adopts compensation parameters (validated; unchanged on failure).
+  /// kInvalidParameter when a vehicle is set whose rotor radius differs.
   Status configure(const Params& p) {
     const Status s = p.validate();
     if (s != Status::kOk) return s;
+    if (vehicle_set_ && !same_radius(p.model.rotor_radius_m, vehicle_radius_m_)) {
+      return Status::kInvalidParameter;
+    }
     params_ = p;
+    params_set_ = true;
     return Status::kOk;
   }
-  /// Takes the rotor positions from the vehicle (validated; unchanged on failure).
+  /// Takes the rotor positions and radius from the vehicle (validated;
+  /// unchanged on failure). kInvalidParameter when configured params have
+  /// another rotor radius.
   Status set_vehicle(const model::QuadrotorParams<Scalar>& vehicle) {
-    return rotors_.set_vehicle(vehicle);
+    model::RotorLayout<Scalar> rotors;
+    const Status s = rotors.set_vehicle(vehicle);
+    if (s != Status::kOk) return s;
+    if (params_set_ && !same_radius(params_.model.rotor_radius_m, vehicle.rotor_radius_m)) {
+      return Status::kInvalidParameter;
+    }
+    rotors_ = rotors;
+    vehicle_radius_m_ = vehicle.rotor_radius_m;
+    vehicle_set_ = true;
+    return Status::kOk;
   }
+  /// Both at once, for use outside a cascade (unchanged on failure).
+  Status configure(const Params& p, const model::QuadrotorParams<Scalar>& vehicle) {
+    GroundEffectCompensation c = *this;
+    c.params_set_ = false;
+    c.vehicle_set_ = false;
+    Status s = c.set_vehicle(vehicle);
+    if (s != Status::kOk) return s;
+    if ((s = c.configure(p)) != Status::kOk) return s;
+    *this = c;
+    return Status::kOk;
+  }
+  /// True once both params and vehicle were set.
+  bool configured() const { return params_set_ && vehicle_set_; }
   const Params& params() const { return params_; }
+  const model::RotorLayout<Scalar>& rotors() const { return rotors_; }
 
   /// Runtime switch (the paper's on/off experiments): disabled -> all ratios 1.
   void set_enabled(bool on) { enabled_ = on; }
@@ -144,11 +185,13 @@ class GroundEffectCompensation {
   Surface& surface() { return surface_; }
   const Surface& surface() const { return surface_; }
 
-  /// The policy call. kNonFinite for NaN/Inf inputs, kInvalidParameter for a
-  /// quaternion whose norm is off 1 by more than 1e-3, kOutOfRange for a
-  /// position beyond 1e7 m on any axis; `ratio` untouched then.
+  /// The policy call. kNotInitialized until configured(); kNonFinite for
+  /// NaN/Inf inputs, kInvalidParameter for a quaternion whose norm is off 1 by
+  /// more than 1e-3, kOutOfRange for a position beyond 1e7 m on any axis;
+  /// `ratio` untouched then.
   Status rotor_force_ratio(const Vector3<Scalar>& p_w, const Quaternion<Scalar>& q_wb,
                            const Vector3<Scalar>& p_des_w, Vector4<Scalar>& ratio) const {
+    if (!configured()) return Status::kNotInitialized;
     if (!all_finite(p_w) || !all_finite(q_wb) || !all_finite(p_des_w)) return Status::kNonFinite;
     if (!all_within(p_w, kMaxPosition) || !all_within(p_des_w, kMaxPosition)) {
       return Status::kOutOfRange;
@@ -185,9 +228,16 @@ class GroundEffectCompensation {
   }
 
  private:
+  static bool same_radius(Scalar a_m, Scalar b_m) {
+    return std::abs(a_m - b_m) <= Scalar(1e-6) * b_m;
+  }
+
   Surface surface_{};
   Params params_{};
   model::RotorLayout<Scalar> rotors_{};
+  Scalar vehicle_radius_m_ = Scalar(0);
+  bool params_set_ = false;
+  bool vehicle_set_ = false;
   bool enabled_ = true;
 };
 
@@ -199,5 +249,7 @@ static_assert(is_thrust_compensation_v<GroundEffectCompensation<geometry::PanelA
               "GroundEffectCompensation must satisfy the ThrustCompensation concept");
 static_assert(is_thrust_compensation_v<GroundEffectCompensation<geometry::Panel<double>>, double>,
               "GroundEffectCompensation must satisfy the ThrustCompensation concept");
+static_assert(has_vehicle_setter_v<GroundEffectCompensation<geometry::Panel<float>>, float>,
+              "the cascade must give GroundEffectCompensation its vehicle");
 
 }  // namespace pvcoat::aero

@@ -13,6 +13,15 @@
 //     None: aero::NoCompensation.
 //   MassPolicy — payload/mass_policy.hpp: Scalar mass_kg() const, the mass the
 //     position loop uses (paper eq. (7)). None: payload::ConstantMass.
+// One configuration path: configure(vehicle, config) hands the vehicle to every
+// policy that can take it (detected, no registration): a compensation with
+// set_vehicle(params) gets the airframe (aero::GroundEffectCompensation: rotor
+// positions and radius), a mass policy with adopt_vehicle_mass(m) gets
+// vehicle.mass_kg (payload::ConstantMass unless pinned to a mass of its own).
+// So the default Cascade configured with a 2 kg vehicle flies on 2 kg, and
+// the ground-effect compensation's rotors are the mixer's. What configure()
+// cannot supply — the compensation's own rho — the policy reports as
+// kNotInitialized until set; the step then runs uncompensated (below).
 // Switched off, a slot behaves exactly as its none type (ratio 1, nominal mass),
 // so the outputs are bit-identical to the cascade built with the none types.
 // A policy that fails (non-kOk status, non-finite or non-positive value) is
@@ -21,7 +30,8 @@
 // ratios are clamped to [min_force_ratio, max_force_ratio].
 //
 // Rates: step() is the rate loop (default 500 Hz); attitude and position run
-// every n-th call (integer ratios, default 500 / 100 Hz); the position loop
+// every n-th call (integer ratios, default 500 / 100 Hz; counted down in 32
+// bits per stage, no division on the loop path); the position loop
 // integrates over the time accumulated since its last run (the attitude law
 // is static). Between position updates the collective
 // thrust is refreshed at attitude rate by projecting the desired thrust vector
@@ -54,6 +64,17 @@
 // still checks them before it commits, and on a non-finite one restores every
 // stage and returns kOutOfRange with the held command.
 // No heap allocation anywhere (fixed-size Eigen, no containers).
+//
+// What may change in flight and what needs the vehicle on the ground:
+//   in flight, state kept: set_gains(position, attitude, rate) (validated as in
+//     configure(); integrators, filters, held command and rate counters stay;
+//     config() follows), and the runtime switches (compensation, mass
+//     compensation, position integrator).
+//   on the ground, state reset: configure() — vehicle parameters (mass,
+//     geometry, inertia, k_f, k_m, rotor limits: the mixer, the rate loop's
+//     inertia and the hover command follow from them), loop rates (the stage
+//     dividers), position limits and the force-ratio range. configure() clears
+//     every integrator and makes the held command level hover.
 #pragma once
 
 #include <cmath>
@@ -145,8 +166,10 @@ class Cascade {
   }
 
   /// Adopts vehicle parameters and configuration (all validated first; on
-  /// failure nothing changes). Resets every stage: hover at p.mass_kg, which is
-  /// also the nominal mass used while mass compensation is off.
+  /// failure nothing changes). Gives the vehicle to the policies that take it
+  /// (header comment). Resets every stage: hover at p.mass_kg, which is also
+  /// the nominal mass used while mass compensation is off. Ground only; in
+  /// flight use set_gains().
   Status configure(const model::QuadrotorParams<Scalar>& p, const CascadeConfig<Scalar>& c) {
     Status s = p.validate();
     if (s != Status::kOk) return s;
@@ -175,6 +198,17 @@ class Cascade {
     if ((s = rate.configure(c.rate_gains)) != Status::kOk) return s;
     if ((s = rate.set_inertia(p.inertia_kgm2)) != Status::kOk) return s;
     if ((s = mixer.configure(p)) != Status::kOk) return s;
+    // The policies take the vehicle on copies too (header comment).
+    CompensationPolicy comp = comp_;
+    if constexpr (aero::has_vehicle_setter_v<CompensationPolicy, Scalar>) {
+      if ((s = comp.set_vehicle(p)) != Status::kOk) return s;
+    }
+    MassPolicy mass = mass_;
+    if constexpr (payload::has_vehicle_mass_v<MassPolicy, Scalar>) {
+      if ((s = mass.adopt_vehicle_mass(p.mass_kg)) != Status::kOk) return s;
+    }
+    comp_ = comp;
+    mass_ = mass;
     position_ = pos;
     attitude_ = att;
     rate_ = rate;
@@ -185,6 +219,29 @@ class Cascade {
     attitude_divider_ = att_div;
     position_divider_ = pos_div;
     reset();
+    return Status::kOk;
+  }
+
+  /// New gains in flight: validated exactly as configure() validates them; on
+  /// failure the Status and nothing changes. Integrators, filters, the held
+  /// command and the rate counters are kept; config() reports the new gains.
+  /// `position.integrator_enabled` is adopted too (it is the same switch as
+  /// set_integrator_enabled). Limits, rates and the vehicle stay (configure()).
+  Status set_gains(const PositionGains<Scalar>& position, const AttitudeGains<Scalar>& attitude,
+                   const RateGains<Scalar>& rate) {
+    PositionController<Scalar> pos = position_;
+    AttitudeController<Scalar> att = attitude_;
+    RateController<Scalar> rc = rate_;
+    Status s;
+    if ((s = pos.configure(position, position_.limits())) != Status::kOk) return s;
+    if ((s = att.configure(attitude)) != Status::kOk) return s;
+    if ((s = rc.configure(rate)) != Status::kOk) return s;
+    position_ = pos;
+    attitude_ = att;
+    rate_ = rc;
+    config_.position_gains = position;
+    config_.attitude_gains = attitude;
+    config_.rate_gains = rate;
     return Status::kOk;
   }
 
@@ -199,7 +256,8 @@ class Cascade {
     thrust_n_ = pos_cmd_.thrust_n;
     torque_b_.setZero();
     mixer_saturation_ = allocation::kSaturationNone;
-    tick_ = 0;
+    attitude_countdown_ = 0;
+    position_countdown_ = 0;
     dt_since_position_ = Scalar(0);
     allocation::MixerOutput<Scalar> m;
     mixer_.mix(thrust_n_, torque_b_, m);  // hover at a validated mass: finite
@@ -227,8 +285,10 @@ class Cascade {
     Quaternion<Scalar> q_wb = x.q_wb;
     q_wb.normalize();
     const Scalar dt_pos = dt_since_position_ + dt_s;
-    const bool run_att = tick_ % attitude_divider_ == 0;
-    const bool run_pos = tick_ % position_divider_ == 0;
+    // A stage runs when its countdown is 0 (every divider-th committed step,
+    // starting with the first).
+    const bool run_att = attitude_countdown_ == 0;
+    const bool run_pos = position_countdown_ == 0;
 
     o.mass_kg = last_.mass_kg;
     o.mass_status = last_.mass_status;
@@ -299,7 +359,8 @@ class Cascade {
     o.q_des_wb = pos_cmd_.q_des_wb;
     o.mixer_saturation = m.saturation;
     o.position_saturation = pos_cmd_.saturation;
-    ++tick_;
+    attitude_countdown_ = run_att ? attitude_divider_ - 1u : attitude_countdown_ - 1u;
+    position_countdown_ = run_pos ? position_divider_ - 1u : position_countdown_ - 1u;
     last_ = o;
     out = o;
     return Status::kOk;
@@ -434,7 +495,8 @@ class Cascade {
   Scalar thrust_n_ = Scalar(0);
   Vector3<Scalar> torque_b_ = Vector3<Scalar>::Zero();
   std::uint8_t mixer_saturation_ = allocation::kSaturationNone;
-  std::uint64_t tick_ = 0;
+  std::uint32_t attitude_countdown_ = 0;  // steps until the attitude stage runs
+  std::uint32_t position_countdown_ = 0;  // steps until the position stage runs
   Scalar dt_since_position_ = Scalar(0);
   Output last_{};
 };

@@ -43,10 +43,13 @@ struct Plane {
   Scalar tilt_rad() const { return std::acos(clamp(normal_w.z(), Scalar(-1), Scalar(1))); }
 };
 
+/// In the fit's own Scalar: a float fit never touches double (soft-double on
+/// a Cortex-M4F).
+template <typename Scalar>
 struct PlaneFitOptions {
   /// Steepest plane accepted, as the minimum n_z: a near-vertical plane is a
   /// wall, not a surface a rotor can be above. cos(75 deg) = 0.259.
-  double min_normal_z = 0.259;
+  Scalar min_normal_z = Scalar(0.259);
 };
 
 /// Least-squares plane through pts[0..n-1]. kNonFinite for NaN/Inf points;
@@ -56,7 +59,8 @@ struct PlaneFitOptions {
 /// `out` is written only on kOk.
 template <typename Scalar>
 inline Status fit_plane(const Vector3<Scalar>* pts, int n, Plane<Scalar>& out,
-                        Scalar* rms_m = nullptr, const PlaneFitOptions& opt = PlaneFitOptions{}) {
+                        Scalar* rms_m = nullptr,
+                        const PlaneFitOptions<Scalar>& opt = PlaneFitOptions<Scalar>{}) {
   if (pts == nullptr || n < 3) return Status::kDegenerate;
   Vector3<Scalar> centroid = Vector3<Scalar>::Zero();
   for (int i = 0; i < n; ++i) {
@@ -79,7 +83,7 @@ inline Status fit_plane(const Vector3<Scalar>* pts, int n, Plane<Scalar>& out,
   if (!(ev(1) > Scalar(1e3) * ScalarTraits<Scalar>::kEpsilon * spread)) return Status::kDegenerate;
   Vector3<Scalar> nrm = es.eigenvectors().col(0).normalized();
   if (nrm.z() < Scalar(0)) nrm = -nrm;
-  if (!(nrm.z() >= static_cast<Scalar>(opt.min_normal_z))) return Status::kDegenerate;
+  if (!(nrm.z() >= opt.min_normal_z)) return Status::kDegenerate;
   out.normal_w = nrm;
   out.offset_m = nrm.dot(centroid);
   if (rms_m != nullptr) {
@@ -90,7 +94,8 @@ inline Status fit_plane(const Vector3<Scalar>* pts, int n, Plane<Scalar>& out,
 
 template <typename Scalar, std::size_t N>
 inline Status fit_plane(const std::array<Vector3<Scalar>, N>& pts, Plane<Scalar>& out,
-                        Scalar* rms_m = nullptr, const PlaneFitOptions& opt = PlaneFitOptions{}) {
+                        Scalar* rms_m = nullptr,
+                        const PlaneFitOptions<Scalar>& opt = PlaneFitOptions<Scalar>{}) {
   return fit_plane(pts.data(), static_cast<int>(N), out, rms_m, opt);
 }
 

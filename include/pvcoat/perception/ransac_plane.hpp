@@ -220,8 +220,8 @@ class RansacPlaneFitter {
     if (best_count < 3) return Status::kNotConverged;
 
     // Refinement: inliers of the current plane to the front, least squares on them.
-    geometry::PlaneFitOptions fo;
-    fo.min_normal_z = static_cast<double>(opt.min_normal_z);
+    geometry::PlaneFitOptions<Scalar> fo;
+    fo.min_normal_z = opt.min_normal_z;
     geometry::Plane<Scalar> plane = best;
     Scalar rms = Scalar(0);
     int count = 0;

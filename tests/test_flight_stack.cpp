@@ -1,0 +1,403 @@
+// Flight-stack integration (issue 19): one configuration path for the cascade
+// and its policies, gain updates in flight, the loop counters, and the
+// conventions at the boundary a flight stack crosses. Each test pins a defect
+// found by integrating pvcoat into an autopilot; the expected values come from
+// physics (m g), hand formulas (paper eq. (6)) or twin instances.
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <type_traits>
+
+#include <gtest/gtest.h>
+
+#include "pvcoat/aero.hpp"
+#include "pvcoat/control.hpp"
+#include "pvcoat/geometry.hpp"
+#include "pvcoat/payload.hpp"
+#include "support/eigen_compare.hpp"
+
+namespace pvcoat {
+namespace {
+
+using control::Cascade;
+using control::CascadeConfig;
+using control::CascadeOutput;
+using control::PositionSetpoint;
+using testing::near;
+
+template <typename S>
+class FlightStackTest : public ::testing::Test {};
+using Scalars = ::testing::Types<float, double>;
+TYPED_TEST_SUITE(FlightStackTest, Scalars, );
+
+template <typename S>
+constexpr bool kFloat = std::is_same<S, float>::value;
+
+template <typename S>
+bool bit_equal(const CascadeOutput<S>& a, const CascadeOutput<S>& b) {
+  return a.omega_rad_s == b.omega_rad_s && a.force_n == b.force_n &&
+         a.force_mixer_n == b.force_mixer_n && a.force_ratio == b.force_ratio &&
+         a.thrust_n == b.thrust_n && a.torque_b == b.torque_b && a.omega_des_b == b.omega_des_b &&
+         a.q_des_wb.coeffs() == b.q_des_wb.coeffs() && a.mass_kg == b.mass_kg &&
+         a.mixer_saturation == b.mixer_saturation &&
+         a.position_saturation == b.position_saturation && a.stages == b.stages &&
+         a.compensation_status == b.compensation_status && a.mass_status == b.mass_status;
+}
+
+/// A synthetic estimate sequence (no plant needed for twin comparisons): the
+/// vehicle drifts 5 cm below and beside its setpoint and wobbles, so every
+/// integrator moves.
+template <typename S>
+void state_at(int k, model::QuadrotorState<S>& x, PositionSetpoint<S>& sp) {
+  const S t = S(k) * S(0.002);
+  x = model::QuadrotorState<S>{};
+  x.p_w = Vector3<S>(S(0.05) * std::sin(t), S(-0.03), S(0.25) - S(0.05));
+  x.v_w = Vector3<S>(S(0.02) * std::cos(t), S(0), S(0.01));
+  x.q_wb = Quaternion<S>(Eigen::AngleAxis<S>(S(0.04) * std::sin(S(5) * t),
+                                             Vector3<S>(S(1), S(0.5), S(0.2)).normalized()));
+  x.omega_b = Vector3<S>(S(0.1) * std::cos(S(5) * t), S(-0.05), S(0.02));
+  sp = PositionSetpoint<S>{};
+  sp.p_w = Vector3<S>(S(0), S(0), S(0.25));
+  sp.yaw_rad = S(0.1);
+}
+
+template <typename S>
+model::QuadrotorParams<S> two_kg_vehicle() {
+  model::QuadrotorParams<S> p;
+  p.mass_kg = S(2.0);
+  p.omega_max_rad_s = S(1400);  // 9.7 N per rotor: hover at 50 %
+  return p;
+}
+
+// --- 1. the "none" mass policy takes the vehicle's mass ----------------------
+
+TYPED_TEST(FlightStackTest, DefaultCascadeHoversOnTheConfiguredVehiclesMass) {
+  using S = TypeParam;
+  const auto p = two_kg_vehicle<S>();
+  Cascade<S> c;  // NoCompensation, ConstantMass: mass compensation on by default
+  ASSERT_EQ(c.configure(p, CascadeConfig<S>{}), Status::kOk);
+  model::QuadrotorState<S> x;
+  x.p_w = Vector3<S>(S(0), S(0), S(1));
+  PositionSetpoint<S> sp;
+  sp.p_w = x.p_w;
+  CascadeOutput<S> o;
+  ASSERT_EQ(c.step(x, sp, S(0.002), o), Status::kOk);
+  // At rest on the setpoint, level: T = m g (paper eq. (3)); the integrator is
+  // still 0 (zero error). The four rotor forces carry it in equal parts.
+  // Tolerance: a few ulp of 20 N (float 2e-6 N per ulp).
+  const double mg = 2.0 * double(kGravity<S>);
+  const double tol = kFloat<S> ? 1e-4 : 1e-12;
+  EXPECT_EQ(o.mass_kg, S(2.0));
+  EXPECT_NEAR(double(o.thrust_n), mg, tol);
+  EXPECT_NEAR(double(o.force_n.sum()), mg, tol);
+  EXPECT_EQ(c.mass_policy().mass_kg(), S(2.0));
+  // Same with mass compensation switched off (the nominal mass): no jump
+  // when the switch moves.
+  c.set_mass_compensation_enabled(false);
+  ASSERT_EQ(c.step(x, sp, S(0.002), o), Status::kOk);
+  EXPECT_EQ(o.mass_kg, S(2.0));
+}
+
+TYPED_TEST(FlightStackTest, APinnedConstantMassStaysAndAFailedConfigureChangesNothing) {
+  using S = TypeParam;
+  // Pinned (a known payload, or a perfect estimate in an experiment): kept.
+  Cascade<S> pinned(aero::NoCompensation<S>{}, payload::ConstantMass<S>(S(1.8)));
+  ASSERT_EQ(pinned.configure(two_kg_vehicle<S>(), CascadeConfig<S>{}), Status::kOk);
+  EXPECT_EQ(pinned.mass_policy().mass_kg(), S(1.8));
+  EXPECT_TRUE(pinned.mass_policy().pinned());
+  // A rejected configuration leaves the adopted mass alone.
+  Cascade<S> c;
+  ASSERT_EQ(c.configure(two_kg_vehicle<S>(), CascadeConfig<S>{}), Status::kOk);
+  auto bad = two_kg_vehicle<S>();
+  bad.mass_kg = S(3);
+  bad.k_f = S(-1);
+  EXPECT_EQ(c.configure(bad, CascadeConfig<S>{}), Status::kInvalidParameter);
+  EXPECT_EQ(c.mass_policy().mass_kg(), S(2.0));
+  CascadeConfig<S> bad_cfg;
+  bad_cfg.attitude_rate_hz = S(333);  // not a divisor of 500 Hz
+  auto heavier = two_kg_vehicle<S>();
+  heavier.mass_kg = S(2.5);
+  EXPECT_EQ(c.configure(heavier, bad_cfg), Status::kInvalidParameter);
+  EXPECT_EQ(c.mass_policy().mass_kg(), S(2.0));
+  EXPECT_EQ(c.nominal_mass_kg(), S(2.0));
+  // adopt_vehicle_mass checks its input like set_mass_kg.
+  payload::ConstantMass<S> m;
+  EXPECT_EQ(m.adopt_vehicle_mass(std::numeric_limits<S>::quiet_NaN()), Status::kNonFinite);
+  EXPECT_EQ(m.adopt_vehicle_mass(S(0)), Status::kInvalidParameter);
+  EXPECT_EQ(m.mass_kg(), S(1.56));
+}
+
+// --- 2. the ground-effect compensation gets the vehicle; no silent rho -------
+
+/// A wide panel tilted by `tilt` about world x (rising towards +y), centred
+/// at the origin.
+template <typename S>
+geometry::Panel<S> tilted_panel(double tilt) {
+  const double c = std::cos(tilt), s = std::sin(tilt);
+  geometry::Panel<S> panel;
+  const std::array<Vector3<S>, 4> corners = {
+      Vector3<double>(-2, -1.5 * c, -1.5 * s).cast<S>(), Vector3<double>(2, -1.5 * c, -1.5 * s).cast<S>(),
+      Vector3<double>(2, 1.5 * c, 1.5 * s).cast<S>(), Vector3<double>(-2, 1.5 * c, 1.5 * s).cast<S>()};
+  EXPECT_EQ(panel.from_corners(corners), Status::kOk);
+  return panel;
+}
+
+TYPED_TEST(FlightStackTest, CascadeGivesTheCompensationTheVehiclesRotorPositions) {
+  using S = TypeParam;
+  using Ge = aero::GroundEffectCompensation<geometry::Panel<S>>;
+  const double tilt = 12.4 * 3.141592653589793 / 180.0;  // paper E2
+  Ge ge(tilted_panel<S>(tilt));
+  aero::GroundEffectCompensationParams<S> gp;
+  gp.model.rho = S(4.2);  // this vehicle's own fit, not the paper's 5.71
+  ASSERT_EQ(ge.configure(gp), Status::kOk);
+  auto p = two_kg_vehicle<S>();
+  p.arm_length_m = S(0.30);  // a larger frame than the paper's 0.17 m
+  Cascade<S, Ge> c(ge, payload::ConstantMass<S>{});
+  ASSERT_EQ(c.configure(p, CascadeConfig<S>{}), Status::kOk);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_TRUE(near(c.compensation().rotors().position_b(std::size_t(i)), p.rotor_position_b(i),
+                     0.0))
+        << "rotor " << i;
+  }
+  // Level at 25 cm above the panel's centre line: rotor i is at height
+  // h_i = 0.25 - y_i tan(tilt) (vertical distance to the plane), fully over
+  // the panel, so eq. (6) gives 1 - rho (r / 4 h_i)^2 with h_des = h (setpoint
+  // = estimate). Hand formula in double; float rounding of the plane and the
+  // pose stays below 1e-5.
+  model::QuadrotorState<S> x;
+  x.p_w = Vector3<S>(S(0), S(0), S(0.25));
+  PositionSetpoint<S> sp;
+  sp.p_w = x.p_w;
+  CascadeOutput<S> o;
+  ASSERT_EQ(c.step(x, sp, S(0.002), o), Status::kOk);
+  EXPECT_EQ(o.compensation_status, Status::kOk);
+  const double arm = 0.30 / std::sqrt(2.0);
+  const double y[4] = {-arm, -arm, arm, arm};  // paper numbering: 0 FR, 1 BR, 2 BL, 3 FL
+  for (int i = 0; i < 4; ++i) {
+    const double h = 0.25 - y[i] * std::tan(tilt);
+    const double expected = 1.0 - 4.2 * std::pow(0.10 / (4.0 * h), 2);
+    EXPECT_NEAR(double(o.force_ratio(i)), expected, kFloat<S> ? 1e-5 : 1e-12) << "rotor " << i;
+  }
+}
+
+TYPED_TEST(FlightStackTest, AnUnconfiguredCompensationFliesUncompensatedAndSaysSo) {
+  using S = TypeParam;
+  using Ge = aero::GroundEffectCompensation<geometry::Panel<S>>;
+  // No configure(params): the paper's rho must not be used behind the user's back.
+  Cascade<S, Ge> c(Ge(tilted_panel<S>(0.0)), payload::ConstantMass<S>{});
+  Cascade<S> none;
+  ASSERT_EQ(c.configure(two_kg_vehicle<S>(), CascadeConfig<S>{}), Status::kOk);
+  ASSERT_EQ(none.configure(two_kg_vehicle<S>(), CascadeConfig<S>{}), Status::kOk);
+  EXPECT_FALSE(c.compensation().configured());
+  for (int k = 0; k < 50; ++k) {
+    model::QuadrotorState<S> x;
+    PositionSetpoint<S> sp;
+    state_at(k, x, sp);
+    CascadeOutput<S> a, b;
+    ASSERT_EQ(c.step(x, sp, S(0.002), a), Status::kOk);
+    ASSERT_EQ(none.step(x, sp, S(0.002), b), Status::kOk);
+    EXPECT_EQ(a.compensation_status, Status::kNotInitialized);
+    EXPECT_EQ(a.force_ratio, Vector4<S>::Ones());
+    // Apart from the status, exactly the uncompensated cascade.
+    b.compensation_status = Status::kNotInitialized;
+    EXPECT_TRUE(bit_equal(a, b)) << "step " << k;
+  }
+  // Standalone, the policy refuses until both halves are set.
+  Ge ge(tilted_panel<S>(0.0));
+  Vector4<S> ratio = Vector4<S>::Constant(S(0.3));
+  const Vector3<S> p(S(0), S(0), S(0.25));
+  const Quaternion<S> I = Quaternion<S>::Identity();
+  EXPECT_EQ(ge.rotor_force_ratio(p, I, p, ratio), Status::kNotInitialized);
+  ASSERT_EQ(ge.configure(aero::GroundEffectCompensationParams<S>{}), Status::kOk);
+  EXPECT_EQ(ge.rotor_force_ratio(p, I, p, ratio), Status::kNotInitialized);
+  EXPECT_EQ(ratio, Vector4<S>::Constant(S(0.3)));
+  ASSERT_EQ(ge.set_vehicle(model::paper_vehicle<S>()), Status::kOk);
+  EXPECT_EQ(ge.rotor_force_ratio(p, I, p, ratio), Status::kOk);
+  // Rotors fully over a flat panel 25 cm below: 1 - 5.71 (0.1 / 1)^2 (eq. (6)).
+  EXPECT_TRUE(near(ratio, Vector4<S>::Constant(S(1 - 5.71 * 0.01)), kFloat<S> ? 1e-6 : 1e-12));
+}
+
+TYPED_TEST(FlightStackTest, CompensationAndVehicleMustAgreeOnTheRotorRadius) {
+  using S = TypeParam;
+  using Ge = aero::GroundEffectCompensation<geometry::Panel<S>>;
+  Ge ge(tilted_panel<S>(0.0));
+  ASSERT_EQ(ge.configure(aero::GroundEffectCompensationParams<S>{}), Status::kOk);  // r = 0.10 m
+  auto p = two_kg_vehicle<S>();
+  p.rotor_radius_m = S(0.127);  // 10 in propellers
+  Cascade<S, Ge> c(ge, payload::ConstantMass<S>{});
+  const S nominal = c.nominal_mass_kg();
+  EXPECT_EQ(c.configure(p, CascadeConfig<S>{}), Status::kInvalidParameter);
+  EXPECT_EQ(c.nominal_mass_kg(), nominal);
+  EXPECT_EQ(c.compensation().params().model.rotor_radius_m, S(0.10));
+  // Either order: a vehicle first, then params with another radius.
+  Ge g2(tilted_panel<S>(0.0));
+  ASSERT_EQ(g2.set_vehicle(p), Status::kOk);
+  EXPECT_EQ(g2.configure(aero::GroundEffectCompensationParams<S>{}), Status::kInvalidParameter);
+  EXPECT_FALSE(g2.configured());
+  aero::GroundEffectCompensationParams<S> gp;
+  gp.model.rotor_radius_m = S(0.127);
+  EXPECT_EQ(g2.configure(gp), Status::kOk);
+  EXPECT_TRUE(g2.configured());
+  // The combined call changes nothing on failure.
+  Ge g3(tilted_panel<S>(0.0));
+  EXPECT_EQ(g3.configure(aero::GroundEffectCompensationParams<S>{}, p), Status::kInvalidParameter);
+  EXPECT_FALSE(g3.configured());
+}
+
+// --- 5. gains in flight -------------------------------------------------------
+
+template <typename S>
+struct NewGains {
+  control::PositionGains<S> position{};
+  control::AttitudeGains<S> attitude{};
+  control::RateGains<S> rate{};
+  NewGains() {
+    position.kp *= S(1.5);
+    position.ki *= S(0.5);
+    attitude.k_roll_pitch *= S(0.8);
+    rate.kp *= S(1.2);
+  }
+};
+
+TYPED_TEST(FlightStackTest, SetGainsKeepsIntegratorsAndTheScheduleAndUpdatesConfig) {
+  using S = TypeParam;
+  Cascade<S> a, b;  // a: set_gains; b: the same gains given stage by stage
+  CascadeOutput<S> oa, ob;
+  model::QuadrotorState<S> x;
+  PositionSetpoint<S> sp;
+  int k = 0;
+  for (; k < 203; ++k) {  // 203: mid-way between two position updates
+    state_at(k, x, sp);
+    ASSERT_EQ(a.step(x, sp, S(0.002), oa), Status::kOk);
+    ASSERT_EQ(b.step(x, sp, S(0.002), ob), Status::kOk);
+  }
+  const Vector3<S> i_pos = a.position().integral_m_s2();
+  const Vector3<S> i_rate = a.rate().integral_rad_s2();
+  ASSERT_GT(i_pos.norm(), S(1e-3));  // the integrators did move
+  ASSERT_GT(i_rate.norm(), S(1e-6));
+  const NewGains<S> g;
+  ASSERT_EQ(a.set_gains(g.position, g.attitude, g.rate), Status::kOk);
+  ASSERT_EQ(b.position().configure(g.position, b.position().limits()), Status::kOk);
+  ASSERT_EQ(b.attitude().configure(g.attitude), Status::kOk);
+  ASSERT_EQ(b.rate().configure(g.rate), Status::kOk);
+  EXPECT_EQ(a.position().integral_m_s2(), i_pos);
+  EXPECT_EQ(a.rate().integral_rad_s2(), i_rate);
+  EXPECT_TRUE(bit_equal(a.last_output(), oa));  // the held command too
+  EXPECT_EQ(a.config().position_gains.kp, g.position.kp);
+  EXPECT_EQ(a.config().attitude_gains.k_roll_pitch, g.attitude.k_roll_pitch);
+  EXPECT_EQ(a.config().rate_gains.kp, g.rate.kp);
+  // From here on a and b fly bit-identically (and unlike a reset cascade).
+  Cascade<S> reset_one = a;
+  ASSERT_EQ(reset_one.configure(model::paper_vehicle<S>(), a.config()), Status::kOk);
+  int differs_from_reset = 0;
+  for (; k < 400; ++k) {
+    state_at(k, x, sp);
+    CascadeOutput<S> orr;
+    ASSERT_EQ(a.step(x, sp, S(0.002), oa), Status::kOk);
+    ASSERT_EQ(b.step(x, sp, S(0.002), ob), Status::kOk);
+    ASSERT_EQ(reset_one.step(x, sp, S(0.002), orr), Status::kOk);
+    EXPECT_TRUE(bit_equal(oa, ob)) << "step " << k;
+    if (!bit_equal(oa, orr)) ++differs_from_reset;
+  }
+  EXPECT_GT(differs_from_reset, 0);
+}
+
+TYPED_TEST(FlightStackTest, BadGainsAreRefusedAndNothingChanges) {
+  using S = TypeParam;
+  Cascade<S> a, twin;
+  CascadeOutput<S> oa, ot;
+  model::QuadrotorState<S> x;
+  PositionSetpoint<S> sp;
+  int k = 0;
+  for (; k < 101; ++k) {
+    state_at(k, x, sp);
+    ASSERT_EQ(a.step(x, sp, S(0.002), oa), Status::kOk);
+    ASSERT_EQ(twin.step(x, sp, S(0.002), ot), Status::kOk);
+  }
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  for (int kind = 0; kind < 6; ++kind) {
+    NewGains<S> g;
+    Status expected = Status::kInvalidParameter;
+    switch (kind) {
+      case 0: g.position.kp(0) = nan; expected = Status::kNonFinite; break;
+      case 1: g.position.kd(2) = S(-1); break;
+      case 2: g.attitude.k_yaw = S(-0.1); break;
+      case 3: g.rate.kp(2) = nan; expected = Status::kNonFinite; break;
+      case 4: g.rate.kp(0) = S(1e9); break;
+      case 5: g.position.integral_limit_m_s2(1) = S(-1); break;
+    }
+    EXPECT_EQ(a.set_gains(g.position, g.attitude, g.rate), expected) << "kind " << kind;
+    EXPECT_EQ(a.config().position_gains.kp, twin.config().position_gains.kp);
+    EXPECT_EQ(a.config().rate_gains.kp, twin.config().rate_gains.kp);
+    EXPECT_EQ(a.position().gains().kp, twin.position().gains().kp);
+    EXPECT_EQ(a.attitude().gains().k_yaw, twin.attitude().gains().k_yaw);
+    EXPECT_EQ(a.config().attitude_gains.k_yaw, twin.config().attitude_gains.k_yaw);
+    EXPECT_EQ(a.rate().gains().kp, twin.rate().gains().kp);
+  }
+  for (; k < 300; ++k) {
+    state_at(k, x, sp);
+    ASSERT_EQ(a.step(x, sp, S(0.002), oa), Status::kOk);
+    ASSERT_EQ(twin.step(x, sp, S(0.002), ot), Status::kOk);
+    EXPECT_TRUE(bit_equal(oa, ot)) << "step " << k;
+  }
+}
+
+// --- 6. loop cost on a Cortex-M ------------------------------------------------
+
+TYPED_TEST(FlightStackTest, StagesRunEveryNthCommittedStepAndRejectedStepsDoNotCount) {
+  using S = TypeParam;
+  CascadeConfig<S> cfg;
+  cfg.attitude_rate_hz = S(250);  // every 2nd step
+  cfg.position_rate_hz = S(100);  // every 5th
+  Cascade<S> c;
+  ASSERT_EQ(c.configure(model::paper_vehicle<S>(), cfg), Status::kOk);
+  int committed = 0;
+  for (int k = 0; k < 1000; ++k) {
+    model::QuadrotorState<S> x;
+    PositionSetpoint<S> sp;
+    state_at(k, x, sp);
+    const bool reject = k % 7 == 3;  // a bad dt every 7th call
+    CascadeOutput<S> o;
+    const Status s = c.step(x, sp, reject ? S(-1) : S(0.002), o);
+    if (reject) {
+      EXPECT_EQ(s, Status::kNonPositiveStep);
+      continue;
+    }
+    ASSERT_EQ(s, Status::kOk);
+    const std::uint8_t expected =
+        std::uint8_t(control::kStageRate | (committed % 2 == 0 ? control::kStageAttitude : 0) |
+                     (committed % 5 == 0 ? control::kStagePosition : 0));
+    EXPECT_EQ(o.stages, expected) << "committed step " << committed;
+    ++committed;
+  }
+  // reset() starts the schedule again with every stage.
+  c.reset();
+  model::QuadrotorState<S> x;
+  PositionSetpoint<S> sp;
+  state_at(0, x, sp);
+  CascadeOutput<S> o;
+  ASSERT_EQ(c.step(x, sp, S(0.002), o), Status::kOk);
+  EXPECT_EQ(o.stages, control::kStageRate | control::kStageAttitude | control::kStagePosition);
+}
+
+TEST(FlightStackFloat, PlaneFitThresholdIsInTheFitsScalar) {
+  // A float fit must not carry a double (soft-double on a Cortex-M4F).
+  static_assert(std::is_same<decltype(geometry::PlaneFitOptions<float>{}.min_normal_z), float>::value,
+                "min_normal_z must be Scalar");
+  // The threshold still decides: a plane at 80 deg (n_z = 0.174 < 0.259) is a wall.
+  const double a = 80.0 * 3.141592653589793 / 180.0;
+  const std::array<Vector3<float>, 4> wall = {
+      Vector3<float>(0, 0, 0), Vector3<float>(1, 0, 0),
+      Vector3<double>(1, std::cos(a), std::sin(a)).cast<float>(),
+      Vector3<double>(0, std::cos(a), std::sin(a)).cast<float>()};
+  geometry::Plane<float> plane;
+  EXPECT_EQ(geometry::fit_plane(wall, plane), Status::kDegenerate);
+  geometry::PlaneFitOptions<float> steep;
+  steep.min_normal_z = 0.1f;
+  float rms = 0;
+  EXPECT_EQ(geometry::fit_plane(wall, plane, &rms, steep), Status::kOk);
+  EXPECT_NEAR(plane.normal_w.z(), std::cos(a), 1e-6);
+}
+
+}  // namespace
+}  // namespace pvcoat
