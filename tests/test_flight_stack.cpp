@@ -3,8 +3,11 @@
 // conventions at the boundary a flight stack crosses. Each test pins a defect
 // found by integrating pvcoat into an autopilot; the expected values come from
 // physics (m g), hand formulas (paper eq. (6)) or twin instances.
+#include <array>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
+#include <random>
 #include <limits>
 #include <type_traits>
 
@@ -13,6 +16,7 @@
 #include "pvcoat/aero.hpp"
 #include "pvcoat/control.hpp"
 #include "pvcoat/geometry.hpp"
+#include "pvcoat/interface.hpp"
 #include "pvcoat/payload.hpp"
 #include "support/eigen_compare.hpp"
 
@@ -397,6 +401,235 @@ TEST(FlightStackFloat, PlaneFitThresholdIsInTheFitsScalar) {
   float rms = 0;
   EXPECT_EQ(geometry::fit_plane(wall, plane, &rms, steep), Status::kOk);
   EXPECT_NEAR(plane.normal_w.z(), std::cos(a), 1e-6);
+}
+
+// --- 4. the boundary: NED/FRD, motor commands, IMU -> body --------------------
+
+/// The same rotation (q or -q).
+template <typename S>
+::testing::AssertionResult same_rotation(const Quaternion<S>& a, const Quaternion<S>& b, double tol) {
+  const double d = static_cast<double>(
+      std::fmin((a.coeffs() - b.coeffs()).norm(), (a.coeffs() + b.coeffs()).norm()));
+  if (d <= tol) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << "quaternions differ by " << d << ": " << a.coeffs().transpose()
+                                       << " vs " << b.coeffs().transpose();
+}
+
+TYPED_TEST(FlightStackTest, NedFrdConversionIsTheTwoFrameRotationsAndRoundTrips) {
+  using S = TypeParam;
+  // Independent statement of the two frames: the axes of one in the other.
+  Matrix3<double> R_ne, R_fb;
+  R_ne << 0, 1, 0, 1, 0, 0, 0, 0, -1;  // NED x = north = ENU y, NED z = down
+  R_fb << 1, 0, 0, 0, -1, 0, 0, 0, -1;  // FRD y = right = -FLU y
+  std::mt19937 rng(19);
+  std::normal_distribution<double> n(0.0, 1.0);
+  // Rounding: a few ulp of unit quantities and of 10 m positions.
+  const double tq = kFloat<S> ? 1e-6 : 1e-15, tp = kFloat<S> ? 4e-6 : 1e-14;
+  for (int k = 0; k < 500; ++k) {
+    model::QuadrotorState<S> x;
+    x.p_w = (10 * Eigen::Vector3d(n(rng), n(rng), n(rng))).cast<S>();
+    x.v_w = Eigen::Vector3d(n(rng), n(rng), n(rng)).cast<S>();
+    x.q_wb = Quaternion<S>(Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized().cast<S>());
+    x.omega_b = Eigen::Vector3d(n(rng), n(rng), n(rng)).cast<S>();
+    x.rotor_speed_rad_s = Vector4<S>(S(500), S(510), S(520), S(530));
+    const interface::NedFrdState<S> y = interface::to_ned_frd(x);
+    EXPECT_TRUE(near(y.p_ned.template cast<double>(), R_ne * x.p_w.template cast<double>(), tp));
+    EXPECT_TRUE(near(y.v_ned.template cast<double>(), R_ne * x.v_w.template cast<double>(), tq));
+    EXPECT_TRUE(near(y.omega_frd.template cast<double>(), R_fb * x.omega_b.template cast<double>(), tq));
+    // R_ned_frd = R_ne R_enu_flu R_fb^T (R_fb = R_fb^T).
+    const Matrix3<double> R = R_ne * x.q_wb.template cast<double>().toRotationMatrix() * R_fb;
+    EXPECT_TRUE(near(y.q_ned_frd.template cast<double>().toRotationMatrix(), R, 4 * tq));
+    EXPECT_EQ(y.rotor_speed_rad_s, x.rotor_speed_rad_s);
+    const model::QuadrotorState<S> back = interface::from_ned_frd(y);
+    EXPECT_EQ(back.p_w, x.p_w);  // a permutation and a sign: exact
+    EXPECT_EQ(back.v_w, x.v_w);
+    EXPECT_EQ(back.omega_b, x.omega_b);
+    EXPECT_TRUE(same_rotation(back.q_wb, x.q_wb, 4 * tq));
+  }
+}
+
+TYPED_TEST(FlightStackTest, SetpointYawConvertsAsTheAttitudeDoes) {
+  using S = TypeParam;
+  const double tq = kFloat<S> ? 2e-6 : 1e-14;
+  for (double yaw = -3.1; yaw <= 3.1; yaw += 0.2) {
+    control::PositionSetpoint<S> sp;
+    sp.p_w = Vector3<S>(S(1), S(2), S(3));
+    sp.a_w = Vector3<S>(S(0.1), S(-0.2), S(0.3));
+    sp.yaw_rad = S(yaw);
+    sp.yaw_rate_rad_s = S(0.4);
+    const interface::NedPositionSetpoint<S> y = interface::to_ned(sp);
+    EXPECT_GE(y.yaw_rad, -kPi<S>);
+    EXPECT_LE(y.yaw_rad, kPi<S>);
+    // A level vehicle with heading yaw in ENU is, in NED/FRD, level with
+    // heading y.yaw_rad about NED z.
+    const Quaternion<S> q_enu(Eigen::AngleAxis<S>(S(yaw), Vector3<S>::UnitZ()));
+    const Quaternion<S> q_ned(Eigen::AngleAxis<S>(y.yaw_rad, Vector3<S>::UnitZ()));
+    EXPECT_TRUE(same_rotation(interface::q_enu_flu_to_ned_frd(q_enu), q_ned, tq)) << yaw;
+    EXPECT_EQ(y.yaw_rate_rad_s, S(-0.4));  // about up vs about down
+    EXPECT_EQ(y.a_ned, Vector3<S>(S(-0.2), S(0.1), S(-0.3)));
+    const control::PositionSetpoint<S> back = interface::from_ned(y);
+    EXPECT_EQ(back.p_w, sp.p_w);
+    EXPECT_NEAR(double(back.yaw_rad), yaw, kFloat<S> ? 1e-6 : 1e-14);
+    EXPECT_EQ(back.yaw_rate_rad_s, sp.yaw_rate_rad_s);
+  }
+}
+
+/// The textbook root of f u^2 + (1 - f) u = rel (PX4 THR_MDL_FAC model).
+double px4_command(double rel, double f) {
+  if (f == 0.0) return rel;
+  return (-(1 - f) + std::sqrt((1 - f) * (1 - f) + 4 * f * rel)) / (2 * f);
+}
+
+TYPED_TEST(FlightStackTest, MotorCommandsRoundTripAndClampWithIdle) {
+  using S = TypeParam;
+  const double tol = kFloat<S> ? 2e-6 : 1e-13;
+  for (double f : {0.0, 0.3, 1.0}) {
+    interface::MotorCommandMap<S> map;
+    interface::MotorCommandParams<S> p;
+    p.omega_idle_rad_s = S(150);
+    p.omega_max_rad_s = S(1195);
+    p.thrust_model_factor = S(f);
+    ASSERT_EQ(map.configure(p), Status::kOk);
+    for (double u0 = 0.0; u0 <= 1.0; u0 += 0.05) {
+      const Vector4<S> u(S(u0), S(u0 * 0.5), S(1 - u0), S(u0 * u0));
+      Vector4<S> w, u_back;
+      ASSERT_EQ(map.speed_from_command(u, w), Status::kOk);
+      ASSERT_EQ(map.command_from_speed(w, u_back), Status::kOk);
+      EXPECT_TRUE(near(u_back, u, tol)) << "f " << f;
+      // The forward model by hand: thrust above idle is f u^2 + (1 - f) u of the span.
+      const double rel = f * u0 * u0 + (1 - f) * u0;
+      EXPECT_NEAR(double(w(0)), std::sqrt(150.0 * 150 + rel * (1195.0 * 1195 - 150.0 * 150)),
+                  kFloat<S> ? 1e-3 : 1e-9);
+    }
+    Vector4<S> u;
+    ASSERT_EQ(map.command_from_speed(Vector4<S>(S(0), S(100), S(1195), S(5000)), u), Status::kOk);
+    EXPECT_EQ(u, Vector4<S>(S(0), S(0), S(1), S(1)));  // below idle: idle; above max: 1
+  }
+  interface::MotorCommandMap<S> map;
+  Vector4<S> u = Vector4<S>::Constant(S(0.7));
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  EXPECT_EQ(map.command_from_speed(Vector4<S>(S(100), nan, S(0), S(0)), u), Status::kNonFinite);
+  EXPECT_EQ(map.speed_from_command(Vector4<S>(S(0.1), S(0), nan, S(0)), u), Status::kNonFinite);
+  EXPECT_EQ(u, Vector4<S>::Constant(S(0.7)));
+  interface::MotorCommandParams<S> bad;
+  bad.thrust_model_factor = S(1.5);
+  EXPECT_EQ(map.configure(bad), Status::kInvalidParameter);
+  bad = interface::MotorCommandParams<S>{};
+  bad.omega_idle_rad_s = S(2000);  // above max
+  EXPECT_EQ(map.configure(bad), Status::kInvalidParameter);
+  EXPECT_EQ(map.params().omega_max_rad_s, S(1195));
+}
+
+TYPED_TEST(FlightStackTest, Px4ConventionHoverGivesTheHoverCommandOnEveryMotor) {
+  using S = TypeParam;
+  // The autopilot's side: NED/FRD, 1.5 m up, heading 30 deg east of north.
+  const double yaw_ned = 30.0 * 3.141592653589793 / 180.0;
+  interface::NedFrdState<S> est;
+  est.p_ned = Vector3<S>(S(4), S(-2), S(-1.5));
+  est.q_ned_frd = Quaternion<S>(Eigen::AngleAxis<S>(S(yaw_ned), Vector3<S>::UnitZ()));
+  interface::NedPositionSetpoint<S> sp_ned;
+  sp_ned.p_ned = est.p_ned;
+  sp_ned.yaw_rad = S(yaw_ned);
+  auto vehicle = model::paper_vehicle<S>();
+  vehicle.omega_min_rad_s = S(200);  // armed idle
+  Cascade<S> c;
+  ASSERT_EQ(c.configure(vehicle, CascadeConfig<S>{}), Status::kOk);
+  CascadeOutput<S> o;
+  ASSERT_EQ(c.step(interface::from_ned_frd(est), interface::from_ned(sp_ned), S(0.002), o),
+            Status::kOk);
+  // Hover on the setpoint, heading kept: the desired attitude is the estimate's.
+  EXPECT_TRUE(same_rotation(interface::q_enu_flu_to_ned_frd(o.q_des_wb), est.q_ned_frd,
+                            kFloat<S> ? 2e-6 : 1e-14));
+  const double thr_mdl_fac = 0.3;
+  interface::MotorCommandMap<S> map;
+  ASSERT_EQ(map.configure(interface::MotorCommandParams<S>::for_vehicle(vehicle, S(thr_mdl_fac))),
+            Status::kOk);
+  Vector4<S> u;
+  ASSERT_EQ(map.command_from_speed(o.omega_rad_s, u), Status::kOk);
+  // Each rotor carries m g / 4; relative to the idle..max thrust span.
+  const double kf = double(vehicle.k_f), f_idle = kf * 200.0 * 200, f_max = kf * 1195.0 * 1195;
+  const double rel = (1.56 * double(kGravity<S>) / 4 - f_idle) / (f_max - f_idle);
+  const double expected = px4_command(rel, thr_mdl_fac);
+  // Float: the hover thrust carries a few ulp of 15 N through sqrt and the model.
+  EXPECT_TRUE(near(u.template cast<double>(), Eigen::Vector4d::Constant(expected),
+                   kFloat<S> ? 2e-6 : 1e-12));
+  std::printf("[figures] %s hover command %.4f (THR_MDL_FAC %.1f, idle 200 rad/s)\n",
+              kFloat<S> ? "float " : "double", expected, thr_mdl_fac);
+}
+
+/// Rigid body with constant body rate: R(t) = R0 Exp(omega_b t), p(t) = p0 + v0 t.
+struct RigidBody {
+  Eigen::Quaterniond q0{Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, -0.5, 0.8).normalized())};
+  Eigen::Vector3d p0{1.0, -2.0, 0.5}, v0{0.4, 0.1, -0.2}, omega_b{0.9, -1.3, 2.1};
+  Eigen::Quaterniond q(double t) const {
+    const double a = omega_b.norm() * t;
+    return q0 * Eigen::Quaterniond(Eigen::AngleAxisd(a, omega_b.normalized()));
+  }
+  Eigen::Vector3d p(double t) const { return p0 + v0 * t; }
+};
+
+TYPED_TEST(FlightStackTest, ImuToBodyMatchesARigidBodyWithALeverArm) {
+  using S = TypeParam;
+  const RigidBody body;
+  // IMU 8 cm forward, 3 cm right, 5 cm above the CoM, rotated 90 deg about body z.
+  const Eigen::Vector3d arm_b(0.08, -0.03, 0.05);
+  const Eigen::Quaterniond q_bi(Eigen::AngleAxisd(1.5707963267948966, Eigen::Vector3d::UnitZ()));
+  // The IMU's world position is p(t) + R(t) arm; its velocity by central
+  // difference (h = 1e-5 s: truncation h^2 |omega|^3 |arm| / 6 ~ 2e-12 m/s,
+  // rounding 1e-16 / h ~ 1e-11 m/s).
+  const auto p_imu = [&](double t) { return Eigen::Vector3d(body.p(t) + body.q(t) * arm_b); };
+  const double h = 1e-5;
+  const Eigen::Vector3d v_imu = (p_imu(h) - p_imu(-h)) / (2 * h);
+  estimation::ImuState<S> x;
+  x.q_wb = Quaternion<S>((body.q(0) * q_bi).cast<S>());  // the filter's q_wi
+  x.p_w = p_imu(0).template cast<S>();
+  x.v_w = v_imu.cast<S>();
+  x.bg_b = Vector3<S>(S(0.01), S(-0.02), S(0.005));
+  const Vector3<S> omega_m_i = (q_bi.conjugate() * body.omega_b).cast<S>() + x.bg_b;
+  interface::ImuMounting<S> m;
+  m.q_bi = Quaternion<S>(q_bi.cast<S>());
+  m.p_bi_b = arm_b.cast<S>();
+  model::QuadrotorState<S> b;
+  ASSERT_EQ(interface::body_state_from_imu(x, omega_m_i, m, b), Status::kOk);
+  const double tol = kFloat<S> ? 5e-6 : 1e-10;
+  EXPECT_TRUE(near(b.p_w.template cast<double>(), body.p(0), tol));
+  EXPECT_TRUE(near(b.v_w.template cast<double>(), body.v0, tol));
+  EXPECT_TRUE(near(b.omega_b.template cast<double>(), body.omega_b, tol));
+  EXPECT_TRUE(same_rotation(Quaternion<S>(body.q(0).cast<S>()), b.q_wb, tol));
+  // Without the lever arm the velocity would be off by |omega x arm| = 0.2 m/s.
+  EXPECT_GT((v_imu - body.v0).norm(), 0.1);
+  // And back.
+  estimation::ImuState<S> x2 = x;
+  Vector3<S> omega_i;
+  ASSERT_EQ(interface::imu_state_from_body(b, m, x2, omega_i), Status::kOk);
+  EXPECT_TRUE(near(x2.p_w, x.p_w, tol));
+  EXPECT_TRUE(near(x2.v_w, x.v_w, tol));
+  EXPECT_TRUE(near(omega_i, (omega_m_i - x.bg_b).eval(), tol));
+  // Bad input: Status, output untouched.
+  const model::QuadrotorState<S> before = b;
+  estimation::ImuState<S> bad = x;
+  bad.v_w(1) = std::numeric_limits<S>::quiet_NaN();
+  EXPECT_EQ(interface::body_state_from_imu(bad, omega_m_i, m, b), Status::kNonFinite);
+  bad = x;
+  bad.q_wb.coeffs() *= S(1.1);
+  EXPECT_EQ(interface::body_state_from_imu(bad, omega_m_i, m, b), Status::kInvalidParameter);
+  interface::ImuMounting<S> far = m;
+  far.p_bi_b.x() = S(11);
+  EXPECT_EQ(interface::body_state_from_imu(x, omega_m_i, far, b), Status::kInvalidParameter);
+  EXPECT_EQ(b.p_w, before.p_w);
+  EXPECT_EQ(b.v_w, before.v_w);
+}
+
+TEST(FlightStackTime, ControlStepIsTakenInDoubleBeforeTheCast) {
+  // A filter clock 1e5 s after boot: float resolves 7.8 ms there.
+  const double t_prev = 1e5, t = 1e5 + 0.002;
+  float dt = -1.0f;
+  ASSERT_EQ(interface::control_step_s(t, t_prev, dt), Status::kOk);
+  EXPECT_NEAR(dt, 0.002f, 1e-9f);
+  EXPECT_NE(static_cast<float>(t) - static_cast<float>(t_prev), 0.002f);  // the naive cast
+  EXPECT_EQ(interface::control_step_s(t_prev, t, dt), Status::kOutOfOrder);
+  EXPECT_EQ(interface::control_step_s(std::nan(""), t, dt), Status::kNonFinite);
+  EXPECT_NEAR(dt, 0.002f, 1e-9f);
 }
 
 }  // namespace

@@ -12,6 +12,7 @@
 #include "pvcoat/core.hpp"
 #include "pvcoat/estimation.hpp"
 #include "pvcoat/geometry.hpp"
+#include "pvcoat/interface.hpp"
 #include "pvcoat/mission.hpp"
 #include "pvcoat/model.hpp"
 #include "pvcoat/payload.hpp"
