@@ -17,7 +17,9 @@
 #include "pvcoat/control.hpp"
 #include "pvcoat/geometry.hpp"
 #include "pvcoat/interface.hpp"
+#include "pvcoat/model.hpp"
 #include "pvcoat/payload.hpp"
+#include "pvcoat/sim/plant.hpp"
 #include "support/eigen_compare.hpp"
 
 namespace pvcoat {
@@ -630,6 +632,231 @@ TEST(FlightStackTime, ControlStepIsTakenInDoubleBeforeTheCast) {
   EXPECT_EQ(interface::control_step_s(t_prev, t, dt), Status::kOutOfOrder);
   EXPECT_EQ(interface::control_step_s(std::nan(""), t, dt), Status::kNonFinite);
   EXPECT_NEAR(dt, 0.002f, 1e-9f);
+}
+
+// --- 3. the airframe: rotor positions and spin directions ----------------------
+
+template <typename S>
+model::QuadrotorParams<S> px4_vehicle() {
+  model::QuadrotorParams<S> p;
+  p.airframe = model::px4_quad_x(p.arm_length_m);
+  return p;
+}
+
+/// An H frame: long and narrow (x 12 cm, y 20 cm), balanced.
+template <typename S>
+model::QuadrotorParams<S> h_vehicle() {
+  model::QuadrotorParams<S> p;
+  p.airframe.explicit_positions = true;
+  p.airframe.position_b = {Vector3<S>(S(0.12), S(-0.2), S(0)), Vector3<S>(S(-0.12), S(-0.2), S(0)),
+                           Vector3<S>(S(-0.12), S(0.2), S(0)), Vector3<S>(S(0.12), S(0.2), S(0))};
+  return p;
+}
+
+/// The wrench of 1 N on rotor i, from first principles: thrust along z_b at
+/// p_i gives torque p_i x (0, 0, 1); the rotor's reaction torque is k_m / k_f
+/// about +z_b when it turns clockwise seen from above, about -z_b otherwise.
+template <typename S>
+Eigen::Matrix4d wrench_by_hand(const model::QuadrotorParams<S>& p) {
+  Eigen::Matrix4d A;
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector3d r = p.airframe.position_b[std::size_t(i)].template cast<double>();
+    const Eigen::Vector3d tau = r.cross(Eigen::Vector3d::UnitZ());
+    const bool cw = p.airframe.spin[std::size_t(i)] == model::RotorSpin::kClockwise;
+    A.col(i) << 1.0, tau.x(), tau.y(), (cw ? 1.0 : -1.0) * double(p.k_m) / double(p.k_f);
+  }
+  return A;
+}
+
+TYPED_TEST(FlightStackTest, AllocationMatrixAndDynamicsFollowTheStatedAirframe) {
+  using S = TypeParam;
+  const double tol = kFloat<S> ? 1e-7 : 1e-15;  // one rounding of O(0.2) values
+  for (const auto& p : {px4_vehicle<S>(), h_vehicle<S>()}) {
+    ASSERT_EQ(p.validate(), Status::kOk);
+    const Eigen::Matrix4d A = model::allocation_matrix(p).template cast<double>();
+    EXPECT_TRUE(near(A, wrench_by_hand(p), tol));
+    EXPECT_TRUE(near((model::allocation_matrix_inverse(p) * model::allocation_matrix(p)).eval(),
+                     Matrix4<S>::Identity(), kFloat<S> ? 1e-6 : 1e-14));
+    // The plant's torque for one rotor at a time is the same column (times F).
+    model::Quadrotor<S> quad;
+    ASSERT_EQ(quad.configure(p), Status::kOk);
+    for (int i = 0; i < 4; ++i) {
+      model::QuadrotorState<S> x;
+      x.rotor_speed_rad_s(i) = S(800);
+      const auto d = quad.derivative(x.pack(), x.rotor_speed_rad_s, S(1), S(0), model::NoEffect{});
+      const Eigen::Vector3d tau =
+          p.inertia_kgm2.template cast<double>() * d.template segment<3>(10).template cast<double>();
+      const double F = double(p.k_f) * 800.0 * 800.0;
+      const Eigen::Vector3d expected = F * wrench_by_hand(p).col(i).template tail<3>();
+      EXPECT_TRUE(near(tau, expected, kFloat<S> ? 1e-6 : 1e-13))
+          << "rotor " << i;
+    }
+    // The mixer inverts it.
+    allocation::Mixer<S> mixer;
+    ASSERT_EQ(mixer.configure(p), Status::kOk);
+    allocation::MixerOutput<S> m;
+    ASSERT_EQ(mixer.mix(S(15), Vector3<S>(S(0.1), S(-0.05), S(0.02)), m), Status::kOk);
+    EXPECT_EQ(m.saturation, allocation::kSaturationNone);
+    EXPECT_TRUE(near(m.achieved_wrench, Vector4<S>(S(15), S(0.1), S(-0.05), S(0.02)),
+                     kFloat<S> ? 1e-5 : 1e-12));
+    // The ground-effect compensation places the same rotors.
+    model::RotorLayout<S> layout;
+    ASSERT_EQ(layout.set_vehicle(p), Status::kOk);
+    for (int i = 0; i < 4; ++i) {
+      EXPECT_EQ(layout.position_b(std::size_t(i)), p.airframe.position_b[std::size_t(i)]);
+    }
+  }
+  // PX4 numbering: motor 1 front-right, 2 rear-left, 3 front-left, 4 rear-right
+  // (quad_x.toml); 1, 2 counter-clockwise. A positive yaw torque (about up)
+  // comes from the clockwise rotors 3 and 4.
+  const auto p = px4_vehicle<S>();
+  EXPECT_GT(p.rotor_position_b(0).x(), S(0));
+  EXPECT_LT(p.rotor_position_b(0).y(), S(0));
+  EXPECT_LT(p.rotor_position_b(1).x(), S(0));
+  EXPECT_GT(p.rotor_position_b(1).y(), S(0));
+  EXPECT_EQ(p.yaw_sign(0), S(-1));
+  EXPECT_EQ(p.yaw_sign(2), S(1));
+}
+
+TYPED_TEST(FlightStackTest, UnbalancedOrWrongAirframesAreRefused) {
+  using S = TypeParam;
+  auto p = h_vehicle<S>();
+  p.airframe.position_b[0].x() = S(0.15);  // centre of mass off the rotors' centroid
+  EXPECT_EQ(p.validate(), Status::kInvalidParameter);
+  p = h_vehicle<S>();
+  p.airframe.spin[1] = model::RotorSpin::kClockwise;  // three clockwise rotors: no pure yaw
+  EXPECT_EQ(p.validate(), Status::kInvalidParameter);
+  p = h_vehicle<S>();
+  p.airframe.spin = {model::RotorSpin::kClockwise, model::RotorSpin::kClockwise,
+                     model::RotorSpin::kCounterClockwise, model::RotorSpin::kCounterClockwise};
+  EXPECT_EQ(p.validate(), Status::kInvalidParameter);  // yaw pattern also rolls
+  p = h_vehicle<S>();
+  p.airframe.position_b[2].y() = std::numeric_limits<S>::quiet_NaN();
+  EXPECT_EQ(p.validate(), Status::kNonFinite);
+  p = h_vehicle<S>();
+  p.airframe.position_b = {Vector3<S>::Zero(), Vector3<S>::Zero(), Vector3<S>::Zero(),
+                           Vector3<S>::Zero()};
+  EXPECT_EQ(p.validate(), Status::kInvalidParameter);
+  // The mixer and the cascade keep their old configuration.
+  allocation::Mixer<S> mixer;
+  EXPECT_EQ(mixer.configure(p), Status::kInvalidParameter);
+  Cascade<S> c;
+  EXPECT_EQ(c.configure(p, CascadeConfig<S>{}), Status::kInvalidParameter);
+  // The explicit paper layout is the default one.
+  model::QuadrotorParams<S> d, e;
+  e.airframe = model::paper_x_airframe(e.arm_length_m);
+  for (int i = 0; i < 4; ++i) EXPECT_EQ(d.rotor_position_b(i), e.rotor_position_b(i));
+  EXPECT_EQ(model::allocation_matrix(d), model::allocation_matrix(e));
+}
+
+TYPED_TEST(FlightStackTest, MixerSaturationPriorityHoldsOnNonDefaultAirframes) {
+  using S = TypeParam;
+  // The checks of test_mixer's RandomDemandsRespectPriorityAndLimits, on PX4's
+  // X and on the H frame. Tolerances: 1e-9 of O(1-30) quantities in double;
+  // float keeps ~1e-5 of them.
+  const double tol = kFloat<S> ? 2e-4 : 1e-9, eps = kFloat<S> ? 1e-4 : 1e-6;
+  for (const auto& p : {px4_vehicle<S>(), h_vehicle<S>()}) {
+    allocation::Mixer<S> mixer;
+    ASSERT_EQ(mixer.configure(p), Status::kOk);
+    const double fmax = double(p.max_rotor_thrust_n());
+    const Eigen::Matrix4d Ainv = model::allocation_matrix_inverse(p).template cast<double>();
+    std::mt19937 rng(7);
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    int yaw_cut = 0, thrust_cut = 0, rp_cut = 0;
+    for (int k = 0; k < 5000; ++k) {
+      const double T = (u(rng) * 0.7 + 0.5) * 4 * fmax;
+      const Eigen::Vector3d tau(u(rng) * 1.2, u(rng) * 1.2, u(rng) * 0.4);
+      allocation::MixerOutput<S> out;
+      ASSERT_EQ(mixer.mix(S(T), tau.cast<S>(), out), Status::kOk);
+      const Eigen::Vector4d f = out.force_n.template cast<double>();
+      ASSERT_GE(f.minCoeff(), 0.0);
+      ASSERT_LE(f.maxCoeff(), fmax * (1 + 1e-6));
+      const Eigen::Vector4d w = out.achieved_wrench.template cast<double>();
+      if (!(out.saturation & allocation::kSaturationRollPitch)) {
+        EXPECT_NEAR(w(1), tau(0), tol);
+        EXPECT_NEAR(w(2), tau(1), tol);
+      } else {
+        ++rp_cut;
+        EXPECT_NEAR(w(1) * tau(1) - w(2) * tau(0), 0.0, tol);  // scaled, not rotated
+      }
+      if (!(out.saturation & allocation::kSaturationThrust)) {
+        EXPECT_NEAR(w(0), T, tol * 30);
+      }
+      if (!(out.saturation & allocation::kSaturationYaw)) {
+        EXPECT_NEAR(w(3), tau(2), tol);
+      } else {
+        ++yaw_cut;
+        // Maximal: a little more yaw leaves the force box.
+        const Eigen::Vector4d more = f + Ainv.col(3) * (tau(2) * eps);
+        EXPECT_TRUE(more.minCoeff() < 0.0 || more.maxCoeff() > fmax || std::abs(tau(2)) < 1e-9);
+      }
+      // Yaw never costs thrust.
+      allocation::MixerOutput<S> no_yaw;
+      ASSERT_EQ(mixer.mix(S(T), Vector3<S>(S(tau(0)), S(tau(1)), S(0)), no_yaw), Status::kOk);
+      EXPECT_LE(std::abs(w(0) - T), std::abs(double(no_yaw.achieved_wrench(0)) - T) + tol * 30);
+      if (out.saturation & allocation::kSaturationThrust) {
+        ++thrust_cut;
+        const double step = (T > w(0) ? eps : -eps);
+        const Eigen::Vector4d nearer = f.array() + step / 4;
+        EXPECT_TRUE(nearer.minCoeff() < 0.0 || nearer.maxCoeff() > fmax);
+      }
+    }
+    // Every branch was exercised.
+    EXPECT_GT(yaw_cut, 100);
+    EXPECT_GT(thrust_cut, 100);
+    EXPECT_GT(rp_cut, 100);
+  }
+}
+
+TYPED_TEST(FlightStackTest, Px4QuadXHoversAndTurnsInClosedLoop) {
+  using S = TypeParam;
+  // Plant and cascade both on PX4's X: from 20 cm off, at rest, to a hover with
+  // a 0.8 rad heading change. A cascade that believed the paper's spins would
+  // turn the wrong way (checked below).
+  const auto p = px4_vehicle<S>();
+  const auto run = [&](const model::QuadrotorParams<S>& controller_vehicle, double& yaw_err,
+                       double& pos_err, Vector4<S>& omega) {
+    sim::Plant<S> plant;
+    EXPECT_EQ(plant.configure(p), Status::kOk);
+    model::QuadrotorState<S> x0;
+    x0.p_w = Vector3<S>(S(0.2), S(-0.1), S(1.0));
+    x0.rotor_speed_rad_s.setConstant(p.hover_omega_rad_s(p.mass_kg));
+    EXPECT_EQ(plant.reset(x0), Status::kOk);
+    Cascade<S> c;
+    CascadeConfig<S> cfg;
+    cfg.position_gains.integrator_enabled = false;  // the PD design (figures below)
+    EXPECT_EQ(c.configure(controller_vehicle, cfg), Status::kOk);
+    PositionSetpoint<S> sp;
+    sp.p_w = Vector3<S>(S(0), S(0), S(1));
+    sp.yaw_rad = S(0.8);
+    Vector4<S> cmd = x0.rotor_speed_rad_s;
+    for (int k = 0; k < 5000; ++k) {  // 5 s at 1 kHz, controller at 500 Hz
+      if (k % 2 == 0) {
+        CascadeOutput<S> o;
+        if (c.step(plant.state(), sp, S(0.002), o) == Status::kOk) cmd = o.omega_rad_s;
+      }
+      if (plant.step(S(0.001), cmd, p.mass_kg) != Status::kOk) break;
+    }
+    const auto& x = plant.state();
+    const Vector3<S> fwd = x.q_wb * Vector3<S>::UnitX();
+    yaw_err = std::abs(std::atan2(double(fwd.y()), double(fwd.x())) - 0.8);
+    pos_err = double((x.p_w - sp.p_w).norm());
+    omega = x.rotor_speed_rad_s;
+  };
+  double yaw_err = 0, pos_err = 0;
+  Vector4<S> omega;
+  run(p, yaw_err, pos_err, omega);
+  // Settled: the PD position loop's poles (x, y: s^2 + 2.4 s + 2.25, -1.2 +- 0.9i;
+  // z: double pole at -2) leave e^-6 of the 0.22 m offset, 0.5 mm, after 5 s;
+  // the heading well below a degree.
+  EXPECT_LT(pos_err, 1e-3);
+  EXPECT_LT(yaw_err, 1e-2);
+  // In hover every rotor carries m g / 4.
+  const double w_hover = double(p.hover_omega_rad_s(p.mass_kg));
+  EXPECT_TRUE(near(omega.template cast<double>(), Eigen::Vector4d::Constant(w_hover), 2.0));
+  double bad_yaw = 0, bad_pos = 0;
+  run(model::paper_vehicle<S>(), bad_yaw, bad_pos, omega);
+  EXPECT_GT(bad_yaw + bad_pos, 0.1) << "the paper's mixing on PX4's motors must not fly";
 }
 
 }  // namespace

@@ -1,4 +1,4 @@
-// pvcoat/allocation/mixer.hpp — control allocation for the X quadrotor:
+// pvcoat/allocation/mixer.hpp — control allocation for a quadrotor:
 // (T, tau_b) -> per-rotor forces -> rotor speeds, with saturation priority.
 //
 // Exact inverse of paper eq. (1)-(2) (model/rotor_wrench.hpp) whenever the
@@ -15,20 +15,28 @@
 //   3. yaw gets the largest s in [0, 1] that the chosen thrust allows.
 //
 // Derivation (names as in mix()). With the columns of A^-1 (A of eq. (1)-(2),
-// allocation_matrix), the commanded rotor forces are
+// allocation_matrix, built from the airframe: model/airframe.hpp), the
+// commanded rotor forces are
 //   F = d_rp + base_T + s d_yaw + delta (1, 1, 1, 1),
 //   d_rp   = A^-1 e_1 tau_x + A^-1 e_2 tau_y   roll/pitch,
 //   base_T = A^-1 e_0 T = (T/4)(1, 1, 1, 1)     thrust,
-//   d_yaw  = A^-1 e_3 tau_z = (+q, -q, +q, -q),  q = k_f tau_z / (4 k_m),
-// where delta is a force added to every rotor (achieved collective thrust
-// T + 4 delta) and `base` = d_rp + base_T.
+//   d_yaw  = A^-1 e_3 tau_z = q (s_0, .., s_3),  q = k_f tau_z / (4 k_m),
+// s_i = +1 for the two clockwise rotors, -1 for the two counter-clockwise
+// (paper layout: (+q, -q, +q, -q)), where delta is a force added to every
+// rotor (achieved collective thrust T + 4 delta) and `base` = d_rp + base_T.
+// The airframe's balance conditions (sum p_i = 0, sum s_i p_i = 0, sum x_i y_i
+// = 0, two rotors of each spin; QuadrotorParams::validate) are exactly what
+// makes A's rows orthogonal, base_T uniform and d_yaw this two-pair pattern, and
+// a common delta change thrust alone: the derivation holds for any airframe
+// that validates (PX4's quad X included), with P and N the two spin pairs.
 // Step 1: delta shifts all four rotors alike and s = 0 removes yaw, so the
 // roll/pitch torque can be met in full (with some delta, s = 0) iff its spread
 // max(d_rp) - min(d_rp) fits in F_max - F_min; if it does not, d_rp is scaled
 // by range / spread, which uses the whole range and keeps the torque's
 // direction (kSaturationRollPitch).
 // Steps 2-3: the yaw pattern splits the rotors into the pair yaw raises, P
-// (rotors 0, 2 when q >= 0, else 1, 3), and the pair it lowers, N. With
+// (the clockwise pair when q >= 0 — paper: rotors 0, 2 — else the
+// counter-clockwise pair), and the pair it lowers, N. With
 // y = |q| and u = s y in [0, y] the P rotors get base_i + delta + u and the N
 // rotors base_i + delta - u, so in sigma = delta + u and d = delta - u the
 // constraints are a box cut by a band:
@@ -54,8 +62,9 @@
 // pair at F_min) lets more of the demanded thrust through; step 3 then takes
 // delta as fixed, so thrust is never given up to make room for yaw, and yaw is
 // never amplified or reversed (s <= 1) to help thrust.
-// Frames: body x forward, y left, z up; rotors numbered as in the paper's
-// free-body figure and eq. (2) (model/quadrotor_params.hpp).
+// Frames: body x forward, y left, z up; rotors numbered as the airframe
+// states them (default: the paper's free-body figure and eq. (2),
+// model/quadrotor_params.hpp).
 #pragma once
 
 #include <cmath>
@@ -98,12 +107,21 @@ class Mixer {
     if (s != Status::kOk) return s;
     A_ = model::allocation_matrix(p);
     A_inv_ = model::allocation_matrix_inverse(p);
+    // The clockwise pair (s_i = +1) and the counter-clockwise pair, in rotor order.
+    int ncw = 0, nccw = 0;
+    for (int i = 0; i < 4; ++i) {
+      if (p.yaw_sign(i) > Scalar(0)) {
+        cw_[ncw++] = i;
+      } else {
+        ccw_[nccw++] = i;
+      }
+    }
     k_f_ = p.k_f;
     omega_min_ = p.omega_min_rad_s;
     omega_max_ = p.omega_max_rad_s;
     f_min_ = p.min_rotor_thrust_n();
     f_max_ = p.max_rotor_thrust_n();
-    const Scalar a = p.moment_arm_m(), c = p.k_m / p.k_f;
+    const Scalar a = p.max_moment_arm_m(), c = p.k_m / p.k_f;
     thrust_bound_n_ = Scalar(64) * f_max_;
     roll_pitch_bound_nm_ = Scalar(1e6) * a * f_max_;
     yaw_bound_nm_ = Scalar(1e6) * c * f_max_;
@@ -145,14 +163,16 @@ class Mixer {
     }
     // 2.-3. thrust shift delta and yaw amount u over the rotor pairs P and N.
     const Vector4<Scalar> base = d_rp + A_inv_.col(0) * t;
-    const Vector4<Scalar> d_yaw = A_inv_.col(3) * tau(2);  // (+q, -q, +q, -q)
-    const Scalar q = d_yaw(0);
-    const bool even_up = q >= Scalar(0);  // rotors 0, 2 are P when yaw raises them
+    const Vector4<Scalar> d_yaw = A_inv_.col(3) * tau(2);  // q s_i
+    const Scalar q = d_yaw(cw_[0]);
+    const bool cw_up = q >= Scalar(0);  // the clockwise pair is P when yaw raises it
     const Scalar y = std::abs(q);
-    const Scalar bP_min = even_up ? std::fmin(base(0), base(2)) : std::fmin(base(1), base(3));
-    const Scalar bP_max = even_up ? std::fmax(base(0), base(2)) : std::fmax(base(1), base(3));
-    const Scalar bN_min = even_up ? std::fmin(base(1), base(3)) : std::fmin(base(0), base(2));
-    const Scalar bN_max = even_up ? std::fmax(base(1), base(3)) : std::fmax(base(0), base(2));
+    const int p0 = cw_up ? cw_[0] : ccw_[0], p1 = cw_up ? cw_[1] : ccw_[1];
+    const int n0 = cw_up ? ccw_[0] : cw_[0], n1 = cw_up ? ccw_[1] : cw_[1];
+    const Scalar bP_min = std::fmin(base(p0), base(p1));
+    const Scalar bP_max = std::fmax(base(p0), base(p1));
+    const Scalar bN_min = std::fmin(base(n0), base(n1));
+    const Scalar bN_max = std::fmax(base(n0), base(n1));
     const Scalar pL = f_min_ - bP_min, pH = f_max_ - bP_max;  // sigma = delta + u
     const Scalar nL = f_min_ - bN_min, nH = f_max_ - bN_max;  // d = delta - u
     // Extreme sigma + d over the box cut by 0 <= sigma - d <= 2y (non-empty
@@ -201,6 +221,8 @@ class Mixer {
  private:
   Matrix4<Scalar> A_ = Matrix4<Scalar>::Identity();
   Matrix4<Scalar> A_inv_ = Matrix4<Scalar>::Identity();
+  int cw_[2] = {0, 2};   // rotors with s_i = +1
+  int ccw_[2] = {1, 3};  // rotors with s_i = -1
   Scalar k_f_ = Scalar(1);
   Scalar omega_min_ = Scalar(0);
   Scalar omega_max_ = Scalar(1);

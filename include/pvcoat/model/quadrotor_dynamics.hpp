@@ -8,7 +8,10 @@
 //   w_i'  = (w_cmd,i - w_i) / tau_motor   first-order motor lag (Sec. II-A model)
 // Rotor i thrust k_f w_i^2 is scaled by the effect's rotor_thrust_factor and
 // then acts at the rotor position, so that a per-rotor ground effect produces
-// the torque it does on the real vehicle (paper Sec. IV-A).
+// the torque it does on the real vehicle (paper Sec. IV-A):
+//   tau = sum_i p_i x (0, 0, F_i) + (0, 0, s_i k_m w_i^2),
+// positions p_i and spin signs s_i from QuadrotorParams::airframe
+// (model/airframe.hpp); for the paper's layout this is eq. (2) term by term.
 // Not modelled: rotor gyroscopic torque, blade flapping, rotor drag (small at
 // the few-cm/s speeds of the coating task).
 #pragma once
@@ -39,6 +42,13 @@ class Quadrotor {
     params_ = p;
     inertia_inv_ = p.inertia_kgm2.inverse();
     moment_arm_m_ = p.moment_arm_m();
+    paper_layout_ = p.paper_layout();
+    for (int i = 0; i < 4; ++i) {
+      const Vector3<Scalar> r = p.rotor_position_b(i);
+      roll_arm_m_(i) = r.y();    // (p_i x F e_z)_x = y_i F
+      pitch_arm_m_(i) = -r.x();  // (p_i x F e_z)_y = -x_i F
+      yaw_sign_(i) = p.yaw_sign(i);
+    }
     inv_motor_tau_ = p.motor_time_constant_s > Scalar(0) ? Scalar(1) / p.motor_time_constant_s
                                                          : Scalar(0);
     return Status::kOk;
@@ -77,11 +87,14 @@ class Quadrotor {
     // unscaled rotors, and right when each rotor is scaled on its own.
     const Scalar a = moment_arm_m_;
     const Scalar T = F.sum();                                          // eq. (1)
-    const Vector3<Scalar> tau_b =
-        Vector3<Scalar>(a * (-F(0) - F(1) + F(2) + F(3)),              // eq. (2)
-                        a * (-F(0) + F(1) + F(2) - F(3)),
-                        params_.k_m * (w2(0) - w2(1) + w2(2) - w2(3))) +
-        ext.torque_b;
+    const Vector3<Scalar> tau_rotors =
+        paper_layout_
+            ? Vector3<Scalar>(a * (-F(0) - F(1) + F(2) + F(3)),        // eq. (2)
+                              a * (-F(0) + F(1) + F(2) - F(3)),
+                              params_.k_m * (w2(0) - w2(1) + w2(2) - w2(3)))
+            : Vector3<Scalar>(roll_arm_m_.dot(F), pitch_arm_m_.dot(F),
+                              params_.k_m * yaw_sign_.dot(w2));
+    const Vector3<Scalar> tau_b = tau_rotors + ext.torque_b;
 
     const Vector3<Scalar> g_w(Scalar(0), Scalar(0), -kGravity<Scalar>);
     const Matrix3<Scalar>& J = params_.inertia_kgm2;
@@ -103,6 +116,10 @@ class Quadrotor {
   QuadrotorParams<Scalar> params_;
   Matrix3<Scalar> inertia_inv_ = Matrix3<Scalar>::Identity();
   Scalar moment_arm_m_ = Scalar(0);
+  bool paper_layout_ = true;  // eq. (2) as the paper writes it
+  Vector4<Scalar> roll_arm_m_ = Vector4<Scalar>::Zero();
+  Vector4<Scalar> pitch_arm_m_ = Vector4<Scalar>::Zero();
+  Vector4<Scalar> yaw_sign_ = Vector4<Scalar>::Zero();
   Scalar inv_motor_tau_ = Scalar(0);  // 0 when the motors are algebraic
 };
 

@@ -1,10 +1,12 @@
 // pvcoat/model/quadrotor_params.hpp — physical parameters of an X quadrotor.
 //
-// Frames: body x forward, y left, z up. Rotor numbering as the paper's
-// free-body figure (Fig. 3): 0 front-right, 1 back-right, 2 back-left,
+// Frames: body x forward, y left, z up. By default rotor numbering as the
+// paper's free-body figure (Fig. 3): 0 front-right, 1 back-right, 2 back-left,
 // 3 front-left, each on an arm of length `arm_length_m` at 45 deg to x_b.
 // Rotors 0 and 2 produce +z reaction torque (k_m w^2), 1 and 3 produce -z
-// (paper eq. (2), third row).
+// (paper eq. (2), third row). Another airframe (rotor positions, spin
+// directions, e.g. PX4's quad X) is stated in `airframe` (model/airframe.hpp);
+// the mixer, the dynamics and the rotor layout all read it from here.
 //
 // Accepted ranges (validate(); anything else is kInvalidParameter). They span
 // a 1 g micro-quadrotor to a 1 t heavy-lift vehicle with margin, and are what
@@ -19,9 +21,13 @@
 //   F_max = k_f w_max^2    [1e-4, 1e6] N
 //   inertia eigenvalues    [1e-9, 1e4] kg m^2
 //   motor_time_constant_s  [0, 10] s
+//   airframe               two rotors of each spin, rotors 1 mm..10 m from the
+//                          centre, balanced (model/airframe.hpp)
 #pragma once
 
+#include <array>
 #include <cmath>
+#include <cstddef>
 
 #include <Eigen/Core>
 #include <Eigen/Eigenvalues>
@@ -29,6 +35,7 @@
 #include "pvcoat/core/scalar.hpp"
 #include "pvcoat/core/status.hpp"
 #include "pvcoat/core/types.hpp"
+#include "pvcoat/model/airframe.hpp"
 
 namespace pvcoat::model {
 
@@ -68,6 +75,8 @@ struct QuadrotorParams {
   /// Bangura & Mahony, "Thrust control for multirotor aerial vehicles", IEEE
   /// T-RO 2017); 30 ms is the middle of that range.
   Scalar motor_time_constant_s = Scalar(0.03);
+  /// Rotor positions and spin directions; default the paper's X on arm_length_m.
+  Airframe<Scalar> airframe{};
 
   /// Moment arm of each rotor about x_b and y_b: l / sqrt(2) (paper eq. (2)).
   Scalar moment_arm_m() const { return arm_length_m / std::sqrt(Scalar(2)); }
@@ -78,16 +87,35 @@ struct QuadrotorParams {
     return std::sqrt(mass * kGravity<Scalar> / (Scalar(4) * k_f));
   }
 
-  /// Rotor position in the body frame (m), rotor numbering as above.
+  /// Rotor position in the body frame (m): the airframe's, or the paper's X.
   Vector3<Scalar> rotor_position_b(int i) const {
+    if (airframe.explicit_positions) return airframe.position_b[static_cast<std::size_t>(i)];
     const Scalar a = moment_arm_m();
     // front-right, back-right, back-left, front-left
     const Scalar sx[4] = {Scalar(1), Scalar(-1), Scalar(-1), Scalar(1)};
     const Scalar sy[4] = {Scalar(-1), Scalar(-1), Scalar(1), Scalar(1)};
     return Vector3<Scalar>(sx[i] * a, sy[i] * a, Scalar(0));
   }
-  /// +1 for rotors whose reaction torque is +z (0, 2), -1 for 1, 3 (paper eq. (2)).
-  static Scalar yaw_sign(int i) { return (i % 2 == 0) ? Scalar(1) : Scalar(-1); }
+  std::array<Vector3<Scalar>, 4> rotor_positions_b() const {
+    return {rotor_position_b(0), rotor_position_b(1), rotor_position_b(2), rotor_position_b(3)};
+  }
+  /// +1 for a rotor whose reaction torque is +z_b (clockwise from above; paper:
+  /// rotors 0, 2), -1 otherwise (paper eq. (2)).
+  Scalar yaw_sign(int i) const { return airframe.yaw_sign(i); }
+  /// True for the paper's layout exactly (default positions and spins).
+  bool paper_layout() const {
+    const Airframe<Scalar> d{};
+    return !airframe.explicit_positions && airframe.spin == d.spin;
+  }
+  /// Largest roll or pitch moment arm over the rotors, max |x_i|, |y_i| (m).
+  Scalar max_moment_arm_m() const {
+    Scalar a = Scalar(0);
+    for (int i = 0; i < 4; ++i) {
+      const Vector3<Scalar> r = rotor_position_b(i);
+      a = std::fmax(a, std::fmax(std::abs(r.x()), std::abs(r.y())));
+    }
+    return a;
+  }
 
   /// kOk when every parameter lies in its physical domain.
   Status validate() const {
@@ -106,6 +134,8 @@ struct QuadrotorParams {
     // w_max = 1e200 through, and the mixer then produced NaN).
     const auto in = [](Scalar x, Scalar lo, Scalar hi) { return x >= lo && x <= hi; };
     const Scalar f_max = max_rotor_thrust_n();
+    const Status layout = airframe.validate_layout(rotor_positions_b());
+    if (layout != Status::kOk) return layout;
     if (!in(mass_kg, Scalar(1e-3), Scalar(1e3)) || !in(arm_length_m, Scalar(1e-3), Scalar(10)) ||
         !in(rotor_radius_m, Scalar(1e-3), Scalar(10)) || !in(k_f, Scalar(1e-12), Scalar(1)) ||
         !in(k_m / k_f, Scalar(1e-5), Scalar(1)) || !(omega_max_rad_s <= Scalar(1e5)) ||

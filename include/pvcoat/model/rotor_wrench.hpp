@@ -1,8 +1,9 @@
 // pvcoat/model/rotor_wrench.hpp — collective thrust and body torques from
 // per-rotor forces, paper eq. (1)-(2).
 //
-// Rotor numbering and signs as QuadrotorParams: 0 front-right, 1 back-right,
-// 2 back-left, 3 front-left; body x forward, y left, z up.
+// Rotor positions p_i and spin signs s_i from QuadrotorParams (its airframe;
+// default the paper's 0 front-right, 1 back-right, 2 back-left, 3 front-left);
+// body x forward, y left, z up.
 #pragma once
 
 #include "pvcoat/core/types.hpp"
@@ -10,30 +11,36 @@
 
 namespace pvcoat::model {
 
-/// [T, tau_x, tau_y, tau_z] = A F with F_i the rotor thrusts (N). With
-/// F_i = k_f w_i^2 this is exactly paper eq. (1)-(2): the yaw row is
-/// k_m w_i^2 = (k_m / k_f) F_i.
+/// [T, tau_x, tau_y, tau_z] = A F with F_i the rotor thrusts (N): column i is
+/// (1, y_i, -x_i, s_i c), c = k_m / k_f, i.e. thrust, p_i x (0, 0, F_i) and
+/// the reaction torque k_m w_i^2 = c F_i. For the paper's layout this is
+/// exactly eq. (1)-(2): rows (1, 1, 1, 1), a (-1, -1, 1, 1), a (-1, 1, 1, -1),
+/// c (1, -1, 1, -1) with a = l / sqrt(2).
 template <typename Scalar>
 inline Matrix4<Scalar> allocation_matrix(const QuadrotorParams<Scalar>& p) {
-  const Scalar a = p.moment_arm_m();
   const Scalar c = p.k_m / p.k_f;
   Matrix4<Scalar> A;
-  A << Scalar(1), Scalar(1), Scalar(1), Scalar(1),  // eq. (1)
-      -a, -a, a, a,                                 // eq. (2) roll
-      -a, a, a, -a,                                 // eq. (2) pitch
-      c, -c, c, -c;                                 // eq. (2) yaw
+  for (int i = 0; i < 4; ++i) {
+    const Vector3<Scalar> r = p.rotor_position_b(i);
+    A.col(i) = Vector4<Scalar>(Scalar(1), r.y(), -r.x(), c * p.yaw_sign(i));
+  }
   return A;
 }
 
-/// Closed-form inverse of allocation_matrix: A is a scaled Hadamard-like matrix
-/// with orthogonal rows, so A^-1 = A^T diag(1/4, 1/(4a^2), 1/(4a^2), 1/(4c^2)).
+/// Closed-form inverse of allocation_matrix: a validated airframe is balanced
+/// (model/airframe.hpp), so the rows of A are orthogonal and
+/// A^-1 = A^T diag(1 / |row_k|^2) (paper layout: 1/4, 1/(4a^2), 1/(4a^2),
+/// 1/(4c^2)). The row norms are summed pairwise, which is exact for the paper's
+/// four equal magnitudes.
 template <typename Scalar>
 inline Matrix4<Scalar> allocation_matrix_inverse(const QuadrotorParams<Scalar>& p) {
-  const Scalar a = p.moment_arm_m();
-  const Scalar c = p.k_m / p.k_f;
-  const Vector4<Scalar> d(Scalar(0.25), Scalar(0.25) / (a * a), Scalar(0.25) / (a * a),
-                          Scalar(0.25) / (c * c));
-  return allocation_matrix(p).transpose() * d.asDiagonal();
+  const Matrix4<Scalar> A = allocation_matrix(p);
+  Vector4<Scalar> d;
+  for (int k = 0; k < 4; ++k) {
+    const Scalar n2 = (A(k, 0) * A(k, 0) + A(k, 1) * A(k, 1)) + (A(k, 2) * A(k, 2) + A(k, 3) * A(k, 3));
+    d(k) = Scalar(1) / n2;
+  }
+  return A.transpose() * d.asDiagonal();
 }
 
 }  // namespace pvcoat::model
