@@ -244,6 +244,17 @@ TYPED_TEST(FlightStackTest, CompensationAndVehicleMustAgreeOnTheRotorRadius) {
   gp.model.rotor_radius_m = S(0.127);
   EXPECT_EQ(g2.configure(gp), Status::kOk);
   EXPECT_TRUE(g2.configured());
+  // A compensation set up for the 10 in propellers first: the constructor's
+  // paper vehicle (r = 0.10 m) is refused, the held command is still hover at
+  // the nominal mass, and configure() with the right vehicle completes it.
+  Ge g4(tilted_panel<S>(0.0));
+  ASSERT_EQ(g4.configure(gp), Status::kOk);
+  Cascade<S, Ge> c4(g4, payload::ConstantMass<S>{});
+  EXPECT_FALSE(c4.compensation().configured());
+  EXPECT_NEAR(double(c4.last_output().thrust_n), 1.56 * double(kGravity<S>), 1e-4);
+  EXPECT_GT(c4.last_output().omega_rad_s.minCoeff(), S(500));
+  ASSERT_EQ(c4.configure(p, CascadeConfig<S>{}), Status::kOk);
+  EXPECT_TRUE(c4.compensation().configured());
   // The combined call changes nothing on failure.
   Ge g3(tilted_panel<S>(0.0));
   EXPECT_EQ(g3.configure(aero::GroundEffectCompensationParams<S>{}, p), Status::kInvalidParameter);

@@ -3,8 +3,10 @@
 //
 // Conventions (stated once here, repeated in each header that uses them):
 // SI units; world frame z up, gravity (0, 0, -9.81); body x forward, y left,
-// z up; rotors 0 front-right, 1 back-right, 2 back-left, 3 front-left; Eigen
-// Hamilton quaternions with q_ab mapping frame-b vectors into frame a.
+// z up; rotors by default 0 front-right, 1 back-right, 2 back-left, 3
+// front-left (another airframe, e.g. PX4's quad X: model/airframe.hpp); Eigen
+// Hamilton quaternions with q_ab mapping frame-b vectors into frame a. To and
+// from NED/FRD, normalised motor commands and the IMU frame: interface/.
 #pragma once
 #include "pvcoat/aero.hpp"
 #include "pvcoat/allocation.hpp"

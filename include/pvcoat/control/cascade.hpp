@@ -161,8 +161,13 @@ class Cascade {
 
   /// The paper's vehicle with the default configuration.
   Cascade() { configure(model::QuadrotorParams<Scalar>{}, CascadeConfig<Scalar>{}); }
+  /// The paper's vehicle with these policies. A policy that refuses it (e.g.
+  /// a compensation configured for another rotor radius) waits, unconfigured,
+  /// for configure() with its own vehicle; the held command is hover meanwhile.
   Cascade(const CompensationPolicy& comp, const MassPolicy& mass) : comp_(comp), mass_(mass) {
-    configure(model::QuadrotorParams<Scalar>{}, CascadeConfig<Scalar>{});
+    if (configure(model::QuadrotorParams<Scalar>{}, CascadeConfig<Scalar>{}) != Status::kOk) {
+      reset();
+    }
   }
 
   /// Adopts vehicle parameters and configuration (all validated first; on
