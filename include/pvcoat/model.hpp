@@ -1,5 +1,6 @@
 // pvcoat/model.hpp — vehicle parameters, rigid-body + motor dynamics, RK4.
 #pragma once
+#include "pvcoat/model/airframe.hpp"
 #include "pvcoat/model/external_wrench.hpp"
 #include "pvcoat/model/quadrotor_dynamics.hpp"
 #include "pvcoat/model/quadrotor_params.hpp"
