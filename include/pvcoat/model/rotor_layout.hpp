@@ -18,7 +18,10 @@ template <typename Scalar>
 class RotorLayout {
  public:
   /// The paper's vehicle (quadrotor_params.hpp).
-  RotorLayout() { set_vehicle(paper_vehicle<Scalar>()); }
+  RotorLayout() {
+    rotor_b_.fill(Vector3<Scalar>::Zero());  // Eigen leaves a default-constructed vector uninitialised
+    (void)set_vehicle(paper_vehicle<Scalar>());
+  }
 
   /// Takes the rotor positions from the vehicle (validated; unchanged on failure).
   Status set_vehicle(const QuadrotorParams<Scalar>& vehicle) {
