@@ -177,17 +177,14 @@ Options parse(int argc, char** argv) {
 /// The panel: short side W horizontal along the yawed x axis, long side L
 /// rising along the yawed y axis by the tilt, centred at the origin.
 pvcoat::geometry::Panel<double> make_panel(const Options& o) {
-  const double t = o.tilt_deg * kPiD / 180.0, y = o.yaw_deg * kPiD / 180.0;
-  const Eigen::Vector3d a(std::cos(y), std::sin(y), 0.0);
-  const Eigen::Vector3d b = std::cos(t) * Eigen::Vector3d(-std::sin(y), std::cos(y), 0.0) + std::sin(t) * Eigen::Vector3d::UnitZ();
-  const Eigen::Vector3d c = o.origin_w;
-  const double hw = 0.5 * o.width_m, hl = 0.5 * o.length_m;
+  const double t = o.tilt_deg * kPiD / 180.0;
   pvcoat::geometry::Panel<double> p;
-  if (p.from_corners({c - hw * a - hl * b, c + hw * a - hl * b, c + hw * a + hl * b, c - hw * a + hl * b}) !=
-      Status::kOk) {
+  if (p.from_centre(o.origin_w, o.width_m, o.length_m, t, o.yaw_deg * kPiD / 180.0) != Status::kOk) {
     fail("the panel is degenerate");
   }
-  if (c.z() - hl * std::sin(t) < 0.05) fail("the panel's lower edge is below the ground: raise --panel-origin z");
+  if (o.origin_w.z() - 0.5 * o.length_m * std::sin(t) < 0.05) {
+    fail("the panel's lower edge is below the ground: raise --panel-origin z");
+  }
   return p;
 }
 

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <vector>
 
@@ -26,6 +27,7 @@ using pvcoat::testing::hand_segment;
 using pvcoat::testing::kPiD;
 using pvcoat::testing::SplitMix;
 using V2 = Vector2<double>;
+using V3 = Vector3<double>;
 using Poly = ConvexPolygon<double, 16>;
 
 // ---------------------------------------------------------------------------
@@ -603,6 +605,46 @@ TEST(Panel, TiltedPanelHeightsAndOverlapsMatchHandGeometry) {
   EXPECT_LT(v.h_m, 0.0);
   EXPECT_EQ(v.alpha, 0.0);
   EXPECT_FALSE(v.above);
+}
+
+TEST(Panel, FromCentreBuildsTheSurveyedRectangle) {
+  // Independent description of the same rectangle: its area (footprint seen
+  // from above = width x length cos tilt), its tilt, the corners' mean, the
+  // level edge's heading and the up-slope direction of the normal.
+  const double tilt = 12.4 * kPiD / 180.0, yaw = 0.7;
+  const V3 c(3.0, -1.0, 0.8);
+  Panel<double> p;
+  ASSERT_EQ(p.from_centre(c, 1.1, 2.3, tilt, yaw), Status::kOk);
+  EXPECT_NEAR(p.tilt_rad(), tilt, 1e-12);
+  EXPECT_NEAR(p.footprint().area(), 1.1 * 2.3 * std::cos(tilt), 1e-12);
+  V3 mean = V3::Zero();
+  for (const V3& k : p.corners_w()) mean += 0.25 * k;
+  EXPECT_LT((mean - c).norm(), 1e-12);
+  // The normal leans away from the rising side: its horizontal part points
+  // down-slope, i.e. along -(-sin yaw, cos yaw).
+  const V3 n = p.plane().normal_w;
+  EXPECT_NEAR(n.x(), std::sin(tilt) * std::sin(yaw), 1e-12);
+  EXPECT_NEAR(n.y(), -std::sin(tilt) * std::cos(yaw), 1e-12);
+  // Two of the edges are level and 1.1 m long, along the heading.
+  int level = 0;
+  for (std::size_t i = 0; i < 4; ++i) {
+    const V3 e = p.corners_w()[(i + 1) % 4] - p.corners_w()[i];
+    if (std::abs(e.z()) < 1e-12) {
+      ++level;
+      EXPECT_NEAR(e.norm(), 1.1, 1e-12);
+      EXPECT_NEAR(std::abs(e.normalized().dot(V3(std::cos(yaw), std::sin(yaw), 0.0))), 1.0, 1e-12);
+    }
+  }
+  EXPECT_EQ(level, 2);
+  // Bad sizes and angles change nothing.
+  const auto before = p.corners_w();
+  EXPECT_EQ(p.from_centre(c, 0.0, 2.3, tilt), Status::kInvalidParameter);
+  EXPECT_EQ(p.from_centre(c, 1.1, -2.3, tilt), Status::kInvalidParameter);
+  EXPECT_EQ(p.from_centre(c, 1.1, 2.3, 0.5 * kPiD), Status::kInvalidParameter);
+  EXPECT_EQ(p.from_centre(c, 1.1, 2.3, -0.1), Status::kInvalidParameter);
+  EXPECT_EQ(p.from_centre(c, 1.1, 2.3, tilt, std::nan("")), Status::kNonFinite);
+  EXPECT_EQ(p.from_centre(V3(0.0, std::numeric_limits<double>::infinity(), 0.0), 1.1, 2.3, tilt), Status::kNonFinite);
+  for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(p.corners_w()[i], before[i]);
 }
 
 TEST(Panel, BadInputGivesStatusAndLeavesPanel) {

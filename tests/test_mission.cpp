@@ -25,12 +25,8 @@ namespace sim = pvcoat::sim;
 using V3 = Eigen::Vector3d;
 
 pvcoat::geometry::Panel<double> panel_at(const V3& c, double length, double width, double tilt_rad) {
-  const V3 a = V3::UnitX();
-  const V3 b(0.0, std::cos(tilt_rad), std::sin(tilt_rad));
   pvcoat::geometry::Panel<double> p;
-  EXPECT_EQ(p.from_corners({c - 0.5 * width * a - 0.5 * length * b, c + 0.5 * width * a - 0.5 * length * b,
-                            c + 0.5 * width * a + 0.5 * length * b, c - 0.5 * width * a + 0.5 * length * b}),
-            Status::kOk);
+  EXPECT_EQ(p.from_centre(c, width, length, tilt_rad), Status::kOk);
   return p;
 }
 

@@ -84,6 +84,30 @@ class Panel {
     return Status::kOk;
   }
 
+  /// A rectangular panel of a site survey: centre `centre_w`, the side of
+  /// `width_m` level along the heading (cos yaw, sin yaw, 0), the side of
+  /// `length_m` perpendicular to it and rising by `tilt_rad` (the way a
+  /// mounted PV panel slopes). Statuses as from_corners, plus kNonFinite for
+  /// non-finite sizes or angles and kInvalidParameter for a side <= 0 or a
+  /// tilt outside [0, pi/2).
+  Status from_centre(const Vector3<Scalar>& centre_w, Scalar width_m, Scalar length_m, Scalar tilt_rad,
+                     Scalar yaw_rad = Scalar(0)) {
+    if (!all_finite(centre_w) || !is_finite(width_m) || !is_finite(length_m) || !is_finite(tilt_rad) ||
+        !is_finite(yaw_rad)) {
+      return Status::kNonFinite;
+    }
+    if (!(width_m > Scalar(0)) || !(length_m > Scalar(0)) || !(tilt_rad >= Scalar(0)) ||
+        !(tilt_rad < Scalar(0.5) * kPi<Scalar>)) {
+      return Status::kInvalidParameter;
+    }
+    const Vector3<Scalar> a(std::cos(yaw_rad), std::sin(yaw_rad), Scalar(0));
+    const Vector3<Scalar> b = std::cos(tilt_rad) * Vector3<Scalar>(-std::sin(yaw_rad), std::cos(yaw_rad), Scalar(0)) +
+                              std::sin(tilt_rad) * Vector3<Scalar>::UnitZ();
+    const Scalar hw = Scalar(0.5) * width_m, hl = Scalar(0.5) * length_m;
+    const Vector3<Scalar>& c = centre_w;
+    return from_corners({c - hw * a - hl * b, c + hw * a - hl * b, c + hw * a + hl * b, c - hw * a + hl * b});
+  }
+
   bool valid() const { return valid_; }
   const Plane<Scalar>& plane() const { return plane_; }
   const Footprint& footprint() const { return footprint_; }
