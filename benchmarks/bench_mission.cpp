@@ -105,7 +105,8 @@ BENCHMARK_TEMPLATE(BM_MissionStageStep, double);
 // vehicle runs per 2 ms IMU sample (MsckfNavigation::imu + CoatingMission::step)
 // plus, on the ticks a stereo frame arrives (30 Hz), the MSCKF update, so the
 // frame cost is amortised over the ticks as on the vehicle. The world
-// (sim::CoatingWorld) runs between ticks and is not timed (manual timing).
+// (sim::CoatingWorld) runs between ticks and is not timed (manual timing);
+// sim::CoatingRun is the same set-up and feed as run_coating_mission's.
 // The vehicle is first flown into the Coat stage (40 s of mission). Counters:
 // median_us and max_us of the ticks, frame ticks included.
 #include <algorithm>
@@ -118,66 +119,38 @@ namespace {
 
 void BM_CoatingMissionTick(benchmark::State& state) {
   namespace sim = pvcoat::sim;
-  using Mission = sim::SimMission<sim::VioNavigation>;
   sim::CoatingScenario sc;
-  const double t = 12.4 * 3.14159265358979 / 180.0;
-  const Eigen::Vector3d c(3.0, 0.0, 0.7), a = Eigen::Vector3d::UnitX(), b(0.0, std::cos(t), std::sin(t));
-  (void)sc.world.panel.from_corners({c - 0.55 * a - 1.15 * b, c + 0.55 * a - 1.15 * b, c + 0.55 * a + 1.15 * b,
-                                     c - 0.55 * a + 1.15 * b});
+  const Eigen::Vector3d c(3.0, 0.0, 0.7);
+  (void)sc.world.panel.from_centre(c, 1.1, 2.3, 12.4 * pvcoat::kPi<double> / 180.0);
   sc.mission.search_point_w = c + Eigen::Vector3d(0.0, 0.0, 2.3);
   const sim::VehicleIdentification id = sim::identify_vehicle(sc.world);
-  auto world = std::make_unique<sim::CoatingWorld>();
-  auto nav = std::make_unique<sim::VioNavigation>();
-  sim::MissionMass mass;
-  if (world->configure(sc.world) != pvcoat::Status::kOk ||
-      sim::detail::NavigationFeed<sim::VioNavigation>::setup(*nav, sc) != pvcoat::Status::kOk ||
-      mass.configure(id.tank, id.blowdown, sc.valve_latency, sc.mass) != pvcoat::Status::kOk) {
+  auto run = std::make_unique<sim::CoatingRun<sim::VioNavigation>>();
+  if (run->setup(sc, id) != pvcoat::Status::kOk) {
     state.SkipWithError("setup failed");
     return;
   }
-  auto m = std::make_unique<Mission>(*nav, mass, 1);
-  nav.reset();
-  pvcoat::mission::CoatingMissionOptions<double> mo = sc.mission;
-  mo.compensation.model.rho = id.rho.rho;
-  if (m->configure(sc.world.vehicle, mo) != pvcoat::Status::kOk) {
-    state.SkipWithError("mission configure failed");
-    return;
-  }
-  pvcoat::mission::MissionOutput<double> out;
   std::vector<double> ticks_us;
   ticks_us.reserve(1 << 20);
-  // One tick: the world until the next IMU sample (untimed), then the
-  // flight side (timed).
+  pvcoat::mission::MissionCommands cmd;
+  // One tick: the world until the next IMU sample (untimed), then the flight
+  // side's work for it and for the stereo frame or detection that came with
+  // it (timed), in the order run_coating_mission does it.
   const auto tick = [&](bool timed) {
     unsigned ev = 0;
-    bool frame = false;
-    while (!(ev & sim::CoatingWorld::kEventImu)) {
-      ev = world->step(out.omega_rad_s, out.armed, out.valve_open);
-      frame = frame || (ev & sim::CoatingWorld::kEventStereo);
-      if ((ev & sim::CoatingWorld::kEventDepth) && world->detection_available()) {
-        const auto& bx = world->detector_box();
-        pvcoat::perception::DetectionReport<double> rep;
-        (void)m->detect(world->depth_cloud().data(), sim::CoatingWorld::Depth::kWidth,
-                        sim::CoatingWorld::Depth::kHeight,
-                        pvcoat::perception::PixelBox{bx.u_min, bx.v_min, bx.u_max, bx.v_max}, rep);
-      }
-    }
-    pvcoat::mission::MissionCommands cmd;
-    cmd.start = world->time_s() > 1.5 && out.stage.stage == pvcoat::mission::Stage::kIdle;
+    while (!(ev & sim::CoatingWorld::kEventImu)) ev |= run->step_world();
+    cmd.start = run->world().time_s() > sc.start_at_s &&
+                run->output().stage.stage == pvcoat::mission::Stage::kIdle;
     const auto t0 = std::chrono::steady_clock::now();
-    (void)m->navigation().imu(world->imu_time_s(), world->gyro_rad_s(), world->accel_m_s2());
-    if (frame) {
-      const auto& f = world->stereo_frame();
-      (void)m->navigation().frame(world->frame_time_s(), f.obs.data(), f.n);
-    }
-    (void)m->step(world->imu_time_s(), cmd, out);
+    run->fly_imu(cmd);
+    if (ev & sim::CoatingWorld::kEventStereo) run->fly_frame();
+    if (ev & sim::CoatingWorld::kEventDepth) run->fly_detection();
     const auto t1 = std::chrono::steady_clock::now();
     const double us = std::chrono::duration<double, std::micro>(t1 - t0).count();
     if (timed) ticks_us.push_back(us);
     return us;
   };
-  while (world->time_s() < 40.0) (void)tick(false);
-  if (out.stage.stage != pvcoat::mission::Stage::kCoat) {
+  while (run->world().time_s() < 40.0) (void)tick(false);
+  if (run->output().stage.stage != pvcoat::mission::Stage::kCoat) {
     state.SkipWithError("the mission did not reach Coat in 40 s");
     return;
   }

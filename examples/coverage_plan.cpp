@@ -22,7 +22,10 @@
 #include <memory>
 
 #include "pvcoat/pvcoat.hpp"
-#include "pvcoat/sim.hpp"
+#include "pvcoat/sim/depth_camera.hpp"
+#include "pvcoat/sim/random.hpp"
+#include "pvcoat/sim/spray_deposit.hpp"
+#include "pvcoat/sim/tank_plant.hpp"
 
 namespace {
 

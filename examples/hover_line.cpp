@@ -13,7 +13,8 @@
 #include <cstring>
 
 #include "pvcoat/pvcoat.hpp"
-#include "pvcoat/sim.hpp"
+#include "pvcoat/sim/plant.hpp"
+#include "pvcoat/sim/rate_divider.hpp"
 
 namespace {
 

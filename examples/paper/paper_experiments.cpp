@@ -98,12 +98,8 @@ void check(Status s, const char* what) {
 /// A 1.1 x 2.3 m panel: 2.3 m along x, 1.1 m along its slope (rising along +y
 /// by `tilt_rad`), centred at (cx, 0, 0).
 Surface make_panel(S cx, S tilt_rad, S length_x = 2.3, S width = 1.1) {
-  const S hy = 0.5 * width * std::cos(tilt_rad), hz = 0.5 * width * std::sin(tilt_rad);
-  const S hx = 0.5 * length_x;
   Surface p;
-  check(p.from_corners({Vector3<S>(cx - hx, -hy, -hz), Vector3<S>(cx + hx, -hy, -hz),
-                        Vector3<S>(cx + hx, hy, hz), Vector3<S>(cx - hx, hy, hz)}),
-        "panel");
+  check(p.from_centre(Vector3<S>(cx, 0, 0), length_x, width, tilt_rad), "panel");
   return p;
 }
 
@@ -132,30 +128,24 @@ std::array<S, 8> calibration_heights(bool low) {
 }
 
 Identified identify(bool low_heights) {
+  // The user's calibration (sim/coating_scenario.hpp): rho hovers over the
+  // middle of a flat panel (paper Sec. IV-A), a bench test of the dispersion
+  // system (Sec. IV-C), each fitted with the library's fits.
+  sim::CoatingWorldParams world;
+  world.ground_effect = world_ge();
+  world.tank = world_tank();
+  sim::IdentificationOptions o;
+  o.hover_panel = make_panel(0, 0);
+  o.hover_heights_m = calibration_heights(low_heights);
+  o.bench_seed = 7;
+  const sim::VehicleIdentification v = sim::identify_vehicle(world, o);
+  if (v.status != Status::kOk) die("identification", v.status);
   Identified id;
-  // rho: hovers over the middle of a flat panel (paper Sec. IV-A).
-  WorldGroundEffect ge(make_panel(0, 0));
-  check(ge.configure(world_ge()), "world ground effect");
-  sim::Random rng(20240501);
-  const std::array<S, 8> heights = calibration_heights(low_heights);
-  check(sim::calibrate_rho(ge, model::paper_vehicle<S>(), ge.surface(), Vector2<S>(0, 0), heights,
-                           S(0.005), [&] { return rng.normal(); }, id.rho),
-        "rho calibration");
-  // Tank: bench test of the dispersion system (paper Sec. IV-C).
-  sim::Random bench_rng(7);
-  static S t[128], v[128];
-  const auto bench = sim::simulate_bench_test(world_tank(), S(90), S(1), S(1e-6), bench_rng, t, v,
-                                              std::size_t(128));
-  if (!bench.ok()) die("bench test", bench.status);
-  const payload::TankSpec<S> user_tank{};  // the paper's numbers, as the user reads them
-  const auto bf = payload::fit_blowdown(user_tank, t, v, bench.value);
-  if (!bf.ok()) die("blowdown fit", bf.status);
-  const auto ff = payload::fit_constant_flow(t, v, bench.value, S(10));
-  if (!ff.ok()) die("constant-flow fit", ff.status);
-  id.tank = bf.value.tank;
-  id.blowdown = bf.value.params;
-  id.flow_m3_s = ff.value;
-  id.blowdown_rms_ml = bf.value.rms_residual_m3 * 1e6;
+  id.rho = v.rho;
+  id.tank = v.tank;
+  id.blowdown = v.blowdown;
+  id.flow_m3_s = v.flow_m3_s;
+  id.blowdown_rms_ml = v.blowdown_rms_m3 * 1e6;
   return id;
 }
 
@@ -347,22 +337,12 @@ RunResult fly(const RunSpec& spec, const Reference& ref, const Identified& id) {
       d.q_wb = meas.q_wb;
       d.accel_z = (truth.v_w.z() - vz_prev) / kControlDt + S(0.3) * rng.normal() + S(0.02);
       vz_prev = truth.v_w.z();
-      // What the compensator's model believes the rotors really give (eq. (5),
-      // unclipped), thrust-weighted over the rotors.
+      // What the compensator's model believes the rotors really give (eq. (5)),
+      // thrust-weighted over the rotors.
       {
-        const Vector4<S> f = cascade.last_output().force_n;
-        const auto& cpar = cascade.compensation().params();
-        const Eigen::Matrix3d R = meas.q_wb.normalized().toRotationMatrix();
-        S num = 0, den = 0;
-        for (int i = 0; i < 4; ++i) {
-          const Vector3<S> p_i = meas.p_w + R * vehicle.rotor_position_b(i);
-          const S a = spec.panel.overlap_fraction(p_i, vehicle.rotor_radius_m);
-          const S h = spec.panel.height_above_m(p_i);
-          const S rr = aero::ground_effect_compensation_ratio(a, h, S(0), cpar);
-          num += f(i) / rr;
-          den += f(i);
-        }
-        d.ge_ratio = den > 0 ? num / den : 1;
+        d.ge_ratio = 1;
+        (void)aero::believed_thrust_gain(cascade.compensation(), meas.p_w, meas.q_wb.normalized(),
+                                         cascade.last_output().force_n, d.ge_ratio);
         feed(cascade.mass_policy(), d);
         check(cascade.step(meas, sp, kControlDt, out), "cascade step");
         r.thrust_min_ratio = std::min(r.thrust_min_ratio, out.force_ratio.minCoeff());
@@ -598,11 +578,8 @@ std::vector<Row> run_e3(const Options& o, const Identified& id) {
 std::vector<Row> run_e4(const Options& o) {
   sim::CoatingScenario base;
   {
-    const S t = 12.4 * pvcoat::kPi<S> / 180.0;
-    const Vector3<S> c(3.0, 0.0, 0.7), a = Vector3<S>::UnitX(), b(0.0, std::cos(t), std::sin(t));
-    check(base.world.panel.from_corners({c - 0.55 * a - 1.15 * b, c + 0.55 * a - 1.15 * b, c + 0.55 * a + 1.15 * b,
-                                         c - 0.55 * a + 1.15 * b}),
-          "E4 panel");
+    const Vector3<S> c(3.0, 0.0, 0.7);
+    check(base.world.panel.from_centre(c, 1.1, 2.3, 12.4 * pvcoat::kPi<S> / 180.0), "E4 panel");
     base.mission.search_point_w = c + Vector3<S>(0.2, -0.2, 2.3);  // the site plan: 30 cm off
   }
   base.world.wind.mean_w = Vector3<S>(1.5, 0.0, 0.0);

@@ -15,8 +15,12 @@
 // control::Cascade::configure(vehicle, ...) calls it (on a copy, committed
 // only when the whole configuration is valid), so a policy that needs the
 // airframe (rotor positions, rotor radius) always has the one the mixer uses.
+//
+// believed_thrust_gain(): the inverse view of the same model, for estimators
+// that read mass from thrust (payload/thrust_corrected_mass_estimator.hpp).
 #pragma once
 
+#include <cmath>
 #include <type_traits>
 #include <utility>
 
@@ -72,5 +76,30 @@ static_assert(is_thrust_compensation_v<NoCompensation<float>, float>, "");
 static_assert(is_thrust_compensation_v<NoCompensation<double>, double>, "");
 static_assert(!has_vehicle_setter_v<NoCompensation<double>, double>,
               "NoCompensation needs no vehicle");
+
+/// What a compensation policy believes the rotors really give, T_out / T_in
+/// (paper eq. (5): ratio_i is its inverse, eq. (6)), weighted by the rotor
+/// forces `force_n`: gain = sum F_i / ratio_i / sum F_i, evaluated at the
+/// current pose with the setpoint at the pose (no clipping at a desired
+/// height: the estimator wants the effect where the vehicle is). kOk with
+/// `gain` written, or the policy's Status, kDegenerate for a non-positive
+/// total force, kNonFinite for a non-finite result; `gain` untouched then.
+template <typename Compensation, typename Scalar>
+Status believed_thrust_gain(const Compensation& c, const Vector3<Scalar>& p_w, const Quaternion<Scalar>& q_wb,
+                            const Vector4<Scalar>& force_n, Scalar& gain) {
+  static_assert(is_thrust_compensation_v<Compensation, Scalar>,
+                "Compensation must be a ThrustCompensation policy (aero/thrust_compensation.hpp)");
+  Vector4<Scalar> ratio = Vector4<Scalar>::Ones();
+  const Status s = c.rotor_force_ratio(p_w, q_wb, p_w, ratio);
+  if (s != Status::kOk) return s;
+  const Scalar den = force_n.sum();
+  if (!(den > Scalar(0))) return Status::kDegenerate;
+  Scalar num = Scalar(0);
+  for (int i = 0; i < 4; ++i) num += force_n(i) / ratio(i);
+  const Scalar g = num / den;
+  if (!std::isfinite(g)) return Status::kNonFinite;
+  gain = g;
+  return Status::kOk;
+}
 
 }  // namespace pvcoat::aero

@@ -475,26 +475,16 @@ class CoatingMission {
     }
   }
 
-  /// The compensator's model of T_out / T_in (paper eq. (5), unclipped),
-  /// thrust-weighted over the rotors: what the thrust-corrected mass
-  /// estimator needs to read mass from thrust over the panel.
+  /// The compensator's model of T_out / T_in over the estimated panel
+  /// (aero::believed_thrust_gain), what the thrust-corrected mass estimator
+  /// needs to read mass from thrust over the panel; 1 without compensation.
   Scalar believed_ge_ratio(const Vector4<Scalar>& f) const {
-    if (!cascade_.compensation_enabled() || !(f.sum() > Scalar(0))) return Scalar(1);
-    const Panel& panel = cascade_.compensation().surface();
-    if (!panel.valid()) return Scalar(1);
-    const auto& cp = cascade_.compensation().params();
-    const Matrix3<Scalar> R = est_.q_wb.normalized().toRotationMatrix();
-    Scalar num = Scalar(0), den = Scalar(0);
-    for (int i = 0; i < 4; ++i) {
-      const Vector3<Scalar> p_i = est_.p_w + R * vehicle_.rotor_position_b(i);
-      const Scalar a = panel.overlap_fraction(p_i, vehicle_.rotor_radius_m);
-      const Scalar h = panel.height_above_m(p_i);
-      const Scalar rr = aero::ground_effect_compensation_ratio(a, h, Scalar(0), cp);
-      num += f(i) / rr;
-      den += f(i);
-    }
-    const Scalar g = num / den;
-    return is_finite(g) ? g : Scalar(1);
+    if (!cascade_.compensation_enabled() || !cascade_.compensation().surface().valid()) return Scalar(1);
+    Scalar g = Scalar(1);
+    return aero::believed_thrust_gain(cascade_.compensation(), est_.p_w, est_.q_wb.normalized(), f, g) ==
+                   Status::kOk
+               ? g
+               : Scalar(1);
   }
 
   /// What a stage needs when it is entered.

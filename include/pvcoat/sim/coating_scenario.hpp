@@ -49,44 +49,76 @@ struct VehicleIdentification {
   aero::RhoFit<double> rho{};
   payload::TankSpec<double> tank{};
   payload::BlowdownParams<double> blowdown{};
+  double blowdown_rms_m3 = 0.0;                  // fit residual of the bench test
+  double flow_m3_s = 0.0;                        // paper eq. (7) f: initial slope of the bench test
   payload::SprayFootprint<double> footprint{};  // from the spray card test
   Status status = Status::kNotInitialized;
 };
 
-/// Calibration hovers over a flat 1.1 x 2.3 m panel (8 heights from h_des up)
-/// and a 90 s bench test of the dispersion system, both in the world's
-/// physics with measurement noise, fitted with the library's fits.
-inline VehicleIdentification identify_vehicle(const CoatingWorldParams& w, std::uint64_t seed = 20240501) {
+/// How the user calibrates: where and how long, and the noise of each test's
+/// readings. The defaults are the procedure of the paper (Sec. IV).
+struct IdentificationOptions {
+  /// Flat panel the rho hovers are flown over (its centre at the origin);
+  /// default 1.1 m along x by 2.3 m along y, the paper's panel.
+  geometry::Panel<double> hover_panel = flat_panel(1.1, 2.3);
+  /// Hover heights (m): from the compensator's clipping height h_des = 25 cm
+  /// up, since eq. (6) never uses a lower one, so rho must be right from there.
+  std::array<double, 8> hover_heights_m = {0.25, 0.275, 0.30, 0.35, 0.40, 0.50, 0.70, 1.00};
+  double hover_sigma_thrust_n = 0.005;   // thrust reading noise per hover sample
+  double bench_duration_s = 90.0, bench_interval_s = 1.0;
+  double bench_sigma_m3 = 1e-6;          // kitchen-scale reading: 1 g of water
+  double constant_flow_window_s = 10.0;  // paper Sec. IV-C: initial interval at full pressure
+  std::array<double, 3> card_heights_m = {0.15, 0.25, 0.35};
+  std::uint64_t hover_seed = 20240501, bench_seed = 20240508, card_seed = 20240512;
+
+  static geometry::Panel<double> flat_panel(double length_x_m, double length_y_m) {
+    const double hx = 0.5 * length_x_m, hy = 0.5 * length_y_m;
+    geometry::Panel<double> p;
+    (void)p.from_corners({Eigen::Vector3d(-hx, -hy, 0), Eigen::Vector3d(hx, -hy, 0),
+                          Eigen::Vector3d(hx, hy, 0), Eigen::Vector3d(-hx, hy, 0)});
+    return p;
+  }
+};
+
+/// Calibration hovers over a flat panel, a bench test of the dispersion
+/// system and a spray card test, each in the world's physics with
+/// measurement noise, fitted with the library's fits (aero::fit_rho through
+/// calibrate_rho, payload::fit_blowdown and fit_constant_flow,
+/// payload::fit_spray_footprint).
+inline VehicleIdentification identify_vehicle(const CoatingWorldParams& w,
+                                              const IdentificationOptions& o = IdentificationOptions{}) {
   VehicleIdentification id;
-  geometry::Panel<double> flat;
-  Status s = flat.from_corners({Eigen::Vector3d(-0.55, -1.15, 0), Eigen::Vector3d(0.55, -1.15, 0),
-                                Eigen::Vector3d(0.55, 1.15, 0), Eigen::Vector3d(-0.55, 1.15, 0)});
-  if (s != Status::kOk) return id.status = s, id;
-  MultirotorGroundEffect<geometry::Panel<double>> ge(flat);
+  if (!o.hover_panel.valid()) return id.status = Status::kNotInitialized, id;
+  MultirotorGroundEffect<geometry::Panel<double>> ge(o.hover_panel);
+  Status s = Status::kOk;
   if ((s = ge.configure(w.ground_effect)) != Status::kOk) return id.status = s, id;
   if ((s = ge.set_vehicle(w.vehicle)) != Status::kOk) return id.status = s, id;
-  Random rng(seed);
-  const std::array<double, 8> heights = {0.25, 0.275, 0.30, 0.35, 0.40, 0.50, 0.70, 1.00};
-  s = calibrate_rho(ge, w.vehicle, flat, Eigen::Vector2d(0, 0), heights, 0.005, [&] { return rng.normal(); },
-                    id.rho);
+  Random rng(o.hover_seed);
+  s = calibrate_rho(ge, w.vehicle, o.hover_panel, Eigen::Vector2d(0, 0), o.hover_heights_m, o.hover_sigma_thrust_n,
+                    [&] { return rng.normal(); }, id.rho);
   if (s != Status::kOk) return id.status = s, id;
-  Random bench_rng(seed + 7);
+  Random bench_rng(o.bench_seed);
   std::array<double, 128> t{}, v{};
-  const auto bench = simulate_bench_test(w.tank, 90.0, 1.0, 1e-6, bench_rng, t.data(), v.data(), t.size());
+  const auto bench = simulate_bench_test(w.tank, o.bench_duration_s, o.bench_interval_s, o.bench_sigma_m3,
+                                         bench_rng, t.data(), v.data(), t.size());
   if (!bench.ok()) return id.status = bench.status, id;
   const payload::TankSpec<double> user_tank{};  // the paper's numbers, as the user reads them
   const auto bf = payload::fit_blowdown(user_tank, t.data(), v.data(), bench.value);
   if (!bf.ok()) return id.status = bf.status, id;
+  const auto ff = payload::fit_constant_flow(t.data(), v.data(), bench.value, o.constant_flow_window_s);
+  if (!ff.ok()) return id.status = ff.status, id;
   id.tank = bf.value.tank;
   id.blowdown = bf.value.params;
-  // Spray card test at three heights around the working height, fitted with
-  // the flight side's Gaussian footprint (payload/spray_footprint.hpp).
+  id.blowdown_rms_m3 = bf.value.rms_residual_m3;
+  id.flow_m3_s = ff.value;
+  // Spray card test at heights around the working height, fitted with the
+  // flight side's Gaussian footprint (payload/spray_footprint.hpp).
   auto card = std::make_unique<SprayDeposit<double>>();
-  Random card_rng(seed + 11);
-  const std::array<double, 3> card_h = {0.15, 0.25, 0.35};
+  Random card_rng(o.card_seed);
   std::array<double, 256> ch{}, cx{}, cv{};
-  const auto rows = simulate_card_test(*card, w.spray, SprayCardTestSpec<double>{}, card_h.data(), card_h.size(),
-                                       card_rng, ch.data(), cx.data(), cv.data(), ch.size());
+  const auto rows = simulate_card_test(*card, w.spray, SprayCardTestSpec<double>{}, o.card_heights_m.data(),
+                                       o.card_heights_m.size(), card_rng, ch.data(), cx.data(), cv.data(),
+                                       ch.size());
   if (!rows.ok()) return id.status = rows.status, id;
   const auto fp = payload::fit_spray_footprint(ch.data(), cx.data(), cv.data(), rows.value);
   if (!fp.ok()) return id.status = fp.status, id;
@@ -196,17 +228,22 @@ namespace detail {
 template <typename Navigation>
 struct NavigationFeed;
 
-template <>
-struct NavigationFeed<VioNavigation> {
-  static Status setup(VioNavigation& nav, const CoatingScenario& sc) {
+// Partial specialisations, so that nothing of a filter is compiled before a
+// program flies it (an explicit specialisation is an ordinary class: its
+// member bodies would instantiate the whole MSCKF in every translation unit
+// that includes this header).
+template <typename Filter, int InitWindow>
+struct NavigationFeed<mission::MsckfNavigation<Filter, InitWindow>> {
+  using Nav = mission::MsckfNavigation<Filter, InitWindow>;
+  static Status setup(Nav& nav, const CoatingScenario& sc) {
     mission::MsckfNavigationOptions<double> o = sc.vio;
     o.pad_position_w = sc.world.pad_w;
     return nav.configure(user_filter_options(sc), o);
   }
-  static void imu(VioNavigation& nav, CoatingWorld& w, Random&) {
+  static void imu(Nav& nav, CoatingWorld& w, Random&) {
     (void)nav.imu(w.imu_time_s(), w.gyro_rad_s(), w.accel_m_s2());
   }
-  static void frame(VioNavigation& nav, const CoatingWorld& w, bool disarmed) {
+  static void frame(Nav& nav, const CoatingWorld& w, bool disarmed) {
     const auto& f = w.stereo_frame();
     (void)nav.frame(w.frame_time_s(), f.obs.data(), f.n);
     // Motors off on the ground: the flight stack knows the vehicle stands still.
@@ -214,13 +251,14 @@ struct NavigationFeed<VioNavigation> {
   }
 };
 
-template <>
-struct NavigationFeed<MocapNavigation> {
-  static Status setup(MocapNavigation& nav, const CoatingScenario&) {
+template <typename Scalar>
+struct NavigationFeed<mission::ExternalNavigation<Scalar>> {
+  using Nav = mission::ExternalNavigation<Scalar>;
+  static Status setup(Nav& nav, const CoatingScenario&) {
     nav.reset();
     return Status::kOk;
   }
-  static void imu(MocapNavigation& nav, CoatingWorld& w, Random& rng) {
+  static void imu(Nav& nav, CoatingWorld& w, Random& rng) {
     const model::QuadrotorState<double> m = w.mocap_measurement();
     mission::NavigationEstimate<double> e;
     e.t_s = w.imu_time_s();
@@ -233,7 +271,7 @@ struct NavigationFeed<MocapNavigation> {
     e.healthy = true;
     (void)nav.set(e);
   }
-  static void frame(MocapNavigation&, const CoatingWorld&, bool) {}
+  static void frame(Nav&, const CoatingWorld&, bool) {}
 };
 
 inline bool finite_output(const mission::MissionOutput<double>& o) {
@@ -243,36 +281,86 @@ inline bool finite_output(const mission::MissionOutput<double>& o) {
 
 }  // namespace detail
 
+/// The world around one mission, stepped by its owner: set up as a user
+/// would (filter from the user's options, mass estimator and compensation
+/// from the identification), then one physics step of the world at a time
+/// with the flight side's work for each sensor event. run_coating_mission
+/// scores it; benchmarks/bench_mission.cpp times the flight side of it.
+template <typename Navigation>
+class CoatingRun {
+ public:
+  using Mission = SimMission<Navigation>;
+  using Feed = detail::NavigationFeed<Navigation>;
+
+  Status setup(const CoatingScenario& sc, const VehicleIdentification& id) {
+    if (id.status != Status::kOk) return id.status;
+    auto world = std::make_unique<CoatingWorld>();
+    Status s = world->configure(sc.world);
+    if (s != Status::kOk) return s;
+    auto nav = std::make_unique<Navigation>();
+    if ((s = Feed::setup(*nav, sc)) != Status::kOk) return s;
+    MissionMass mass;
+    if ((s = mass.configure(id.tank, id.blowdown, sc.valve_latency, sc.mass)) != Status::kOk) return s;
+    auto m = std::make_unique<Mission>(*nav, mass, sc.seed);
+    mission::CoatingMissionOptions<double> mo = sc.mission;
+    mo.compensation.model.rho = id.rho.rho;
+    mo.compensation.model.rotor_radius_m = sc.world.vehicle.rotor_radius_m;
+    if ((s = m->configure(sc.world.vehicle, mo)) != Status::kOk) return s;
+    world_ = std::move(world);
+    mission_ = std::move(m);
+    rng_ = Random(sc.seed * 2654435761u + 99);
+    out_ = mission::MissionOutput<double>{};
+    return Status::kOk;
+  }
+
+  /// One physics step of the world under the last rotor and valve commands;
+  /// returns its CoatingWorld::kEvent* bits.
+  unsigned step_world() { return world_->step(out_.omega_rad_s, out_.armed, out_.valve_open); }
+  /// After an IMU event: the sample into the navigation, one mission step.
+  void fly_imu(const mission::MissionCommands& cmd) {
+    Feed::imu(mission_->navigation(), *world_, rng_);
+    (void)mission_->step(world_->imu_time_s(), cmd, out_);
+  }
+  /// After a stereo event: the frame into the navigation (with the
+  /// zero-velocity update the flight stack makes while disarmed).
+  void fly_frame() { Feed::frame(mission_->navigation(), *world_, !out_.armed); }
+  /// After a depth event: the detector's box and the cloud into perception.
+  void fly_detection() {
+    if (!world_->detection_available()) return;
+    const DetectorBox& b = world_->detector_box();
+    perception::DetectionReport<double> rep;
+    (void)mission_->detect(world_->depth_cloud().data(), CoatingWorld::Depth::kWidth, CoatingWorld::Depth::kHeight,
+                           perception::PixelBox{b.u_min, b.v_min, b.u_max, b.v_max}, rep);
+  }
+
+  CoatingWorld& world() { return *world_; }
+  const CoatingWorld& world() const { return *world_; }
+  Mission& mission() { return *mission_; }
+  const Mission& mission() const { return *mission_; }
+  const mission::MissionOutput<double>& output() const { return out_; }
+
+ private:
+  std::unique_ptr<CoatingWorld> world_;
+  std::unique_ptr<Mission> mission_;
+  Random rng_{1};
+  mission::MissionOutput<double> out_{};
+};
+
 /// Flies one mission. on_sample(const CoatingSample&) is called at every
 /// control step (500 Hz), on_end(const CoatingWorld&) once after the last
 /// (e.g. to read the deposit map); pass no-ops when not logging.
 template <typename Navigation, typename OnSample, typename OnEnd>
 CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdentification& id,
                                   OnSample&& on_sample, OnEnd&& on_end) {
-  using Mission = SimMission<Navigation>;
-  using Feed = detail::NavigationFeed<Navigation>;
   CoatingReport r;
-  if (id.status != Status::kOk) return r.status = id.status, r;
-
-  auto world = std::make_unique<CoatingWorld>();
-  Status s = world->configure(sc.world);
+  auto run = std::make_unique<CoatingRun<Navigation>>();
+  const Status s = run->setup(sc, id);
   if (s != Status::kOk) return r.status = s, r;
-
-  auto nav = std::make_unique<Navigation>();
-  if ((s = Feed::setup(*nav, sc)) != Status::kOk) return r.status = s, r;
-  MissionMass mass;
-  if ((s = mass.configure(id.tank, id.blowdown, sc.valve_latency, sc.mass)) != Status::kOk) return r.status = s, r;
-  auto m = std::make_unique<Mission>(*nav, mass, sc.seed);
-  nav.reset();
-  mission::CoatingMissionOptions<double> mo = sc.mission;
-  mo.compensation.model.rho = id.rho.rho;
-  mo.compensation.model.rotor_radius_m = sc.world.vehicle.rotor_radius_m;
-  if ((s = m->configure(sc.world.vehicle, mo)) != Status::kOk) return r.status = s, r;
-
-  Random rng(sc.seed * 2654435761u + 99);
+  CoatingWorld* const world = &run->world();
+  auto* const m = &run->mission();
+  const mission::MissionOutput<double>& out = run->output();
   const geometry::Panel<double>& panel = sc.world.panel;
   const model::QuadrotorParams<double>& veh = sc.world.vehicle;
-  mission::MissionOutput<double> out;
   mission::MissionCommands cmd;
   double se_x = 0, se_y = 0, se_z = 0, se_p = 0, se_a = 0;
   long n_nav = 0;
@@ -280,14 +368,13 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
   bool airborne_seen = false, start_sent = false;
   const long max_steps = std::lround(sc.max_duration_s * sc.world.physics_rate_hz);
   for (long k = 0; k < max_steps; ++k) {
-    const unsigned ev = world->step(out.omega_rad_s, out.armed, out.valve_open);
+    const unsigned ev = run->step_world();
     if (ev & CoatingWorld::kEventImu) {
-      Feed::imu(m->navigation(), *world, rng);
       const double t = world->imu_time_s();
       cmd.start = t >= sc.start_at_s && !start_sent;
       cmd.abort = sc.abort_at_s >= 0.0 && t >= sc.abort_at_s;
       const mission::Stage before = m->last_output().stage.stage;
-      (void)m->step(t, cmd, out);
+      run->fly_imu(cmd);
       if (out.stage.changed && r.n_events < int(r.events.size())) {
         r.events[static_cast<std::size_t>(r.n_events++)] = StageEvent{t, before, out.stage.stage, out.stage.reason};
       }
@@ -349,15 +436,8 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
         break;
       }
     }
-    if ((ev & CoatingWorld::kEventStereo) != 0u) {
-      Feed::frame(m->navigation(), *world, !out.armed);
-    }
-    if ((ev & CoatingWorld::kEventDepth) != 0u && world->detection_available()) {
-      const DetectorBox& b = world->detector_box();
-      perception::DetectionReport<double> rep;
-      (void)m->detect(world->depth_cloud().data(), CoatingWorld::Depth::kWidth, CoatingWorld::Depth::kHeight,
-                      perception::PixelBox{b.u_min, b.v_min, b.u_max, b.v_max}, rep);
-    }
+    if ((ev & CoatingWorld::kEventStereo) != 0u) run->fly_frame();
+    if ((ev & CoatingWorld::kEventDepth) != 0u) run->fly_detection();
   }
   r.collided = r.min_clearance_nozzle_cm < 0.0 || r.min_clearance_rotor_cm < 0.0;
   if (!r.landed) r.mission_time_s = t_start >= 0.0 ? world->time_s() - t_start : 0.0;
