@@ -40,6 +40,11 @@ target_link_libraries(pvcoat_tests PRIVATE pvcoat::pvcoat pvcoat_msckf pvcoat_ms
                       pvcoat_warnings GTest::gtest GTest::gtest_main)
 # Eigen asserts when it would allocate inside a NoAllocation scope (support/alloc_counter.hpp).
 target_compile_definitions(pvcoat_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
+# The sanitizer build runs the longest Monte Carlo tests on fewer seeds (support/monte_carlo.hpp).
+option(PVCOAT_TEST_FEWER_SEEDS "Run the longest Monte Carlo tests on their first seeds only (sanitizer builds)" OFF)
+if(PVCOAT_TEST_FEWER_SEEDS)
+  target_compile_definitions(pvcoat_tests PRIVATE PVCOAT_TEST_FEWER_SEEDS)
+endif()
 # Label `montecarlo`: the tests that fly the simulated VIO filter over many
 # seeded runs and judge statistics (NEES, RMSE over runs). `ctest -L montecarlo`
 # runs only them, `ctest -LE montecarlo` everything else.

@@ -17,6 +17,7 @@
 #include "pvcoat/sim.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/eigen_compare.hpp"
+#include "support/monte_carlo.hpp"
 #include "support/msckf_fixtures.hpp"
 #include "support/msckf_test_filters.hpp"
 
@@ -126,8 +127,11 @@ TEST(Msckf, OnlineExtrinsicTranslationIsConsistent) {
   // a frame average) and each camera's translation error inside the 99.9 %
   // chi2(3) ellipsoid of its covariance.
   const double kChi2_3dof_999 = 16.27;  // chi2 99.9 % quantile, 3 dof (NIST/SEMATECH e-Handbook, 1.3.6.7.4)
+  const std::array<std::uint64_t, 3> seeds = {2u, 3u, 5u};
+  const int runs = testing::monte_carlo_seeds(3, 1);
   double nees_sum = 0.0;
-  for (const std::uint64_t seed : {2u, 3u, 5u}) {
+  for (int k = 0; k < runs; ++k) {
+    const std::uint64_t seed = seeds[static_cast<std::size_t>(k)];
     auto o = short_flight(seed, 60.0);
     o.camera.max_features = 250;
     o.extrinsic_pos_error_m = 0.003;
@@ -150,6 +154,7 @@ TEST(Msckf, OnlineExtrinsicTranslationIsConsistent) {
                 r.nees_ori);
     nees_sum += r.nees_pos;
   }
+  if (runs < 3) return;  // the band is for the mean of the three runs (support/monte_carlo.hpp)
   EXPECT_GT(nees_sum / 3, 1.5);
   EXPECT_LT(nees_sum / 3, 5.0);
 }

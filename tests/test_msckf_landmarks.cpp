@@ -16,6 +16,7 @@
 #include "pvcoat/sim.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/eigen_compare.hpp"
+#include "support/monte_carlo.hpp"
 #include "support/msckf_fixtures.hpp"
 #include "support/msckf_test_filters.hpp"
 
@@ -43,12 +44,13 @@ TEST(Msckf, SlamLandmarksAreConsistentAndAddInformation) {
   // few of them; every track is promoted here, which is the harder case for
   // consistency (LandmarkLinearityBoundDecidesPromotion tests the bound).
   const int N = 6;
+  const int runs = testing::monte_carlo_seeds(N, 2);
   const auto noop = [](double, auto&, const auto&) {};
   auto slam_options = filter_options();
   slam_options.landmark_max_linearity_index = 0.0;
   double np = 0.0, no = 0.0, nl = 0.0, mse_slam = 0.0, mse_msckf = 0.0;
   long slam_updates = 0, landmark_samples = 0;
-  for (int s = 0; s < N; ++s) {
+  for (int s = 0; s < runs; ++s) {
     const auto o = short_flight(static_cast<std::uint64_t>(100 + s), 8.0);
     const auto r = sim::run_vio_scenario<double, SmallLandmarkMsckfConfig>(o, slam_options, noop);
     const auto r0 = sim::run_vio_scenario<double, SmallMsckfConfig>(o, filter_options(), noop);
@@ -66,6 +68,7 @@ TEST(Msckf, SlamLandmarksAreConsistentAndAddInformation) {
   }
   std::printf("slam: nees pos %.2f ori %.2f landmark %.2f (%ld samples), rmse %.2f vs %.2f cm\n", np, no, nl,
               landmark_samples, 100 * std::sqrt(mse_slam), 100 * std::sqrt(mse_msckf));
+  if (runs < N) return;  // the bounds are for all N runs (support/monte_carlo.hpp)
   EXPECT_GT(slam_updates, 5000);
   EXPECT_GT(landmark_samples, 5000);
   EXPECT_GT(np, 1.04);
