@@ -29,6 +29,27 @@ add_executable(pvcoat_tests
   test_spray.cpp
 )
 target_include_directories(pvcoat_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# Unity groups: the test files of one area are compiled as one translation
+# unit, so the headers, GoogleTest and the templates they share (plant,
+# cascade, simulator, Eigen's kernels) are parsed, instantiated and optimised
+# once per group instead of once per file (about a third of the tests' compile
+# time). Names at file scope must therefore be unique across a group: shared
+# helpers live in support/. Developers who rebuild one file often can turn it
+# off.
+option(PVCOAT_UNITY_TESTS "Compile the test files in unity groups (faster full builds)" ON)
+if(PVCOAT_UNITY_TESTS)
+  set_target_properties(pvcoat_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+  set_source_files_properties(test_msckf_theory.cpp test_imu_propagation.cpp test_camera_triangulation.cpp
+                              PROPERTIES UNITY_GROUP estimation_models)
+  set_source_files_properties(test_msckf_api.cpp test_msckf_calibration.cpp test_msckf_landmarks.cpp
+                              test_msckf_consistency.cpp PROPERTIES UNITY_GROUP estimation_filter)
+  set_source_files_properties(test_flight_stack.cpp test_control.cpp test_mission.cpp test_experiments.cpp
+                              PROPERTIES UNITY_GROUP flight)
+  set_source_files_properties(test_mixer.cpp test_model.cpp test_core.cpp test_aero.cpp test_sim.cpp
+                              test_sim_ground_effect.cpp test_geometry.cpp PROPERTIES UNITY_GROUP vehicle)
+  set_source_files_properties(test_planning.cpp test_payload.cpp test_perception.cpp test_spray.cpp
+                              PROPERTIES UNITY_GROUP surface)
+endif()
 # The tests' own small filters, one translation unit each (support/msckf_test_filters.hpp).
 pvcoat_add_msckf_instances(pvcoat_msckf_test_filters support/msckf_test_filters.hpp
   "double, pvcoat::testing::SmallMsckfConfig" "float, pvcoat::testing::SmallMsckfConfig"

@@ -11,6 +11,7 @@
 
 #include "pvcoat/control.hpp"
 #include "pvcoat/sim/plant.hpp"
+#include "support/cascade_compare.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/eigen_compare.hpp"
 
@@ -635,16 +636,7 @@ TYPED_TEST(StepTest, PositionIntegratorRemovesTheGroundEffectOffset) {
 // -----------------------------------------------------------------------------
 // Runtime switches, bad input, allocation, multi-rate.
 
-template <typename S>
-bool bit_equal(const control::CascadeOutput<S>& a, const control::CascadeOutput<S>& b) {
-  return a.omega_rad_s == b.omega_rad_s && a.force_n == b.force_n &&
-         a.force_mixer_n == b.force_mixer_n && a.force_ratio == b.force_ratio &&
-         a.thrust_n == b.thrust_n && a.torque_b == b.torque_b && a.omega_des_b == b.omega_des_b &&
-         a.q_des_wb.coeffs() == b.q_des_wb.coeffs() && a.mass_kg == b.mass_kg &&
-         a.mixer_saturation == b.mixer_saturation &&
-         a.position_saturation == b.position_saturation && a.stages == b.stages &&
-         a.compensation_status == b.compensation_status && a.mass_status == b.mass_status;
-}
+using testing::bit_equal;
 
 /// A 2 s closed-loop flight (a setpoint moving in x and z, yaw turning) on a
 /// plant driven by `driver`; every step, `each(x, sp, dt)` is called too.

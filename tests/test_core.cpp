@@ -19,7 +19,7 @@ TYPED_TEST_SUITE(So3Test, Scalars, );
 
 // Per-scalar tolerances: a few hundred ulp of the operations involved.
 template <typename S>
-double tol() {
+double so3_tol() {
   return std::is_same<S, float>::value ? 2e-5 : 1e-12;
 }
 
@@ -34,7 +34,7 @@ TYPED_TEST(So3Test, ExpMatchesAngleAxis) {
     phi = phi.normalized() * std::fmin(scale, 3.1);
     const Eigen::Matrix3d R_ref = Eigen::AngleAxisd(phi.norm(), phi.normalized()).toRotationMatrix();
     const Matrix3<S> R = so3::exp_mat(Vector3<S>(phi.cast<S>()));
-    EXPECT_TRUE(near(R.template cast<double>(), R_ref, 4 * tol<S>()));
+    EXPECT_TRUE(near(R.template cast<double>(), R_ref, 4 * so3_tol<S>()));
   }
 }
 
@@ -46,10 +46,10 @@ TYPED_TEST(So3Test, LogInvertsExpAndTakesShortWay) {
     const double angle = (k % 2 == 0) ? 1e-7 * (k + 1) : 3.1 * std::fabs(u(rng));
     const Eigen::Vector3d phi = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized() * angle;
     const Quaternion<S> q = so3::exp_quat(Vector3<S>(phi.cast<S>()));
-    EXPECT_TRUE(near(so3::log(q).template cast<double>(), phi, 20 * tol<S>()));
+    EXPECT_TRUE(near(so3::log(q).template cast<double>(), phi, 20 * so3_tol<S>()));
     // -q is the same rotation: log must give the same vector.
     const Quaternion<S> nq(-q.w(), -q.x(), -q.y(), -q.z());
-    EXPECT_TRUE(near(so3::log(nq).template cast<double>(), phi, 20 * tol<S>()));
+    EXPECT_TRUE(near(so3::log(nq).template cast<double>(), phi, 20 * so3_tol<S>()));
   }
 }
 
@@ -57,8 +57,8 @@ TYPED_TEST(So3Test, SkewAndVeeAreInverse) {
   using S = TypeParam;
   const Vector3<S> w(S(0.3), S(-1.2), S(2.5));
   const Vector3<S> v(S(-0.7), S(0.1), S(0.4));
-  EXPECT_TRUE(near(so3::skew(w) * v, w.cross(v), tol<S>()));
-  EXPECT_TRUE(near(so3::vee(so3::skew(w)), w, tol<S>()));
+  EXPECT_TRUE(near(so3::skew(w) * v, w.cross(v), so3_tol<S>()));
+  EXPECT_TRUE(near(so3::vee(so3::skew(w)), w, so3_tol<S>()));
 }
 
 // Right Jacobian against a central difference of Log(Exp(phi)^-1 Exp(phi + d)).

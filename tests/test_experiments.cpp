@@ -20,7 +20,7 @@ class ExperimentSetupTest : public ::testing::Test {};
 using Scalars = ::testing::Types<float, double>;
 TYPED_TEST_SUITE(ExperimentSetupTest, Scalars, );
 
-constexpr double kDt = 1e-3;  // 1 kHz physics, 500 Hz cascade (as the experiments)
+constexpr double kPhysicsStepS = 1e-3;  // 1 kHz physics, 500 Hz cascade (as the experiments)
 constexpr double kKpZ = 4.0;  // control::PositionGains default (s^-2)
 constexpr double kG = 9.81;
 
@@ -36,17 +36,17 @@ double hold(Plant& plant, const Vector3<S>& p_ref, double t_end, Before&& before
   control::PositionSetpoint<S> sp;
   sp.p_w = p_ref;
   control::CascadeOutput<S> out;
-  EXPECT_EQ(cascade.step(plant.state(), sp, S(2 * kDt), out), Status::kOk);
-  const long n = std::lround(t_end / kDt);
+  EXPECT_EQ(cascade.step(plant.state(), sp, S(2 * kPhysicsStepS), out), Status::kOk);
+  const long n = std::lround(t_end / kPhysicsStepS);
   double sum = 0.0;
   long m = 0;
   for (long k = 0; k < n; ++k) {
-    const double t = double(k) * kDt;
+    const double t = double(k) * kPhysicsStepS;
     if (k % 2 == 0 && k > 0) {
-      EXPECT_EQ(cascade.step(plant.state(), sp, S(2 * kDt), out), Status::kOk);
+      EXPECT_EQ(cascade.step(plant.state(), sp, S(2 * kPhysicsStepS), out), Status::kOk);
     }
     before_step(t);
-    EXPECT_EQ(plant.step(S(kDt), out.omega_rad_s, mass_of()), Status::kOk);
+    EXPECT_EQ(plant.step(S(kPhysicsStepS), out.omega_rad_s, mass_of()), Status::kOk);
     if (t >= t_end - 1.0) {
       sum += double(plant.state().p_w.z() - p_ref.z());
       ++m;
@@ -78,7 +78,7 @@ TYPED_TEST(ExperimentSetupTest, E3UncompensatedOffsetIsTheForceBalanceOfTheRelea
       plant, x0.p_w, 22.0,
       [&](double t) {
         if (t >= 1.0) tank.command_valve(true);
-        EXPECT_EQ(tank.step(S(kDt)), Status::kOk);
+        EXPECT_EQ(tank.step(S(kPhysicsStepS)), Status::kOk);
         if (empty_at < 0 && tank.empty()) empty_at = t;
       },
       [&] { return tank.mass_kg(); });

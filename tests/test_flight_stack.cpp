@@ -20,6 +20,7 @@
 #include "pvcoat/model.hpp"
 #include "pvcoat/payload.hpp"
 #include "pvcoat/sim/plant.hpp"
+#include "support/cascade_compare.hpp"
 #include "support/eigen_compare.hpp"
 
 namespace pvcoat {
@@ -39,16 +40,7 @@ TYPED_TEST_SUITE(FlightStackTest, Scalars, );
 template <typename S>
 constexpr bool kFloat = std::is_same<S, float>::value;
 
-template <typename S>
-bool bit_equal(const CascadeOutput<S>& a, const CascadeOutput<S>& b) {
-  return a.omega_rad_s == b.omega_rad_s && a.force_n == b.force_n &&
-         a.force_mixer_n == b.force_mixer_n && a.force_ratio == b.force_ratio &&
-         a.thrust_n == b.thrust_n && a.torque_b == b.torque_b && a.omega_des_b == b.omega_des_b &&
-         a.q_des_wb.coeffs() == b.q_des_wb.coeffs() && a.mass_kg == b.mass_kg &&
-         a.mixer_saturation == b.mixer_saturation &&
-         a.position_saturation == b.position_saturation && a.stages == b.stages &&
-         a.compensation_status == b.compensation_status && a.mass_status == b.mass_status;
-}
+using testing::bit_equal;
 
 /// A synthetic estimate sequence (no plant needed for twin comparisons): the
 /// vehicle drifts 5 cm below and beside its setpoint and wobbles, so every

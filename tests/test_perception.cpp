@@ -13,6 +13,7 @@
 #include "pvcoat/perception.hpp"
 #include "pvcoat/sim/depth_camera.hpp"
 #include "pvcoat/sim/random.hpp"
+#include "support/constants.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/eigen_compare.hpp"
 
@@ -31,7 +32,7 @@ using pvcoat::perception::RansacPlaneFitter;
 using pvcoat::perception::Rectangle2;
 using pvcoat::testing::allocations_in;
 using pvcoat::testing::near;
-constexpr double kPiD = 3.14159265358979323846;
+using pvcoat::testing::kPiD;
 
 template <typename S>
 class PerceptionTest : public ::testing::Test {};

@@ -18,6 +18,7 @@
 #include "pvcoat/sim/plant.hpp"
 #include "pvcoat/sim/random.hpp"
 #include "pvcoat/sim/spray_deposit.hpp"
+#include "support/constants.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/eigen_compare.hpp"
 
@@ -34,7 +35,7 @@ using pvcoat::planning::CoveragePath;
 using pvcoat::planning::CoverageSample;
 using pvcoat::planning::LegKind;
 using pvcoat::testing::allocations_in;
-constexpr double kPiD = 3.14159265358979323846;
+using pvcoat::testing::kPiD;
 
 template <typename S>
 class PlanningTest : public ::testing::Test {};

@@ -20,6 +20,7 @@
 #include "pvcoat/sim/random.hpp"
 #include "pvcoat/sim/spray_card_test.hpp"
 #include "pvcoat/sim/spray_deposit.hpp"
+#include "support/constants.hpp"
 #include "support/alloc_counter.hpp"
 
 namespace {
@@ -31,7 +32,7 @@ using pvcoat::geometry::Panel;
 using pvcoat::payload::NozzleBar;
 using pvcoat::payload::SingleJet;
 using pvcoat::sim::SprayParams;
-constexpr double kPiD = 3.14159265358979323846;
+using pvcoat::testing::kPiD;
 constexpr double kDeg = kPiD / 180.0;
 
 template <typename S>

@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include "support/constants.hpp"
 
 namespace pvcoat::testing {
 
@@ -28,7 +29,6 @@ struct SplitMix {
   }
 };
 
-constexpr double kPiD = 3.14159265358979323846;
 
 /// Area of the disc part beyond a chord at distance d from the centre, by hand:
 /// sector r^2 * theta / 2 minus the triangle, theta = 2 acos(d / r).
