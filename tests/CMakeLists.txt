@@ -39,7 +39,9 @@ target_include_directories(pvcoat_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 option(PVCOAT_UNITY_TESTS "Compile the test files in unity groups (faster full builds)" ON)
 if(PVCOAT_UNITY_TESTS)
   set_target_properties(pvcoat_tests PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
-  set_source_files_properties(test_msckf_theory.cpp test_imu_propagation.cpp test_camera_triangulation.cpp
+  # test_msckf_theory.cpp stays alone: it shares little with the others and
+  # would make its group the slowest translation unit of the build.
+  set_source_files_properties(test_imu_propagation.cpp test_camera_triangulation.cpp
                               PROPERTIES UNITY_GROUP estimation_models)
   set_source_files_properties(test_msckf_api.cpp test_msckf_calibration.cpp test_msckf_landmarks.cpp
                               test_msckf_consistency.cpp PROPERTIES UNITY_GROUP estimation_filter)

@@ -366,5 +366,18 @@ TEST(Msckf, ZeroVelocityUpdatePullsVelocityToZero) {
   EXPECT_NEAR(f->imu_covariance()(6, 6), var0 * 0.005 * 0.005 / (var0 + 0.005 * 0.005), 1e-12);
 }
 
+TEST(Msckf, PositionVarianceIsTheImuBlocksPositionDiagonalAfterPropagation) {
+  // The health check's accessor reads the covariance without copying the IMU
+  // block: it must be that block's position diagonal, the same doubles.
+  auto f = std::make_unique<SmallFilter>();
+  ASSERT_EQ(f->configure(filter_options()), Status::kOk);
+  ASSERT_EQ(f->initialize(0.0, ImuState<double>{}), Status::kOk);
+  const Eigen::Vector3d w(0.2, -0.1, 0.3), a(0.4, 0.1, 9.9);
+  for (int i = 1; i <= 100; ++i) ASSERT_EQ(f->propagate(0.002 * i, w, a), Status::kOk);
+  const Eigen::Vector3d from_block = f->imu_covariance().block<3, 3>(layout::kPos, layout::kPos).diagonal();
+  EXPECT_EQ(f->position_variance_m2(), from_block);
+  EXPECT_GT(from_block.minCoeff(), 0.0);
+}
+
 }  // namespace
 }  // namespace pvcoat

@@ -631,6 +631,32 @@ TYPED_TEST(PayloadTest, TankPlantConservesMassAndPushesAlongBodyZ) {
   EXPECT_EQ(tank.step(S(0)), Status::kNonPositiveStep);
 }
 
+TYPED_TEST(PayloadTest, TankPlantTakesAClockJumpAsOneStepOfTheSamePhysics) {
+  using S = TypeParam;
+  // One step of 70 s (a chunk of 2^16 RK4 steps at 1 ms, then the rest)
+  // against 70000 steps of 1 ms, just before the tank runs dry (about 79 s):
+  // the same RK4 up to the rounding of h and of the clock. Bound, as a
+  // fraction of the initial liquid: double 1e-9; float 1e-2 (the float clock
+  // near 70 s resolves 8 us, so each 1 ms step's h is off by up to 0.4 %).
+  sim::TankPlant<S> one, many;
+  for (auto* t : {&one, &many}) {
+    t->command_valve(true);
+    t->step(S(0.020));  // past the pull-in delay
+  }
+  ASSERT_EQ(one.step(S(70)), Status::kOk);
+  for (int i = 0; i < 70000; ++i) many.step(S(1e-3));
+  ASSERT_FALSE(many.empty());
+  const double tol = (kIsFloat<S> ? 1e-2 : 1e-9) * double(one.params().initial_liquid_m3);
+  EXPECT_NEAR(double(one.liquid_m3()), double(many.liquid_m3()), tol);
+  // A clock jump of 30 years (Unix time after a reset): the step count must
+  // stay an int (UBSan checks the cast), and the tank ends empty and vented.
+  ASSERT_EQ(one.step(S(1e9)), Status::kOk);
+  EXPECT_TRUE(one.empty());
+  EXPECT_EQ(one.mass_kg(), one.params().dry_mass_kg);
+  EXPECT_EQ(one.gauge_pressure_pa(), S(0));
+  EXPECT_EQ(one.flow_m3_s(), S(0));
+}
+
 // ---------------------------------------------------------------------------
 // Closed-loop flights. The world: sim::Plant with the paper's vehicle whose
 // true k_f is 2 % above the controller's, a TankPlant (its own physics and

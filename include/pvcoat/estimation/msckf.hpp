@@ -175,6 +175,9 @@ class Msckf {
   Vector3<Scalar> omega_b() const { return have_meas_ ? Vector3<Scalar>(omega_last_ - x_.bg_b) : Vector3<Scalar>::Zero(); }
   /// IMU block of the covariance (always current).
   Matrix15 imu_covariance() const { return P_.template topLeftCorner<15, 15>(); }
+  /// Variances of the position error (m^2, world frame), from the IMU block
+  /// without copying it (a 500 Hz health check needs only these three).
+  Vector3s position_variance_m2() const { return P_.diagonal().template segment<3>(layout::kPos); }
   /// Full covariance (applies pending cross-covariance propagation first).
   const Covariance& covariance();
   int num_clones() const { return window_.count(); }

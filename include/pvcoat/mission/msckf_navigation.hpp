@@ -156,10 +156,7 @@ class MsckfNavigation {
   bool healthy() const {
     if (!filter_.initialized() || fault_) return false;
     if (t_imu_s_ - t_last_good_update_s_ > double(opt_.max_visual_gap_s)) return false;
-    const auto P = filter_.imu_covariance();
-    const Scalar var_max = P.template block<3, 3>(estimation::layout::kPos, estimation::layout::kPos)
-                               .diagonal()
-                               .maxCoeff();
+    const Scalar var_max = filter_.position_variance_m2().maxCoeff();
     return var_max <= opt_.max_sigma_position_m * opt_.max_sigma_position_m;
   }
 

@@ -36,6 +36,7 @@
 // to force_w at the centre of mass (the nozzle sits under it: no torque).
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 
@@ -182,11 +183,29 @@ class TankPlant {
     return Scalar(2) * dp / (r + std::sqrt(r * r + Scalar(4) * a * dp));
   }
 
+  // In chunks of at most kMaxSubsteps RK4 steps, so that the step count is an
+  // int for any finite dt (a clock jump of hours is a valid step). The loop
+  // ends when the tank runs dry, when (u, p) is at rest (no flow, or a chunk
+  // that changes nothing in this precision), or after kMaxChunks chunks
+  // (2^32 steps, 50 days at the default 1 ms: a tank is empty long before).
+  static constexpr int kMaxSubsteps = 1 << 16;
+  static constexpr int kMaxChunks = 1 << 16;
   void integrate(Scalar dt) {
-    if (empty()) {
-      pg_ = p_.ambient_pressure_pa;  // the gas vents
-      return;
+    for (int k = 0; k < kMaxChunks && dt > Scalar(0); ++k) {
+      if (empty()) {
+        pg_ = p_.ambient_pressure_pa;  // the gas vents
+        return;
+      }
+      if (!(flow_at(u_, pg_) > Scalar(0))) return;
+      const Scalar chunk = std::min(dt, p_.max_step_s * Scalar(kMaxSubsteps));
+      const Scalar u_before = u_, p_before = pg_;
+      integrate_chunk(chunk);
+      if (u_ == u_before && pg_ == p_before) return;
+      dt -= chunk;  // may stay put in float for a huge dt: kMaxChunks ends it
     }
+    if (empty()) pg_ = p_.ambient_pressure_pa;
+  }
+  void integrate_chunk(Scalar dt) {
     int n = static_cast<int>(std::ceil(dt / p_.max_step_s));
     if (n < 1) n = 1;
     const Scalar h = dt / Scalar(n);
