@@ -14,15 +14,9 @@ target_link_libraries(pvcoat_bench PRIVATE pvcoat::pvcoat pvcoat_msckf_landmarks
                       benchmark::benchmark benchmark::benchmark_main)
 # Timed as a flight stack builds: without asserts, whatever the build type.
 target_compile_definitions(pvcoat_bench PRIVATE NDEBUG)
-# Two unity groups (tests/CMakeLists.txt says why): each group's files share
-# one translation unit, so names at file scope are unique across a group.
-option(PVCOAT_UNITY_BENCHMARKS "Compile the benchmark files in two unity groups" ON)
-if(PVCOAT_UNITY_BENCHMARKS)
-  set_target_properties(pvcoat_bench PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
-  set_source_files_properties(bench_mission.cpp bench_estimation.cpp PROPERTIES UNITY_GROUP flight_side)
-  set_source_files_properties(bench_control.cpp bench_aero.cpp bench_model.cpp bench_payload.cpp bench_spray.cpp
-                              PROPERTIES UNITY_GROUP components)
-endif()
+# Not a unity build (unlike tests/): merging the files changes GCC's inlining
+# decisions, and the benchmarks must time the code a user's own translation
+# unit gets (measured: the cascade 12-30 % slower when built in one group).
 # The filters are compiled once, in pvcoat_msckf and pvcoat_msckf_landmarks
 # (with NDEBUG too when benchmarks are built); the latter raises Eigen's
 # fixed-size limit for the E5 filter row (estimation/msckf.hpp).
