@@ -1,8 +1,9 @@
 # Usage examples (they may do I/O; the library never does).
 add_executable(hover_line hover_line.cpp)
 target_link_libraries(hover_line PRIVATE pvcoat::pvcoat pvcoat_warnings)
-add_executable(coverage_plan coverage_plan.cpp)
-target_link_libraries(coverage_plan PRIVATE pvcoat::pvcoat pvcoat_warnings)
+# The coating plan for given corners, as CSV for another flight stack.
+add_executable(plan_coverage plan_coverage.cpp)
+target_link_libraries(plan_coverage PRIVATE pvcoat::pvcoat pvcoat_warnings)
 # The whole mission in the simulator (the README's main job).
 find_package(Threads REQUIRED)
 add_executable(coat_panel coat_panel.cpp)

@@ -28,6 +28,7 @@
 #include "pvcoat/pvcoat.hpp"
 #include "pvcoat/sim.hpp"
 #include "pvcoat/sim/coating_scenario.hpp"
+#include "cli.hpp"
 
 namespace {
 
@@ -46,6 +47,7 @@ struct Options {
   bool comp = true;
   bool vio = true;
   std::string nozzle = "single";
+  double film_um = 40.0;  // > 0: liquid-aware sweep speeds for this film
   std::string csv_dir;
   bool csv = false;
   int monte_carlo = 0;
@@ -65,6 +67,8 @@ int usage(FILE* f, int status) {
                "  --comp on|off          ground-effect and mass compensation (on)\n"
                "  --estimator vio|mocap  state estimate from the MSCKF or from motion capture (vio)\n"
                "  --nozzle single|bar    spray nozzle layout (single)\n"
+               "  --film-um F            target wet film (um = ml/m^2): sweep speeds follow the tank's predicted\n"
+               "                         flow, thinned to what the tank holds; 0: the paper's fixed 0.3 m/s (40)\n"
                "  --csv-dir DIR          write timeseries.csv, events.csv, deposit.csv there\n"
                "  --format table|csv     output format (table); csv rows are mission,condition,metric,value\n"
                "  --monte-carlo N        N missions with random wind, noise and model mismatch, on all cores\n"
@@ -72,38 +76,9 @@ int usage(FILE* f, int status) {
   return status;
 }
 
-[[noreturn]] void fail(const std::string& msg) {
-  std::fprintf(stderr, "coat_panel: %s\n", msg.c_str());
-  std::exit(2);
-}
-
-double number(const char* flag, const char* s) {
-  char* end = nullptr;
-  errno = 0;
-  const double v = std::strtod(s, &end);
-  if (end == s || *end != '\0' || errno == ERANGE || !std::isfinite(v)) {
-    fail(std::string(flag) + " needs a finite number, got '" + s + "'");
-  }
-  return v;
-}
-
-template <std::size_t N>
-std::array<double, N> numbers(const char* flag, const char* s) {
-  std::array<double, N> out{};
-  std::string str(s);
-  std::size_t pos = 0;
-  for (std::size_t i = 0; i < N; ++i) {
-    const std::size_t comma = str.find(',', pos);
-    const bool last = i + 1 == N;
-    if (last != (comma == std::string::npos)) {
-      fail(std::string(flag) + " needs " + std::to_string(N) + " comma-separated numbers, got '" + s + "'");
-    }
-    const std::string part = str.substr(pos, last ? std::string::npos : comma - pos);
-    out[i] = number(flag, part.c_str());
-    pos = comma + 1;
-  }
-  return out;
-}
+using cli::fail;
+using cli::number;
+using cli::numbers;
 
 Options parse(int argc, char** argv) {
   Options o;
@@ -157,6 +132,9 @@ Options parse(int argc, char** argv) {
       const std::string s = v;
       if (s != "single" && s != "bar") fail("--nozzle must be single or bar");
       o.nozzle = s;
+    } else if (a == "--film-um") {
+      o.film_um = number("--film-um", v);
+      if (!(o.film_um == 0.0 || (o.film_um > 0.0 && o.film_um <= 1e4))) fail("--film-um must be 0 or in (0, 1e4]");
     } else if (a == "--csv-dir") {
       o.csv_dir = v;
     } else if (a == "--format") {
@@ -213,6 +191,11 @@ sim::CoatingScenario make_scenario(const Options& o) {
   sc.mission.coverage.yaw_rad = 0.0;
   sc.calibration_error_px = o.calib_error_px;
   sc.world.nozzle_bar = o.nozzle == "bar";
+  if (o.film_um > 0.0) {
+    sc.mission.liquid_aware = true;
+    sc.mission.application.policy = pvcoat::planning::LiquidPolicy::kFitTank;
+    sc.mission.application.film_um = o.film_um;
+  }
   return sc;
 }
 
@@ -234,6 +217,12 @@ void print_table(const sim::CoatingReport& r, const Options& o) {
               r.coverage_pct, r.cv, r.mean_film_um, r.overspray_ml);
   std::printf("  liquid: used %.1f ml, left %.1f ml, valve open %.1f s\n", r.liquid_used_ml, r.liquid_left_ml,
               r.valve_open_s);
+  if (o.film_um > 0.0) {
+    std::printf("  liquid plan (%s): film %.1f um planned for %.1f um asked (one tank feeds at most %.1f um), "
+                "%d of %d sweeps fed, %d tank load(s) for the asked film\n",
+                pvcoat::to_string(r.liquid_status), r.planned_film_um, o.film_um, r.max_film_um, r.sweeps_fed,
+                r.sweeps, r.liquid_loads);
+  }
   std::printf("  navigation error while airborne: %.2f cm, %.2f deg\n", r.vio_rmse_pos_cm, r.vio_rmse_att_deg);
   if (r.corner_error_max_cm >= 0) {
     std::printf("  panel corners: estimated vs true, mean %.1f cm, worst %.1f cm\n", r.corner_error_mean_cm,
@@ -262,6 +251,12 @@ void print_csv_rows(const sim::CoatingReport& r, const char* mission_name, const
   row("collided", r.collided ? 1.0 : 0.0);
   row("vio_rmse_pos_cm", r.vio_rmse_pos_cm);
   row("corner_error_max_cm", r.corner_error_max_cm);
+  if (r.liquid_status == Status::kOk || r.liquid_status == Status::kCapacityFull) {
+    row("planned_film_um", r.planned_film_um);
+    row("max_film_um", r.max_film_um);
+    row("sweeps_fed", r.sweeps_fed);
+    row("liquid_loads", r.liquid_loads);
+  }
 }
 
 /// Time series at 50 Hz for the plots.
@@ -454,6 +449,7 @@ int monte_carlo(const Options& o, const sim::VehicleIdentification& id_nominal) 
 }  // namespace
 
 int main(int argc, char** argv) {
+  cli::program = "coat_panel";
   const Options o = parse(argc, argv);
   sim::CoatingScenario sc = make_scenario(o);
   const sim::VehicleIdentification id = sim::identify_vehicle(sc.world);

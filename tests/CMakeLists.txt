@@ -13,6 +13,7 @@ add_executable(pvcoat_tests
   test_geometry.cpp
   test_camera_triangulation.cpp
   test_imu_propagation.cpp
+  test_liquid_budget.cpp
   test_msckf_api.cpp
   test_msckf_calibration.cpp
   test_msckf_consistency.cpp
@@ -49,7 +50,8 @@ if(PVCOAT_UNITY_TESTS)
                               PROPERTIES UNITY_GROUP flight)
   set_source_files_properties(test_mixer.cpp test_model.cpp test_core.cpp test_aero.cpp test_sim.cpp
                               test_sim_ground_effect.cpp test_geometry.cpp PROPERTIES UNITY_GROUP vehicle)
-  set_source_files_properties(test_planning.cpp test_payload.cpp test_perception.cpp test_spray.cpp
+  set_source_files_properties(test_planning.cpp test_liquid_budget.cpp test_payload.cpp test_perception.cpp
+                              test_spray.cpp
                               PROPERTIES UNITY_GROUP surface)
 endif()
 # The tests' own small filters, one translation unit each (support/msckf_test_filters.hpp).

@@ -12,6 +12,7 @@
 #include "pvcoat/mission/coating_mission.hpp"
 #include "pvcoat/mission/navigation.hpp"
 #include "pvcoat/payload/blowdown_mass_estimator.hpp"
+#include "pvcoat/payload/constant_flow_mass_estimator.hpp"
 #include "pvcoat/sim/coating_scenario.hpp"
 #include "support/alloc_counter.hpp"
 
@@ -124,65 +125,90 @@ struct HandCamera {
   }
 };
 
-TEST(CoatingMission, HandFedEstimatesFlyEveryStageWithoutAllocatingAndOpenTheValveOnlyWhileCoating) {
-  using Mass = pvcoat::payload::BlowdownMassEstimator<double>;
-  using Mission = mission::CoatingMission<double, mission::ExternalNavigation<double>, Mass>;
-  const auto panel = panel_at(V3(2.0, 0.0, 0.6), 1.0, 0.6, 0.2);
-  Mass mass;
-  ASSERT_EQ(mass.configure(pvcoat::payload::TankSpec<double>{}, pvcoat::payload::BlowdownParams<double>{},
-                           pvcoat::payload::ValveLatency<double>{0.01, 0.02}),
-            Status::kOk);
-  auto m = std::make_unique<Mission>(mission::ExternalNavigation<double>{}, mass);
-  mission::CoatingMissionOptions<double> o;
-  o.search_point_w = V3(2.1, 0.1, 2.2);
-  o.perception.corners.expected_length_m = 1.0;
-  o.perception.corners.expected_width_m = 0.6;
-  ASSERT_EQ(m->configure(pvcoat::model::paper_vehicle<double>(), o), Status::kOk);
+using HandMass = pvcoat::payload::BlowdownMassEstimator<double>;
+using HandMission = mission::CoatingMission<double, mission::ExternalNavigation<double>, HandMass>;
 
-  // A perfect vehicle: it is wherever the mission's setpoint says.
+struct HandFlight {
+  std::vector<Stage> stages{Stage::kIdle};
+  double valve_s_outside_coat = 0.0, valve_s = 0.0;
+  std::size_t allocations = 0;
+  long non_finite = 0;
+};
+
+/// A perfect vehicle (it is wherever the mission's setpoint says) flown from
+/// the start command to the landing, the camera rendered by HandCamera.
+HandFlight fly_by_hand(HandMission& m, const pvcoat::geometry::Panel<double>& panel,
+                       const mission::CoatingMissionOptions<double>& o, double dt) {
+  HandFlight f;
   mission::NavigationEstimate<double> e;
   e.p_w = V3(0, 0, 0.1);
   e.healthy = true;
   auto cam = std::make_unique<HandCamera>();
   mission::MissionOutput<double> out;
-  std::vector<Stage> stages{Stage::kIdle};
-  double valve_s_outside_coat = 0.0, valve_s = 0.0;
-  std::size_t allocations = 0;
-  long non_finite = 0;
-  const double dt = 0.002;
   for (int k = 0; k < 200000; ++k) {
     const double t = 100.0 + k * dt;  // any clock: the mission counts from its first step
     e.t_s = t;
-    ASSERT_EQ(m->navigation().set(e), Status::kOk);
+    EXPECT_EQ(m.navigation().set(e), Status::kOk);
     mission::MissionCommands cmd;
     cmd.start = k == 10;
-    allocations += pvcoat::testing::allocations_in([&] { ASSERT_EQ(m->step(t, cmd, out), Status::kOk); });
-    if (out.stage.changed) stages.push_back(out.stage.stage);
-    if (out.valve_open) (out.stage.stage == Stage::kCoat ? valve_s : valve_s_outside_coat) += dt;
-    if (!pvcoat::all_finite(out.omega_rad_s) || !pvcoat::all_finite(out.setpoint.p_w)) ++non_finite;
+    Status st = Status::kOk;
+    f.allocations += pvcoat::testing::allocations_in([&] { st = m.step(t, cmd, out); });
+    EXPECT_EQ(st, Status::kOk);
+    if (out.stage.changed) f.stages.push_back(out.stage.stage);
+    if (out.valve_open) (out.stage.stage == Stage::kCoat ? f.valve_s : f.valve_s_outside_coat) += dt;
+    if (!pvcoat::all_finite(out.omega_rad_s) || !pvcoat::all_finite(out.setpoint.p_w)) ++f.non_finite;
     e.p_w = out.stage.stage == Stage::kIdle ? e.p_w : out.setpoint.p_w;
     e.v_w = out.stage.stage == Stage::kIdle ? V3::Zero() : out.setpoint.v_w;
     if (k % 250 == 0 && out.stage.stage == Stage::kSearch) {
       const Eigen::Matrix3d R_wc = o.R_bc;  // level body: camera rotation is the mounting
       if (cam->render(panel, R_wc, e.p_w + o.p_bc)) {
         pvcoat::perception::DetectionReport<double> rep;
-        (void)m->detect(cam->cloud.data(), HandCamera::kW, HandCamera::kH, cam->box, rep);
+        (void)m.detect(cam->cloud.data(), HandCamera::kW, HandCamera::kH, cam->box, rep);
       }
     }
     if (k > 20 && out.stage.stage == Stage::kIdle) break;
   }
-  const std::vector<Stage> expected = {Stage::kIdle, Stage::kTakeoff, Stage::kSearch, Stage::kApproach,
-                                       Stage::kCoat, Stage::kReturn,  Stage::kLand,   Stage::kIdle};
-  EXPECT_EQ(stages, expected);
-  EXPECT_EQ(allocations, 0u);
-  EXPECT_EQ(non_finite, 0);
-  EXPECT_EQ(valve_s_outside_coat, 0.0);
+  return f;
+}
+
+std::unique_ptr<HandMission> hand_mission(const mission::CoatingMissionOptions<double>& o) {
+  HandMass mass;
+  EXPECT_EQ(mass.configure(pvcoat::payload::TankSpec<double>{}, pvcoat::payload::BlowdownParams<double>{},
+                           pvcoat::payload::ValveLatency<double>{0.01, 0.02}),
+            Status::kOk);
+  auto m = std::make_unique<HandMission>(mission::ExternalNavigation<double>{}, mass);
+  EXPECT_EQ(m->configure(pvcoat::model::paper_vehicle<double>(), o), Status::kOk);
+  return m;
+}
+
+mission::CoatingMissionOptions<double> hand_options() {
+  mission::CoatingMissionOptions<double> o;
+  o.search_point_w = V3(2.1, 0.1, 2.2);
+  o.perception.corners.expected_length_m = 1.0;
+  o.perception.corners.expected_width_m = 0.6;
+  return o;
+}
+
+const std::vector<Stage> kWholeMission = {Stage::kIdle, Stage::kTakeoff, Stage::kSearch, Stage::kApproach,
+                                          Stage::kCoat, Stage::kReturn,  Stage::kLand,   Stage::kIdle};
+
+TEST(CoatingMission, HandFedEstimatesFlyEveryStageWithoutAllocatingAndOpenTheValveOnlyWhileCoating) {
+  const auto panel = panel_at(V3(2.0, 0.0, 0.6), 1.0, 0.6, 0.2);
+  const auto o = hand_options();
+  auto m = hand_mission(o);
+  const double dt = 0.002;
+  const HandFlight f = fly_by_hand(*m, panel, o, dt);
+  EXPECT_EQ(f.stages, kWholeMission);
+  EXPECT_EQ(f.allocations, 0u);
+  EXPECT_EQ(f.non_finite, 0);
+  EXPECT_EQ(f.valve_s_outside_coat, 0.0);
   // The planned valve time: every sweep's window, as the path computes it.
   double planned = 0.0;
   for (int i = 0; i < m->path().sweep_count(); ++i) {
     planned += m->path().valve_window(i).close_cmd_s - m->path().valve_window(i).open_cmd_s;
   }
-  EXPECT_NEAR(valve_s, planned, 2 * dt * m->path().sweep_count());
+  EXPECT_NEAR(f.valve_s, planned, 2 * dt * m->path().sweep_count());
+  EXPECT_EQ(m->liquid_status(), Status::kNotInitialized);  // one speed: no liquid plan
   // The plan was made over the estimated panel, which is the true one here to
   // the perception pipeline's accuracy on a noiseless cloud (1 cm: the pixel
   // footprint at 1.6 m is 2.3 cm, corners come from the inliers' outline).
@@ -193,6 +219,59 @@ TEST(CoatingMission, HandFedEstimatesFlyEveryStageWithoutAllocatingAndOpenTheVal
     for (const auto& tc : panel.corners_w()) best = std::min(best, (c - tc).norm());
     EXPECT_LT(best, 0.03);
   }
+}
+
+TEST(CoatingMission, LiquidAwarePlanReleasesTheTargetFilmFromTheEstimatorsTank) {
+  const auto panel = panel_at(V3(2.0, 0.0, 0.6), 1.0, 0.6, 0.2);
+  auto o = hand_options();
+  o.liquid_aware = true;
+  o.application.policy = pvcoat::planning::LiquidPolicy::kTargetFilm;
+  o.application.film_um = 140.0;  // 0.6 m^2 of panel: 84 ml of the 150, speeds 0.41 -> 0.24 m/s
+  auto m = hand_mission(o);
+  const double before_m3 = m->mass_estimator().remaining_liquid_m3();
+  const double dt = 0.002;
+  const HandFlight f = fly_by_hand(*m, panel, o, dt);
+  EXPECT_EQ(f.stages, kWholeMission);
+  EXPECT_EQ(f.allocations, 0u);  // the liquid plan is made inside step(): no heap either
+  EXPECT_EQ(f.non_finite, 0);
+  ASSERT_EQ(m->liquid_status(), Status::kOk);
+  const auto& lp = m->liquid_plan();
+  EXPECT_EQ(lp.sweeps_fed, m->path().sweep_count());
+  EXPECT_EQ(lp.speed_limited, 0);
+  // The path flies the budget's speeds (flow time L / v at cruise) ...
+  for (int i = 0; i < m->path().flown_sweep_count(); ++i) {
+    const auto& w = m->path().valve_window(i);
+    EXPECT_NEAR(w.flow_s, w.on_panel_m / lp.speed_m_s[static_cast<std::size_t>(w.sweep)], 1e-9);
+  }
+  EXPECT_LT(lp.speed_m_s[static_cast<std::size_t>(lp.sweeps - 1)], 0.8 * lp.speed_m_s[0]);
+  // ... and the tank, as the mission's own estimator counts it, releases the
+  // film over the strips: the valve's opening delay (10 ms) lengthens each
+  // sweep's flow by its close-open difference, and the step quantises the
+  // commands to dt at either end.
+  double strips_m2 = 0.0, slack_m3 = 0.0;
+  for (int i = 0; i < m->path().flown_sweep_count(); ++i) {
+    strips_m2 += m->path().sweep_spacing_m() * m->path().valve_window(i).on_panel_m;
+  }
+  const double q0 = pvcoat::payload::BlowdownModel<double>{}.flow_m3_s(pvcoat::payload::BlowdownModel<double>{}.initial_state());
+  slack_m3 = m->path().flown_sweep_count() * q0 * (0.01 + 2 * dt);
+  const double released = before_m3 - m->mass_estimator().remaining_liquid_m3();
+  EXPECT_NEAR(released, 140e-6 * strips_m2, slack_m3);
+  EXPECT_EQ(f.valve_s_outside_coat, 0.0);
+}
+
+TEST(CoatingMission, LiquidAwareNeedsAMassEstimatorWithATankModel) {
+  using Mission = mission::CoatingMission<double, mission::ExternalNavigation<double>,
+                                          pvcoat::payload::ConstantFlowMassEstimator<double>>;
+  auto m = std::make_unique<Mission>(mission::ExternalNavigation<double>{},
+                                     pvcoat::payload::ConstantFlowMassEstimator<double>{});
+  auto o = hand_options();
+  ASSERT_EQ(m->configure(pvcoat::model::paper_vehicle<double>(), o), Status::kOk);
+  o.liquid_aware = true;
+  EXPECT_EQ(m->configure(pvcoat::model::paper_vehicle<double>(), o), Status::kInvalidParameter);
+  EXPECT_FALSE(m->options().liquid_aware);
+  o.application.film_um = -1.0;
+  auto h = hand_mission(hand_options());
+  EXPECT_EQ(h->configure(pvcoat::model::paper_vehicle<double>(), o), Status::kInvalidParameter);
 }
 
 TEST(CoatingMission, RejectsBadTimeAndBadOptionsAndChangesNothing) {

@@ -590,13 +590,16 @@ std::vector<Row> run_e4(const Options& o) {
   const sim::VehicleIdentification id = sim::identify_vehicle(base.world);
   check(id.status, "E4 identification");
   std::vector<Row> rows;
-  // Single jet with and without compensation (the paper's conditions), then
-  // the best configuration of the spray model: a 5-nozzle bar (3 cm pitch)
-  // with the sweep spacing whose film CV stays <= 25 % by the footprint
-  // identified from the card test (planning::max_spacing_for_cv).
-  for (int cond = 0; cond < 3; ++cond) {
-    const bool comp = cond != 1, bar = cond == 2;
-    double sx = 0, sy = 0, sz = 0, cov = 0, used = 0, cvs = 0, over = 0;
+  // Single jet with and without compensation at the paper's fixed sweep
+  // speed (the paper's conditions); the single jet with liquid-aware sweeps
+  // (planning/liquid_budget.hpp: speeds follow the identified blowdown model
+  // for a 40 um film, thinned to what the tank feeds); then the best
+  // configuration: a 5-nozzle bar (3 cm pitch) with the sweep spacing whose
+  // film CV stays <= 25 % by the footprint identified from the card test
+  // (planning::max_spacing_for_cv), with liquid-aware sweeps.
+  for (int cond = 0; cond < 4; ++cond) {
+    const bool comp = cond != 1, bar = cond == 3, liquid = cond >= 2;
+    double sx = 0, sy = 0, sz = 0, cov = 0, used = 0, cvs = 0, over = 0, film = 0;
     long n = 0;
     int landed = 0, collided = 0;
     for (int r = 0; r < o.runs; ++r) {
@@ -604,6 +607,11 @@ std::vector<Row> run_e4(const Options& o) {
       sc.seed = sc.world.seed = static_cast<std::uint64_t>(r + 1);
       sc.mission.ground_effect_compensation = comp;
       sc.mission.mass_compensation = comp;
+      if (liquid) {
+        sc.mission.liquid_aware = true;
+        sc.mission.application.policy = pvcoat::planning::LiquidPolicy::kFitTank;
+        sc.mission.application.film_um = 40.0;
+      }
       if (bar) {
         sc.world.nozzle_bar = true;
         payload::NozzleBar<S> layout;
@@ -625,20 +633,23 @@ std::vector<Row> run_e4(const Options& o) {
       used += rep.liquid_used_ml / o.runs;
       cvs += rep.cv / o.runs;
       over += rep.overspray_ml / o.runs;
+      film += rep.planned_film_um / o.runs;
       landed += rep.landed ? 1 : 0;
       collided += rep.collided ? 1 : 0;
     }
-    const std::string name = bar ? "comp_on_bar" : (comp ? "comp_on" : "comp_off");
+    const std::string name = bar ? "comp_on_bar" : (liquid ? "comp_on_film" : (comp ? "comp_on" : "comp_off"));
     const auto rmse = [&](double se) { return n ? 100.0 * std::sqrt(se / double(n)) : 0.0; };
     const double nan = std::nan("");
-    const bool single_on = comp && !bar;
-    rows.push_back({"E4", name, "rmse_x_cm", rmse(sx), bar ? nan : (comp ? 29.0 : 31.1)});
-    rows.push_back({"E4", name, "rmse_y_cm", rmse(sy), bar ? nan : (comp ? 7.6 : 9.1)});
-    rows.push_back({"E4", name, "rmse_z_cm", rmse(sz), bar ? nan : (comp ? 3.0 : 8.9)});
+    const bool single_on = comp && !liquid;
+    const bool paper = !liquid;  // the paper's flight: its figures beside ours
+    rows.push_back({"E4", name, "rmse_x_cm", rmse(sx), !paper ? nan : (comp ? 29.0 : 31.1)});
+    rows.push_back({"E4", name, "rmse_y_cm", rmse(sy), !paper ? nan : (comp ? 7.6 : 9.1)});
+    rows.push_back({"E4", name, "rmse_z_cm", rmse(sz), !paper ? nan : (comp ? 3.0 : 8.9)});
     rows.push_back({"E4", name, "coverage_pct", cov, single_on ? 70.0 : nan});
     rows.push_back({"E4", name, "cv", cvs, nan});
     rows.push_back({"E4", name, "overspray_ml", over, nan});
     rows.push_back({"E4", name, "liquid_used_ml", used, nan});
+    if (liquid) rows.push_back({"E4", name, "planned_film_um", film, nan});
     rows.push_back({"E4", name, "landed_runs", double(landed), nan});
     rows.push_back({"E4", name, "collided_runs", double(collided), nan});
   }

@@ -4,5 +4,7 @@
 #pragma once
 #include "pvcoat/planning/cascade_setpoint.hpp"
 #include "pvcoat/planning/coverage_path.hpp"
+#include "pvcoat/planning/fleet.hpp"
+#include "pvcoat/planning/liquid_budget.hpp"
 #include "pvcoat/planning/sweep_spacing.hpp"
 #include "pvcoat/planning/trapezoidal_profile.hpp"

@@ -15,7 +15,12 @@
 //                   Status command_valve(Scalar t_s, bool open), bool empty() const
 //                   and either Status update(Scalar t_s) (constant-flow, blowdown)
 //                   or Status update(Scalar t_s, const ThrustMeasurement&) plus
-//                   Status predict(Scalar t_s) (thrust-corrected).
+//                   Status predict(Scalar t_s) (thrust-corrected). For
+//                   liquid-aware sweeps (options.liquid_aware) it also has
+//                   const payload::BlowdownModel<Scalar>& model() const and
+//                   Scalar remaining_liquid_m3() const (blowdown and
+//                   thrust-corrected do), and optionally Scalar flow_scale()
+//                   const (the thrust-corrected estimator's flow error).
 // The caller owns the sensors: it feeds its Navigation (navigation()) and
 // calls detect() with depth frames; step() runs everything else. Nothing here
 // knows whether the world is simulated (tests drive it with hand-fed states).
@@ -54,6 +59,7 @@
 #include "pvcoat/perception/panel_estimator.hpp"
 #include "pvcoat/planning/cascade_setpoint.hpp"
 #include "pvcoat/planning/coverage_path.hpp"
+#include "pvcoat/planning/liquid_budget.hpp"
 #include "pvcoat/planning/trapezoidal_profile.hpp"
 
 namespace pvcoat::mission {
@@ -67,6 +73,14 @@ struct CoatingMissionOptions {
   /// vehicle's rotor positions are taken from the vehicle in configure().
   aero::GroundEffectCompensationParams<Scalar> compensation{};
   perception::PanelEstimatorConfig<Scalar> perception{};
+  /// Sweep speeds that follow the tank's predicted flow for a constant film
+  /// (planning/liquid_budget.hpp), from the mass estimator's blowdown model
+  /// and liquid when the path is planned. Under kTargetFilm a plan the tank
+  /// cannot feed is refused (path_failed -> Return); under kFitTank the film
+  /// is thinned to fit, and if even that cannot feed every sweep, the fed
+  /// ones are flown. Off: every sweep at coverage.sweep_speed_m_s.
+  bool liquid_aware = false;
+  planning::ApplicationOptions<Scalar> application{};
   bool ground_effect_compensation = true;
   bool mass_compensation = true;
   bool position_integrator = true;
@@ -107,6 +121,7 @@ struct CoatingMissionOptions {
     if ((s = coverage.validate()) != Status::kOk) return s;
     if ((s = compensation.validate()) != Status::kOk) return s;
     if ((s = perception.validate()) != Status::kOk) return s;
+    if (liquid_aware && (s = application.validate()) != Status::kOk) return s;
     const Scalar v[] = {transit_speed_m_s, vertical_speed_m_s, max_accel_m_s2, return_height_m,
                         land_below_home_m, detection_max_speed_m_s, max_estimate_age_s,
                         search_climb_m, search_climb_speed_m_s};
@@ -171,6 +186,21 @@ struct is_mission_mass_estimator<
     std::enable_if_t<std::is_same_v<decltype(std::declval<M&>().command_valve(std::declval<Scalar>(), true)), Status> &&
                      std::is_same_v<decltype(std::declval<const M&>().empty()), bool> &&
                      payload::is_mass_policy_v<M, Scalar>>> : std::true_type {};
+
+template <typename M, typename Scalar, typename = void>
+struct has_liquid_model : std::false_type {};
+template <typename M, typename Scalar>
+struct has_liquid_model<
+    M, Scalar,
+    std::enable_if_t<std::is_same_v<decltype(std::declval<const M&>().model()), const payload::BlowdownModel<Scalar>&> &&
+                     std::is_same_v<decltype(std::declval<const M&>().remaining_liquid_m3()), Scalar>>>
+    : std::true_type {};
+template <typename M, typename Scalar, typename = void>
+struct has_flow_scale : std::false_type {};
+template <typename M, typename Scalar>
+struct has_flow_scale<M, Scalar,
+                      std::enable_if_t<std::is_same_v<decltype(std::declval<const M&>().flow_scale()), Scalar>>>
+    : std::true_type {};
 
 /// Straight rest-to-rest moves, up to two in a row (climb, then transit).
 template <typename Scalar>
@@ -243,15 +273,18 @@ class CoatingMission {
   using PanelEstimator = perception::PanelEstimator<Scalar, MaxPoints>;
   using Options = CoatingMissionOptions<Scalar>;
   using Output = MissionOutput<Scalar>;
+  using LiquidPlan = planning::LiquidPlan<Scalar, MaxLegs>;
 
   CoatingMission(const Navigation& nav, const MassEstimator& mass, std::uint64_t seed = 1)
       : nav_(nav), cascade_(Compensation(Panel{}), mass), perception_(seed) {}
 
   /// Validates everything, then adopts it; back to Idle on the ground. On
-  /// failure nothing changes.
+  /// failure nothing changes; kInvalidParameter for liquid_aware with a mass
+  /// estimator that has no blowdown model.
   Status configure(const model::QuadrotorParams<Scalar>& vehicle, const Options& o) {
     Status s = o.validate();
     if (s != Status::kOk) return s;
+    if (o.liquid_aware && !detail::has_liquid_model<MassEstimator, Scalar>::value) return Status::kInvalidParameter;
     if ((s = vehicle.validate()) != Status::kOk) return s;
     StageManager<Scalar> stages;
     if ((s = stages.configure(o.stages)) != Status::kOk) return s;
@@ -280,6 +313,7 @@ class CoatingMission {
     perception_.reset();
     path_failed_ = false;
     planned_ = false;
+    liquid_status_ = Status::kNotInitialized;
     path_time_s_ = Scalar(-1);
     moves_.hold(Vector3<Scalar>::Zero());
     valve_ = false;
@@ -440,6 +474,11 @@ class CoatingMission {
   const StageManager<Scalar>& stages() const { return stages_; }
   const Options& options() const { return opt_; }
   const Output& last_output() const { return last_; }
+  /// The liquid budget of the last plan (options.liquid_aware) and its
+  /// Status: kNotInitialized before one, kCapacityFull when the tank did not
+  /// feed the target film (planning/liquid_budget.hpp).
+  const LiquidPlan& liquid_plan() const { return liquid_; }
+  Status liquid_status() const { return liquid_status_; }
   /// The estimated panel the path was planned over (kNotInitialized before).
   Status planned_panel(Panel& out) const {
     if (!planned_) return Status::kNotInitialized;
@@ -547,7 +586,7 @@ class CoatingMission {
 
   void plan_from(const Vector3<Scalar>& start) {
     Panel est;
-    if (perception_.panel(est) != Status::kOk || path_.plan(est, start, opt_.coverage) != Status::kOk) {
+    if (perception_.panel(est) != Status::kOk || plan_path(est, start) != Status::kOk) {
       path_failed_ = true;
       path_time_s_ = Scalar(-1);
       moves_.hold(start);
@@ -560,10 +599,38 @@ class CoatingMission {
     path_time_s_ = Scalar(0);
   }
 
+  /// The coverage path over `est`: at one speed, or (liquid_aware) first the
+  /// geometry, then the speeds the liquid budget gives.
+  Status plan_path(const Panel& est, const Vector3<Scalar>& start) {
+    if constexpr (detail::has_liquid_model<MassEstimator, Scalar>::value) {
+      if (opt_.liquid_aware) {
+        planning::CoverageOptions<Scalar> whole = opt_.coverage;
+        whole.first_sweep = 0;
+        whole.sweep_limit = 0;
+        Status s = path_.plan(est, start, whole);
+        if (s != Status::kOk) return s;
+        const MassEstimator& m = cascade_.mass_policy();
+        Scalar scale = Scalar(1);
+        if constexpr (detail::has_flow_scale<MassEstimator, Scalar>::value) scale = m.flow_scale();
+        liquid_status_ = planning::plan_liquid(path_, opt_.coverage, m.model(), m.remaining_liquid_m3(), scale,
+                                               opt_.application, liquid_);
+        const bool fly_fed = liquid_status_ == Status::kCapacityFull &&
+                             opt_.application.policy == planning::LiquidPolicy::kFitTank && liquid_.sweeps_fed > 0;
+        if (liquid_status_ != Status::kOk && !fly_fed) return liquid_status_;
+        planning::CoverageOptions<Scalar> c = opt_.coverage;
+        if (fly_fed && (c.sweep_limit == 0 || c.sweep_limit > liquid_.sweeps_fed)) c.sweep_limit = liquid_.sweeps_fed;
+        return path_.plan(est, start, c, liquid_.speed_m_s.data(), liquid_.sweeps);
+      }
+    }
+    return path_.plan(est, start, opt_.coverage);
+  }
+
   Navigation nav_;
   Cascade cascade_;
   PanelEstimator perception_;
   Path path_{};
+  LiquidPlan liquid_{};
+  Status liquid_status_ = Status::kNotInitialized;
   Panel planned_panel_{};
   StageManager<Scalar> stages_{};
   Options opt_{};

@@ -120,6 +120,9 @@ class BlowdownModel {
 
   Scalar liquid_m3(const State& x) const { return held_liquid_m3(vc_ - x.gas_m3); }
   Scalar gauge_pressure_pa(const State& x) const { return x.pressure_pa - pa_; }
+  /// Liquid still held when the overpressure is gone (m^3, (B2) at p = p_amb;
+  /// 0 when the liquid runs out first): what the valve can never release.
+  Scalar stall_liquid_m3() const { return held_liquid_m3(vc_ - u_end_); }
   /// True once the liquid is gone or the overpressure with it.
   bool exhausted(const State& x) const { return !(x.gas_m3 < u_end_); }
   bool empty(const State& x) const { return !(x.gas_m3 < vc_); }

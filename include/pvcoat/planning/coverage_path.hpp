@@ -35,10 +35,20 @@
 // Timing: every leg is rest to rest (trapezoidal_profile.hpp), so velocity is
 // continuous and zero at the corners and |a| <= a_max everywhere.
 //
+// Speed: one cruise speed for every sweep (sweep_speed_m_s), or one per
+// sweep given to plan() (planning/liquid_budget.hpp makes them follow the
+// tank's predicted flow, so the film stays constant while the pressure falls).
+//
+// Tank loads: first_sweep / sweep_limit plan only sweeps [first, first +
+// limit) of the panel's N (same sweep lines, same indices), so that a plan
+// split into tank loads resumes with the sweep after the last one flown.
+//
 // Accepted option ranges (kInvalidParameter outside; finite is checked first):
 //   swath_m [1e-3, 10] m, standoff_m [1e-3, 100] m, overrun_m [0, 100] m,
 //   approach_height_m and exit_climb_m [0, 1e3] m, speeds and max_accel
-//   [1e-3, 100] (m/s, m/s^2), valve leads [0, 1] s, |yaw_rad| <= 1e4 rad.
+//   [1e-3, 100] (m/s, m/s^2), valve leads [0, 1] s, |yaw_rad| <= 1e4 rad,
+//   first_sweep and sweep_limit >= 0 (0: to the last sweep); a first_sweep
+//   at or past the panel's last sweep is kOutOfRange.
 // The number of sweeps is compared with MaxLegs in floating point, before any
 // conversion to int (kCapacityFull). The start and the panel corners must lie
 // within 1e5 m of the world origin per axis and every leg within the profile's
@@ -76,6 +86,8 @@ struct CoverageOptions {
   Scalar close_lead_s = Scalar(0.05);
   Scalar yaw_rad = Scalar(0);           // constant heading along the path
   JetDirection jet = JetDirection::kWorldVertical;
+  int first_sweep = 0;   // first sweep (of the whole panel's) this plan flies
+  int sweep_limit = 0;   // at most this many sweeps; 0: all from first_sweep
 
   Status validate() const {
     const Scalar v[] = {swath_m, standoff_m, overrun_m, approach_height_m, exit_climb_m,
@@ -87,7 +99,8 @@ struct CoverageOptions {
     if (!(swath_m > Scalar(0)) || !(standoff_m > Scalar(0)) || overrun_m < Scalar(0) ||
         approach_height_m < Scalar(0) || exit_climb_m < Scalar(0) || !(sweep_speed_m_s > Scalar(0)) ||
         !(transit_speed_m_s > Scalar(0)) || !(max_accel_m_s2 > Scalar(0)) || open_lead_s < Scalar(0) ||
-        close_lead_s < Scalar(0) || open_lead_s > Scalar(1) || close_lead_s > Scalar(1)) {
+        close_lead_s < Scalar(0) || open_lead_s > Scalar(1) || close_lead_s > Scalar(1) ||
+        first_sweep < 0 || sweep_limit < 0) {
       return Status::kInvalidParameter;
     }
     // Physical ranges of the header comment.
@@ -112,11 +125,17 @@ struct Leg {
   int sweep = -1;  // sweep index for kSweep legs
 };
 
-/// A valve command interval [open_cmd_s, close_cmd_s) for one sweep.
+/// A valve command interval [open_cmd_s, close_cmd_s) for one sweep, and
+/// what the liquid budget needs of it.
 template <typename Scalar>
 struct ValveWindow {
   Scalar open_cmd_s = Scalar(0);
   Scalar close_cmd_s = Scalar(0);
+  /// Time the impact point takes to cross the panel (s): the valve's flow
+  /// time when the leads equal its opening and closing delays.
+  Scalar flow_s = Scalar(0);
+  Scalar on_panel_m = Scalar(0);  // length of the sweep line over the panel
+  int sweep = 0;                  // index among the panel's sweeps
 };
 
 /// What the controller and the valve get at time t.
@@ -145,11 +164,15 @@ class CoveragePath {
   /// Plans the coverage of `panel` starting from start_w. kNotInitialized for
   /// an invalid panel; kNonFinite; kInvalidParameter for bad options;
   /// kCapacityFull when the sweeps need more than MaxLegs legs; kOutOfRange
-  /// when a valve lead does not fit in the overrun or a point lies outside the
-  /// ranges of the header comment; kDegenerate when a sweep is too short to fly. The previous plan is kept
-  /// on failure.
+  /// when a valve lead does not fit in the overrun, a point lies outside the
+  /// ranges of the header comment or first_sweep is past the last sweep;
+  /// kDegenerate when a sweep is too short to fly. sweep_speeds_m_s, when
+  /// given, holds n_speeds >= sweep_count() cruise speeds indexed by the
+  /// panel's sweep index (each in [1e-3, 100] m/s; kInvalidParameter if too
+  /// few or out of range, kNonFinite). The previous plan is kept on failure.
   Status plan(const geometry::Panel<Scalar>& panel, const Vector3<Scalar>& start_w,
-              const CoverageOptions<Scalar>& opt) {
+              const CoverageOptions<Scalar>& opt, const Scalar* sweep_speeds_m_s = nullptr,
+              int n_speeds = 0) {
     if (!panel.valid()) return Status::kNotInitialized;
     if (!all_finite(start_w)) return Status::kNonFinite;
     const Status os = opt.validate();
@@ -198,6 +221,17 @@ class CoveragePath {
     const int n_sweeps_needed = static_cast<int>(sweeps_needed);
     const int n_sweeps = n_sweeps_needed > 1 ? n_sweeps_needed : 1;
     const Scalar spacing = length / static_cast<Scalar>(n_sweeps);
+    if (opt.first_sweep >= n_sweeps) return Status::kOutOfRange;
+    const int first = opt.first_sweep;
+    const int end = opt.sweep_limit > 0 && opt.sweep_limit < n_sweeps - first ? first + opt.sweep_limit : n_sweeps;
+    if (sweep_speeds_m_s != nullptr) {
+      if (n_speeds < n_sweeps) return Status::kInvalidParameter;
+      for (int k = first; k < end; ++k) {
+        const Scalar vk = sweep_speeds_m_s[k];
+        if (!is_finite(vk)) return Status::kNonFinite;
+        if (!within(vk, Scalar(1e-3), Scalar(100))) return Status::kInvalidParameter;
+      }
+    }
 
     const Scalar lift = opt.jet == JetDirection::kWorldVertical ? opt.standoff_m / n.z() : opt.standoff_m;
     const Vector3<Scalar> offset =
@@ -215,7 +249,8 @@ class CoveragePath {
     Scalar t = Scalar(0);
     Status st = Status::kOk;
     // Returns false when the leg is too short to fly (and was skipped).
-    auto add_leg = [&](const Vector3<Scalar>& a, const Vector3<Scalar>& b, LegKind kind, int sweep) {
+    auto add_leg = [&](const Vector3<Scalar>& a, const Vector3<Scalar>& b, LegKind kind, int sweep,
+                       Scalar vmax) {
       const Vector3<Scalar> d = b - a;
       const Scalar len = d.norm();
       if (!(len > Scalar(1e-6))) return false;  // nothing to fly
@@ -225,7 +260,6 @@ class CoveragePath {
       leg.kind = kind;
       leg.sweep = sweep;
       leg.t0_s = t;
-      const Scalar vmax = kind == LegKind::kSweep ? opt.sweep_speed_m_s : opt.transit_speed_m_s;
       const Status ps = leg.profile.plan(len, vmax, opt.max_accel_m_s2);
       if (ps != Status::kOk) st = ps;
       t += leg.profile.duration_s;
@@ -233,23 +267,25 @@ class CoveragePath {
     };
 
     Vector3<Scalar> prev = start_w;
-    for (int k = 0; k < n_sweeps; ++k) {
+    const Scalar vt = opt.transit_speed_m_s;
+    for (int k = first; k < end; ++k) {
       const Scalar vk = v_lo + (static_cast<Scalar>(k) + Scalar(0.5)) * spacing;
       Scalar u_lo = Scalar(0), u_hi = Scalar(0);
       if (!interval_at(q, vk, u_lo, u_hi)) return Status::kDegenerate;
       const Scalar ua = forward ? u_lo - opt.overrun_m : u_hi + opt.overrun_m;
       const Scalar ub = forward ? u_hi + opt.overrun_m : u_lo - opt.overrun_m;
       const Vector3<Scalar> a = setpoint_at(ua, vk), b = setpoint_at(ub, vk);
-      if (k == 0) {
+      if (k == first) {
         const Vector3<Scalar> above = a + opt.approach_height_m * Vector3<Scalar>::UnitZ();
-        (void)add_leg(prev, above, LegKind::kApproach, -1);
-        (void)add_leg(above, a, LegKind::kApproach, -1);
+        (void)add_leg(prev, above, LegKind::kApproach, -1, vt);
+        (void)add_leg(above, a, LegKind::kApproach, -1, vt);
       } else {
-        (void)add_leg(prev, a, LegKind::kTurn, -1);
+        (void)add_leg(prev, a, LegKind::kTurn, -1, vt);
       }
       // A sweep lost to rounding (panel coordinates far from the origin) would
       // leave the panel uncoated and the valve window without a leg.
-      if (!add_leg(a, b, LegKind::kSweep, k)) return Status::kDegenerate;
+      const Scalar vs = sweep_speeds_m_s != nullptr ? sweep_speeds_m_s[k] : opt.sweep_speed_m_s;
+      if (!add_leg(a, b, LegKind::kSweep, k, vs)) return Status::kDegenerate;
       if (st != Status::kOk) return st;
       const Leg<Scalar>& sw = legs[static_cast<std::size_t>(nl - 1)];
       // Arc length where the impact point crosses onto and off the panel.
@@ -257,6 +293,9 @@ class CoveragePath {
       ValveWindow<Scalar> w;
       w.open_cmd_s = sw.t0_s + sw.profile.time_at(s_on) - opt.open_lead_s;
       w.close_cmd_s = sw.t0_s + sw.profile.time_at(s_off) - opt.close_lead_s;
+      w.flow_s = sw.profile.time_at(s_off) - sw.profile.time_at(s_on);
+      w.on_panel_m = u_hi - u_lo;
+      w.sweep = k;
       if (w.open_cmd_s < sw.t0_s || w.close_cmd_s > sw.t0_s + sw.profile.duration_s ||
           !(w.close_cmd_s > w.open_cmd_s)) {
         return Status::kOutOfRange;
@@ -265,7 +304,7 @@ class CoveragePath {
       prev = b;
       forward = !forward;
     }
-    (void)add_leg(prev, prev + opt.exit_climb_m * Vector3<Scalar>::UnitZ(), LegKind::kExit, -1);
+    (void)add_leg(prev, prev + opt.exit_climb_m * Vector3<Scalar>::UnitZ(), LegKind::kExit, -1, vt);
     if (st != Status::kOk) return st;
     if (nl == 0) return Status::kDegenerate;
 
@@ -274,6 +313,7 @@ class CoveragePath {
     n_legs_ = nl;
     n_valve_ = nv;
     n_sweeps_ = n_sweeps;
+    first_sweep_ = first;
     spacing_m_ = spacing;
     duration_s_ = t;
     u_w_ = u;
@@ -341,9 +381,14 @@ class CoveragePath {
   Scalar duration_s() const { return duration_s_; }
   int leg_count() const { return n_legs_; }
   const Leg<Scalar>& leg(int i) const { return legs_[idx(i)]; }
+  /// Sweeps of the whole panel; this plan flies flown_sweep_count() of them
+  /// from first_sweep() (all unless the options limit it).
   int sweep_count() const { return n_sweeps_; }
+  int first_sweep() const { return first_sweep_; }
+  int flown_sweep_count() const { return n_valve_; }
   /// Distance between neighbouring sweep lines (m), <= the swath.
   Scalar sweep_spacing_m() const { return spacing_m_; }
+  /// Window of the k-th flown sweep, k in [0, flown_sweep_count()).
   const ValveWindow<Scalar>& valve_window(int k) const { return valve_[idx(k)]; }
   /// In-plane unit axes: sweep direction (short side) and step direction (long side).
   const Vector3<Scalar>& sweep_axis_w() const { return u_w_; }
@@ -381,7 +426,7 @@ class CoveragePath {
 
   std::array<Leg<Scalar>, kCap> legs_{};
   std::array<ValveWindow<Scalar>, kCap> valve_{};
-  int n_legs_ = 0, n_valve_ = 0, n_sweeps_ = 0;
+  int n_legs_ = 0, n_valve_ = 0, n_sweeps_ = 0, first_sweep_ = 0;
   Scalar spacing_m_ = Scalar(0), duration_s_ = Scalar(0), yaw_rad_ = Scalar(0);
   Vector3<Scalar> u_w_ = Vector3<Scalar>::UnitX(), v_w_ = Vector3<Scalar>::UnitY();
   Vector3<Scalar> start_w_ = Vector3<Scalar>::Zero(), end_w_ = Vector3<Scalar>::Zero();

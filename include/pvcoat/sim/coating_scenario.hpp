@@ -173,6 +173,11 @@ struct CoatingReport {
   double vio_rmse_pos_cm = 0.0, vio_rmse_att_deg = 0.0;
   bool panel_planned = false;
   double sweep_spacing_cm = 0.0;            // of the flown plan
+  /// Liquid budget of the plan (mission.liquid_aware): its Status, the film
+  /// the speeds follow, the sweeps fed of all, the tank loads the target needs.
+  Status liquid_status = Status::kNotInitialized;
+  double planned_film_um = 0.0, max_film_um = 0.0;
+  int sweeps_fed = 0, sweeps = 0, liquid_loads = 0;
   double corner_error_max_cm = -1.0, corner_error_mean_cm = -1.0;
   long non_finite = 0;                      // non-finite values seen in estimates or commands
   bool collided = false;                    // nozzle or a rotor centre went below the panel plane
@@ -462,6 +467,14 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
   if (m->planned_panel(est) == Status::kOk || m->perception().panel(est) == Status::kOk) {
     r.panel_planned = m->path().valid();
     r.sweep_spacing_cm = 100.0 * m->path().sweep_spacing_m();
+    r.sweeps = m->path().sweep_count();
+    r.liquid_status = m->liquid_status();
+    if (r.liquid_status == Status::kOk || r.liquid_status == Status::kCapacityFull) {
+      r.planned_film_um = m->liquid_plan().planned_film_um;
+      r.max_film_um = m->liquid_plan().max_film_um;
+      r.sweeps_fed = m->liquid_plan().sweeps_fed;
+      r.liquid_loads = m->liquid_plan().loads;
+    }
     double worst = 0.0, sum = 0.0;
     for (const auto& c : est.corners_w()) {
       double d = 1e9;

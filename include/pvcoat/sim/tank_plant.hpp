@@ -185,9 +185,10 @@ class TankPlant {
 
   // In chunks of at most kMaxSubsteps RK4 steps, so that the step count is an
   // int for any finite dt (a clock jump of hours is a valid step). The loop
-  // ends when the tank runs dry, when (u, p) is at rest (no flow, or a chunk
-  // that changes nothing in this precision), or after kMaxChunks chunks
-  // (2^32 steps, 50 days at the default 1 ms: a tank is empty long before).
+  // ends when the tank runs dry (integrate_chunk vents the gas then), when
+  // (u, p) is at rest (a chunk that changes nothing in this precision: no
+  // flow, or a step below its rounding), or after kMaxChunks chunks (2^32
+  // steps, 50 days at the default 1 ms: a tank is empty long before).
   static constexpr int kMaxSubsteps = 1 << 16;
   static constexpr int kMaxChunks = 1 << 16;
   void integrate(Scalar dt) {
@@ -196,14 +197,12 @@ class TankPlant {
         pg_ = p_.ambient_pressure_pa;  // the gas vents
         return;
       }
-      if (!(flow_at(u_, pg_) > Scalar(0))) return;
       const Scalar chunk = std::min(dt, p_.max_step_s * Scalar(kMaxSubsteps));
       const Scalar u_before = u_, p_before = pg_;
       integrate_chunk(chunk);
       if (u_ == u_before && pg_ == p_before) return;
       dt -= chunk;  // may stay put in float for a huge dt: kMaxChunks ends it
     }
-    if (empty()) pg_ = p_.ambient_pressure_pa;
   }
   void integrate_chunk(Scalar dt) {
     int n = static_cast<int>(std::ceil(dt / p_.max_step_s));
