@@ -1,7 +1,8 @@
 // Benchmarks of the detection-to-coating chain: one detection (RANSAC over the
 // detector box of a simulated 160 x 120 depth frame, corners, fusion), the
 // corner extraction alone, one coverage-path sample, planning a whole panel,
-// one stage-manager step; float and double.
+// the liquid-aware plan (budget + path at its speeds), one stage-manager
+// step; float and double.
 // Run: build/ci/benchmarks/pvcoat_bench --benchmark_filter=Mission
 //      --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 #include <benchmark/benchmark.h>
@@ -65,6 +66,29 @@ void BM_MissionPlan(benchmark::State& state) {
 }
 BENCHMARK_TEMPLATE(BM_MissionPlan, float);
 BENCHMARK_TEMPLATE(BM_MissionPlan, double);
+
+// The liquid-aware plan of the same panel: the budget's bisection over the
+// sweeps (planning/liquid_budget.hpp) and the path at its speeds, from the
+// paper's tank full (what CoatingMission does when it enters Approach).
+template <typename S>
+void BM_MissionLiquidPlan(benchmark::State& state) {
+  const auto panel = bench_panel<S>();
+  auto path = std::make_unique<pvcoat::planning::CoveragePath<S>>();
+  const pvcoat::planning::CoverageOptions<S> opt;
+  const Vector3<S> start(S(-1), S(-1), S(0.5));
+  pvcoat::payload::BlowdownModel<S> model;
+  auto lp = std::make_unique<pvcoat::planning::LiquidPlan<S, 256>>();
+  const pvcoat::planning::ApplicationOptions<S> ao;
+  const S full = model.liquid_m3(model.initial_state());
+  for (auto _ : state) {
+    (void)path->plan(panel, start, opt);
+    (void)pvcoat::planning::plan_liquid(*path, opt, model, full, S(1), ao, *lp);
+    benchmark::DoNotOptimize(path->plan(panel, start, opt, lp->speed_m_s.data(), lp->sweeps));
+  }
+  state.counters["sweeps_fed"] = static_cast<double>(lp->sweeps_fed);
+}
+BENCHMARK_TEMPLATE(BM_MissionLiquidPlan, float);
+BENCHMARK_TEMPLATE(BM_MissionLiquidPlan, double);
 
 template <typename S>
 void BM_MissionSample(benchmark::State& state) {

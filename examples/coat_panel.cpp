@@ -48,6 +48,7 @@ struct Options {
   bool vio = true;
   std::string nozzle = "single";
   double film_um = 40.0;  // > 0: liquid-aware sweep speeds for this film
+  bool valve_by_position = true;
   std::string csv_dir;
   bool csv = false;
   int monte_carlo = 0;
@@ -69,6 +70,8 @@ int usage(FILE* f, int status) {
                "  --nozzle single|bar    spray nozzle layout (single)\n"
                "  --film-um F            target wet film (um = ml/m^2): sweep speeds follow the tank's predicted\n"
                "                         flow, thinned to what the tank holds; 0: the paper's fixed 0.3 m/s (40)\n"
+               "  --valve position|plan  valve keyed to the estimated position along the sweep, or to the\n"
+               "                         plan's time windows (position)\n"
                "  --csv-dir DIR          write timeseries.csv, events.csv, deposit.csv there\n"
                "  --format table|csv     output format (table); csv rows are mission,condition,metric,value\n"
                "  --monte-carlo N        N missions with random wind, noise and model mismatch, on all cores\n"
@@ -135,6 +138,10 @@ Options parse(int argc, char** argv) {
     } else if (a == "--film-um") {
       o.film_um = number("--film-um", v);
       if (!(o.film_um == 0.0 || (o.film_um > 0.0 && o.film_um <= 1e4))) fail("--film-um must be 0 or in (0, 1e4]");
+    } else if (a == "--valve") {
+      const std::string s = v;
+      if (s != "position" && s != "plan") fail("--valve must be position or plan");
+      o.valve_by_position = s == "position";
     } else if (a == "--csv-dir") {
       o.csv_dir = v;
     } else if (a == "--format") {
@@ -191,6 +198,8 @@ sim::CoatingScenario make_scenario(const Options& o) {
   sc.mission.coverage.yaw_rad = 0.0;
   sc.calibration_error_px = o.calib_error_px;
   sc.world.nozzle_bar = o.nozzle == "bar";
+  sc.mission.valve_trigger =
+      o.valve_by_position ? mission::ValveTrigger::kEstimatedPosition : mission::ValveTrigger::kPlanTime;
   if (o.film_um > 0.0) {
     sc.mission.liquid_aware = true;
     sc.mission.application.policy = pvcoat::planning::LiquidPolicy::kFitTank;

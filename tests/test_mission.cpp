@@ -131,14 +131,17 @@ using HandMission = mission::CoatingMission<double, mission::ExternalNavigation<
 struct HandFlight {
   std::vector<Stage> stages{Stage::kIdle};
   double valve_s_outside_coat = 0.0, valve_s = 0.0;
+  double valve_s_off_panel = 0.0;  // valve open with the vehicle not above the planned panel
   std::size_t allocations = 0;
   long non_finite = 0;
 };
 
-/// A perfect vehicle (it is wherever the mission's setpoint says) flown from
-/// the start command to the landing, the camera rendered by HandCamera.
+/// A perfect vehicle (it is wherever the mission's setpoint says; while
+/// coating, lag_s times the setpoint's velocity behind it: a first-order
+/// tracking lag) flown from the start command to the landing, the camera
+/// rendered by HandCamera.
 HandFlight fly_by_hand(HandMission& m, const pvcoat::geometry::Panel<double>& panel,
-                       const mission::CoatingMissionOptions<double>& o, double dt) {
+                       const mission::CoatingMissionOptions<double>& o, double dt, double lag_s = 0.0) {
   HandFlight f;
   mission::NavigationEstimate<double> e;
   e.p_w = V3(0, 0, 0.1);
@@ -157,8 +160,14 @@ HandFlight fly_by_hand(HandMission& m, const pvcoat::geometry::Panel<double>& pa
     if (out.stage.changed) f.stages.push_back(out.stage.stage);
     if (out.valve_open) (out.stage.stage == Stage::kCoat ? f.valve_s : f.valve_s_outside_coat) += dt;
     if (!pvcoat::all_finite(out.omega_rad_s) || !pvcoat::all_finite(out.setpoint.p_w)) ++f.non_finite;
+    pvcoat::geometry::Panel<double> planned;
+    if (out.valve_open && m.planned_panel(planned) == Status::kOk &&
+        !planned.footprint().contains(e.p_w.head<2>())) {
+      f.valve_s_off_panel += dt;
+    }
     e.p_w = out.stage.stage == Stage::kIdle ? e.p_w : out.setpoint.p_w;
     e.v_w = out.stage.stage == Stage::kIdle ? V3::Zero() : out.setpoint.v_w;
+    if (out.stage.stage == Stage::kCoat) e.p_w -= lag_s * e.v_w;
     if (k % 250 == 0 && out.stage.stage == Stage::kSearch) {
       const Eigen::Matrix3d R_wc = o.R_bc;  // level body: camera rotation is the mounting
       if (cam->render(panel, R_wc, e.p_w + o.p_bc)) {
@@ -257,6 +266,37 @@ TEST(CoatingMission, LiquidAwarePlanReleasesTheTargetFilmFromTheEstimatorsTank) 
   const double released = before_m3 - m->mass_estimator().remaining_liquid_m3();
   EXPECT_NEAR(released, 140e-6 * strips_m2, slack_m3);
   EXPECT_EQ(f.valve_s_outside_coat, 0.0);
+}
+
+TEST(CoatingMission, ValveKeyedToTheEstimateSpraysWhereTheLaggingVehicleIs) {
+  // The vehicle 0.67 s behind its setpoint, 20 cm at the 0.3 m/s sweeps
+  // (paper E4's outdoor flight lagged 29 cm RMS along its sweeps): the plan's
+  // windows open the valve while the jet is still short of the panel, for
+  // 0.67 s of every sweep; keyed to the estimate, the valve opens only
+  // open_lead_s (0.05 s) before the vehicle itself crosses the edge.
+  const auto panel = panel_at(V3(2.0, 0.0, 0.6), 1.0, 0.6, 0.2);
+  const double dt = 0.002, lag = 0.2 / 0.3;
+  auto o = hand_options();
+  auto by_time = hand_mission(o);
+  const HandFlight ft = fly_by_hand(*by_time, panel, o, dt, lag);
+  o.valve_trigger = mission::ValveTrigger::kEstimatedPosition;
+  auto by_pos = hand_mission(o);
+  const HandFlight fp = fly_by_hand(*by_pos, panel, o, dt, lag);
+  EXPECT_EQ(ft.stages, kWholeMission);
+  EXPECT_EQ(fp.stages, kWholeMission);
+  EXPECT_EQ(fp.allocations, 0u);
+  const int sweeps = by_pos->path().sweep_count();
+  ASSERT_EQ(by_time->path().sweep_count(), sweeps);
+  const double v = o.coverage.sweep_speed_m_s;
+  EXPECT_GT(ft.valve_s_off_panel, 0.8 * sweeps * lag);
+  EXPECT_LT(fp.valve_s_off_panel, sweeps * (o.coverage.open_lead_s + 2 * dt));
+  // About the same spraying time: each sweep crosses the same panel at the
+  // sweep speed, but the lagging vehicle catches up while the setpoint brakes
+  // in the overrun (at up to v + lag a), so the last centimetres go faster.
+  const double crossing_s = 0.6 / v;  // the panel's 0.6 m side is swept
+  EXPECT_NEAR(fp.valve_s, sweeps * crossing_s, 0.1 * sweeps * crossing_s);
+  EXPECT_NEAR(ft.valve_s, sweeps * crossing_s, 0.1 * sweeps * crossing_s);
+  EXPECT_EQ(fp.valve_s_outside_coat, 0.0);
 }
 
 TEST(CoatingMission, LiquidAwareNeedsAMassEstimatorWithATankModel) {

@@ -591,12 +591,13 @@ std::vector<Row> run_e4(const Options& o) {
   check(id.status, "E4 identification");
   std::vector<Row> rows;
   // Single jet with and without compensation at the paper's fixed sweep
-  // speed (the paper's conditions); the single jet with liquid-aware sweeps
-  // (planning/liquid_budget.hpp: speeds follow the identified blowdown model
-  // for a 40 um film, thinned to what the tank feeds); then the best
-  // configuration: a 5-nozzle bar (3 cm pitch) with the sweep spacing whose
-  // film CV stays <= 25 % by the footprint identified from the card test
-  // (planning::max_spacing_for_cv), with liquid-aware sweeps.
+  // speed and valve schedule (the paper's conditions); the single jet with
+  // liquid-aware sweeps (planning/liquid_budget.hpp: speeds follow the
+  // identified blowdown model for a 40 um film, thinned to what the tank
+  // feeds) and the valve keyed to the estimated position along the sweep;
+  // then the best configuration: the same with a 5-nozzle bar (3 cm pitch)
+  // at the sweep spacing whose film CV stays <= 25 % by the footprint
+  // identified from the card test (planning::max_spacing_for_cv).
   for (int cond = 0; cond < 4; ++cond) {
     const bool comp = cond != 1, bar = cond == 3, liquid = cond >= 2;
     double sx = 0, sy = 0, sz = 0, cov = 0, used = 0, cvs = 0, over = 0, film = 0;
@@ -611,6 +612,7 @@ std::vector<Row> run_e4(const Options& o) {
         sc.mission.liquid_aware = true;
         sc.mission.application.policy = pvcoat::planning::LiquidPolicy::kFitTank;
         sc.mission.application.film_um = 40.0;
+        sc.mission.valve_trigger = pvcoat::mission::ValveTrigger::kEstimatedPosition;
       }
       if (bar) {
         sc.world.nozzle_bar = true;

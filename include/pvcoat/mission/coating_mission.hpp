@@ -64,6 +64,12 @@
 
 namespace pvcoat::mission {
 
+/// What opens the valve while coating (CoatingMissionOptions::valve_trigger).
+enum class ValveTrigger : std::uint8_t {
+  kPlanTime,           // the path's valve windows by path time (the planned schedule)
+  kEstimatedPosition,  // the estimated position along the sweep being flown
+};
+
 template <typename Scalar>
 struct CoatingMissionOptions {
   StageManagerOptions<Scalar> stages{};
@@ -81,6 +87,15 @@ struct CoatingMissionOptions {
   /// ones are flown. Off: every sweep at coverage.sweep_speed_m_s.
   bool liquid_aware = false;
   planning::ApplicationOptions<Scalar> application{};
+  /// kPlanTime opens the valve in the path's windows, wherever the vehicle
+  /// is. kEstimatedPosition keys it to the navigation estimate: open while
+  /// the estimate, predicted coverage.open_lead_s (opening) or close_lead_s
+  /// (closing) ahead at its speed along the sweep, lies over the panel's part
+  /// of the sweep line last entered by the path, and within one sweep spacing
+  /// of that line. A vehicle that lags its setpoint (wind, no position
+  /// integrator: paper E4's 29 cm along the sweeps) then sprays the panel
+  /// where it is instead of the plan's time-shifted stretch.
+  ValveTrigger valve_trigger = ValveTrigger::kPlanTime;
   bool ground_effect_compensation = true;
   bool mass_compensation = true;
   bool position_integrator = true;
@@ -122,6 +137,9 @@ struct CoatingMissionOptions {
     if ((s = compensation.validate()) != Status::kOk) return s;
     if ((s = perception.validate()) != Status::kOk) return s;
     if (liquid_aware && (s = application.validate()) != Status::kOk) return s;
+    if (valve_trigger != ValveTrigger::kPlanTime && valve_trigger != ValveTrigger::kEstimatedPosition) {
+      return Status::kInvalidParameter;
+    }
     const Scalar v[] = {transit_speed_m_s, vertical_speed_m_s, max_accel_m_s2, return_height_m,
                         land_below_home_m, detection_max_speed_m_s, max_estimate_age_s,
                         search_climb_m, search_climb_speed_m_s};
@@ -313,6 +331,7 @@ class CoatingMission {
     perception_.reset();
     path_failed_ = false;
     planned_ = false;
+    sweep_leg_ = valve_leg_ = -1;
     liquid_status_ = Status::kNotInitialized;
     path_time_s_ = Scalar(-1);
     moves_.hold(Vector3<Scalar>::Zero());
@@ -402,6 +421,7 @@ class CoatingMission {
       planning::CoverageSample<Scalar> smp;
       if (path_.sample(path_time_s_, smp) == Status::kOk) {
         sp = planning::to_position_setpoint(smp);
+        if (smp.kind == planning::LegKind::kSweep) sweep_leg_ = smp.leg;
       } else {
         sp = last_.setpoint;
       }
@@ -412,8 +432,11 @@ class CoatingMission {
     o.setpoint = sp;
     o.path_time_s = path_time_s_;
 
-    // Valve: open only while coating and inside a sweep's valve window.
-    const bool valve = so.stage == Stage::kCoat && path_time_s_ >= Scalar(0) && path_.valve_open(path_time_s_);
+    // Valve: open only while coating, inside a sweep's valve window by path
+    // time or over the panel's part of the sweep by the estimate.
+    const bool valve = so.stage == Stage::kCoat && path_time_s_ >= Scalar(0) &&
+                       (opt_.valve_trigger == ValveTrigger::kPlanTime ? path_.valve_open(path_time_s_)
+                                                                      : valve_at_estimate());
     if (valve != valve_) {
       (void)cascade_.mass_policy().command_valve(t, valve);
       valve_ = valve;
@@ -584,6 +607,38 @@ class CoatingMission {
 
   bool has_setpoint() const { return last_.stage.stage != Stage::kIdle; }
 
+  /// ValveTrigger::kEstimatedPosition: the along-track coordinate s of the
+  /// estimate on the last sweep leg entered, predicted by the lead at the
+  /// estimated along-track speed, against [s_on, s_off) of that sweep (the
+  /// overrun and the overrun plus the panel's length, coverage_path.hpp).
+  /// One opening per sweep: it opens once the prediction reaches s_on and
+  /// closes for good at s_off or when the estimate leaves the sweep line, so
+  /// that estimate noise at an edge cannot chatter the solenoid.
+  bool valve_at_estimate() {
+    if (sweep_leg_ < 0 || sweep_leg_ >= path_.leg_count()) return false;
+    if (sweep_leg_ != valve_leg_) {
+      valve_leg_ = sweep_leg_;
+      valve_phase_ = kValveBefore;
+    }
+    if (valve_phase_ == kValveDone) return false;
+    const planning::Leg<Scalar>& leg = path_.leg(sweep_leg_);
+    const int w = leg.sweep - path_.first_sweep();
+    if (leg.kind != planning::LegKind::kSweep || w < 0 || w >= path_.flown_sweep_count()) return false;
+    const Scalar s_on = opt_.coverage.overrun_m;
+    const Scalar s_off = s_on + path_.valve_window(w).on_panel_m;
+    const Vector3<Scalar> r = est_.p_w - leg.start_w;
+    const Scalar s = r.dot(leg.dir_w);
+    const Scalar v = est_.v_w.dot(leg.dir_w);
+    const bool on_line = (r - s * leg.dir_w).norm() <= path_.sweep_spacing_m();
+    const bool past_end = !(s + v * opt_.coverage.close_lead_s < s_off);
+    if (valve_phase_ == kValveBefore && on_line && !past_end && s + v * opt_.coverage.open_lead_s >= s_on) {
+      valve_phase_ = kValveOpen;
+    } else if (valve_phase_ == kValveOpen && (past_end || !on_line)) {
+      valve_phase_ = kValveDone;
+    }
+    return valve_phase_ == kValveOpen;
+  }
+
   void plan_from(const Vector3<Scalar>& start) {
     Panel est;
     if (perception_.panel(est) != Status::kOk || plan_path(est, start) != Status::kOk) {
@@ -594,6 +649,7 @@ class CoatingMission {
     }
     planned_panel_ = est;
     planned_ = true;
+    sweep_leg_ = valve_leg_ = -1;
     cascade_.compensation().surface() = est;
     cascade_.set_compensation_enabled(opt_.ground_effect_compensation);
     path_time_s_ = Scalar(0);
@@ -639,6 +695,11 @@ class CoatingMission {
   NavigationEstimate<Scalar> est_{};
   Output last_{};
   Scalar path_time_s_ = Scalar(-1);
+  int sweep_leg_ = -1;  // path leg of the last sweep the path clock entered
+  // kEstimatedPosition: where the valve is in the sweep of leg valve_leg_.
+  enum : std::uint8_t { kValveBefore, kValveOpen, kValveDone };
+  int valve_leg_ = -1;
+  std::uint8_t valve_phase_ = kValveBefore;
   double t_prev_s_ = 0.0, t0_s_ = 0.0;
   bool configured_ = false, started_ = false, has_estimate_ = false, valve_ = false, path_failed_ = false,
        planned_ = false;
