@@ -228,9 +228,9 @@ void print_table(const sim::CoatingReport& r, const Options& o) {
               r.valve_open_s);
   if (o.film_um > 0.0) {
     std::printf("  liquid plan (%s): film %.1f um planned for %.1f um asked (one tank feeds at most %.1f um), "
-                "%d of %d sweeps fed, %d tank load(s) for the asked film\n",
+                "%d of %d sweeps fed, %d at the speed limit (thicker film), %d tank load(s) for the asked film\n",
                 pvcoat::to_string(r.liquid_status), r.planned_film_um, o.film_um, r.max_film_um, r.sweeps_fed,
-                r.sweeps, r.liquid_loads);
+                r.sweeps, r.speed_limited, r.liquid_loads);
   }
   std::printf("  navigation error while airborne: %.2f cm, %.2f deg\n", r.vio_rmse_pos_cm, r.vio_rmse_att_deg);
   if (r.corner_error_max_cm >= 0) {

@@ -177,7 +177,7 @@ struct CoatingReport {
   /// the speeds follow, the sweeps fed of all, the tank loads the target needs.
   Status liquid_status = Status::kNotInitialized;
   double planned_film_um = 0.0, max_film_um = 0.0;
-  int sweeps_fed = 0, sweeps = 0, liquid_loads = 0;
+  int sweeps_fed = 0, sweeps = 0, liquid_loads = 0, speed_limited = 0;
   double corner_error_max_cm = -1.0, corner_error_mean_cm = -1.0;
   long non_finite = 0;                      // non-finite values seen in estimates or commands
   bool collided = false;                    // nozzle or a rotor centre went below the panel plane
@@ -474,6 +474,7 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
       r.max_film_um = m->liquid_plan().max_film_um;
       r.sweeps_fed = m->liquid_plan().sweeps_fed;
       r.liquid_loads = m->liquid_plan().loads;
+      r.speed_limited = m->liquid_plan().speed_limited;
     }
     double worst = 0.0, sum = 0.0;
     for (const auto& c : est.corners_w()) {
