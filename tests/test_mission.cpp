@@ -125,8 +125,11 @@ struct HandCamera {
   }
 };
 
-using HandMass = pvcoat::payload::BlowdownMassEstimator<double>;
-using HandMission = mission::CoatingMission<double, mission::ExternalNavigation<double>, HandMass>;
+template <typename S>
+using HandMassT = pvcoat::payload::BlowdownMassEstimator<S>;
+template <typename S>
+using HandMissionT = mission::CoatingMission<S, mission::ExternalNavigation<S>, HandMassT<S>>;
+using HandMission = HandMissionT<double>;
 
 struct HandFlight {
   std::vector<Stage> stages{Stage::kIdle};
@@ -139,15 +142,18 @@ struct HandFlight {
 /// A perfect vehicle (it is wherever the mission's setpoint says; while
 /// coating, lag_s times the setpoint's velocity behind it: a first-order
 /// tracking lag) flown from the start command to the landing, the camera
-/// rendered by HandCamera.
-HandFlight fly_by_hand(HandMission& m, const pvcoat::geometry::Panel<double>& panel,
-                       const mission::CoatingMissionOptions<double>& o, double dt, double lag_s = 0.0) {
+/// rendered by HandCamera (in double; the cloud handed over in S).
+template <typename S>
+HandFlight fly_by_hand(HandMissionT<S>& m, const pvcoat::geometry::Panel<double>& panel,
+                       const mission::CoatingMissionOptions<S>& o, double dt, double lag_s = 0.0) {
+  using V3S = pvcoat::Vector3<S>;
   HandFlight f;
-  mission::NavigationEstimate<double> e;
-  e.p_w = V3(0, 0, 0.1);
+  mission::NavigationEstimate<S> e;
+  e.p_w = V3S(S(0), S(0), S(0.1));
   e.healthy = true;
   auto cam = std::make_unique<HandCamera>();
-  mission::MissionOutput<double> out;
+  auto cloud = std::make_unique<std::array<V3S, HandCamera::kW * HandCamera::kH>>();
+  mission::MissionOutput<S> out;
   for (int k = 0; k < 200000; ++k) {
     const double t = 100.0 + k * dt;  // any clock: the mission counts from its first step
     e.t_s = t;
@@ -160,19 +166,20 @@ HandFlight fly_by_hand(HandMission& m, const pvcoat::geometry::Panel<double>& pa
     if (out.stage.changed) f.stages.push_back(out.stage.stage);
     if (out.valve_open) (out.stage.stage == Stage::kCoat ? f.valve_s : f.valve_s_outside_coat) += dt;
     if (!pvcoat::all_finite(out.omega_rad_s) || !pvcoat::all_finite(out.setpoint.p_w)) ++f.non_finite;
-    pvcoat::geometry::Panel<double> planned;
+    pvcoat::geometry::Panel<S> planned;
     if (out.valve_open && m.planned_panel(planned) == Status::kOk &&
-        !planned.footprint().contains(e.p_w.head<2>())) {
+        !planned.footprint().contains(e.p_w.template head<2>())) {
       f.valve_s_off_panel += dt;
     }
     e.p_w = out.stage.stage == Stage::kIdle ? e.p_w : out.setpoint.p_w;
-    e.v_w = out.stage.stage == Stage::kIdle ? V3::Zero() : out.setpoint.v_w;
-    if (out.stage.stage == Stage::kCoat) e.p_w -= lag_s * e.v_w;
+    e.v_w = out.stage.stage == Stage::kIdle ? V3S::Zero() : out.setpoint.v_w;
+    if (out.stage.stage == Stage::kCoat) e.p_w -= S(lag_s) * e.v_w;
     if (k % 250 == 0 && out.stage.stage == Stage::kSearch) {
-      const Eigen::Matrix3d R_wc = o.R_bc;  // level body: camera rotation is the mounting
-      if (cam->render(panel, R_wc, e.p_w + o.p_bc)) {
-        pvcoat::perception::DetectionReport<double> rep;
-        (void)m.detect(cam->cloud.data(), HandCamera::kW, HandCamera::kH, cam->box, rep);
+      const Eigen::Matrix3d R_wc = o.R_bc.template cast<double>();  // level body: the mounting
+      if (cam->render(panel, R_wc, (e.p_w + o.p_bc).template cast<double>())) {
+        for (std::size_t i = 0; i < cloud->size(); ++i) (*cloud)[i] = cam->cloud[i].template cast<S>();
+        pvcoat::perception::DetectionReport<S> rep;
+        (void)m.detect(cloud->data(), HandCamera::kW, HandCamera::kH, cam->box, rep);
       }
     }
     if (k > 20 && out.stage.stage == Stage::kIdle) break;
@@ -180,21 +187,23 @@ HandFlight fly_by_hand(HandMission& m, const pvcoat::geometry::Panel<double>& pa
   return f;
 }
 
-std::unique_ptr<HandMission> hand_mission(const mission::CoatingMissionOptions<double>& o) {
-  HandMass mass;
-  EXPECT_EQ(mass.configure(pvcoat::payload::TankSpec<double>{}, pvcoat::payload::BlowdownParams<double>{},
-                           pvcoat::payload::ValveLatency<double>{0.01, 0.02}),
+template <typename S = double>
+std::unique_ptr<HandMissionT<S>> hand_mission(const mission::CoatingMissionOptions<S>& o) {
+  HandMassT<S> mass;
+  EXPECT_EQ(mass.configure(pvcoat::payload::TankSpec<S>{}, pvcoat::payload::BlowdownParams<S>{},
+                           pvcoat::payload::ValveLatency<S>{S(0.01), S(0.02)}),
             Status::kOk);
-  auto m = std::make_unique<HandMission>(mission::ExternalNavigation<double>{}, mass);
-  EXPECT_EQ(m->configure(pvcoat::model::paper_vehicle<double>(), o), Status::kOk);
+  auto m = std::make_unique<HandMissionT<S>>(mission::ExternalNavigation<S>{}, mass);
+  EXPECT_EQ(m->configure(pvcoat::model::paper_vehicle<S>(), o), Status::kOk);
   return m;
 }
 
-mission::CoatingMissionOptions<double> hand_options() {
-  mission::CoatingMissionOptions<double> o;
-  o.search_point_w = V3(2.1, 0.1, 2.2);
-  o.perception.corners.expected_length_m = 1.0;
-  o.perception.corners.expected_width_m = 0.6;
+template <typename S = double>
+mission::CoatingMissionOptions<S> hand_options() {
+  mission::CoatingMissionOptions<S> o;
+  o.search_point_w = pvcoat::Vector3<S>(S(2.1), S(0.1), S(2.2));
+  o.perception.corners.expected_length_m = S(1.0);
+  o.perception.corners.expected_width_m = S(0.6);
   return o;
 }
 
@@ -297,6 +306,28 @@ TEST(CoatingMission, ValveKeyedToTheEstimateSpraysWhereTheLaggingVehicleIs) {
   EXPECT_NEAR(fp.valve_s, sweeps * crossing_s, 0.1 * sweeps * crossing_s);
   EXPECT_NEAR(ft.valve_s, sweeps * crossing_s, 0.1 * sweeps * crossing_s);
   EXPECT_EQ(fp.valve_s_outside_coat, 0.0);
+}
+
+TEST(CoatingMission, FloatMissionFliesTheLiquidAwarePlanKeyedToTheEstimate) {
+  // The whole flight side in float: same stages, no heap, nothing
+  // non-finite, a fed liquid plan, the valve over the panel.
+  const auto panel = panel_at(V3(2.0, 0.0, 0.6), 1.0, 0.6, 0.2);
+  auto o = hand_options<float>();
+  o.liquid_aware = true;
+  o.application.policy = pvcoat::planning::LiquidPolicy::kTargetFilm;
+  o.application.film_um = 140.0f;
+  o.valve_trigger = mission::ValveTrigger::kEstimatedPosition;
+  auto m = hand_mission<float>(o);
+  const double dt = 0.002;
+  const HandFlight f = fly_by_hand<float>(*m, panel, o, dt);
+  EXPECT_EQ(f.stages, kWholeMission);
+  EXPECT_EQ(f.allocations, 0u);
+  EXPECT_EQ(f.non_finite, 0);
+  EXPECT_EQ(m->liquid_status(), Status::kOk);
+  EXPECT_EQ(m->liquid_plan().sweeps_fed, m->path().sweep_count());
+  EXPECT_GT(f.valve_s, 0.0);
+  EXPECT_LT(f.valve_s_off_panel, m->path().sweep_count() * (double(o.coverage.open_lead_s) + 2 * dt));
+  EXPECT_EQ(f.valve_s_outside_coat, 0.0);
 }
 
 TEST(CoatingMission, LiquidAwareNeedsAMassEstimatorWithATankModel) {
