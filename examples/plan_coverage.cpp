@@ -190,6 +190,11 @@ int main(int argc, char** argv) {
       fail(std::string("no liquid budget: ") + pvcoat::to_string(liquid));
     }
     const bool partial = liquid == Status::kCapacityFull;
+    if (partial && budget->sweeps_fed == 0) {
+      std::fprintf(stderr, "plan_coverage: the tank feeds no sweep (%.1f ml of releasable liquid)\n",
+                   1e6 * budget->budget_m3);
+      return 1;
+    }
     if (partial && !o.fit_tank) {
       std::fprintf(stderr,
                    "plan_coverage: the tank does not feed %.1f um over the panel: at most %.1f um with one load "
@@ -199,7 +204,7 @@ int main(int argc, char** argv) {
       return 1;
     }
     pvcoat::planning::CoverageOptions<double> flown = cov;
-    if (partial) flown.sweep_limit = budget->sweeps_fed > 0 ? budget->sweeps_fed : 1;
+    if (partial) flown.sweep_limit = budget->sweeps_fed;
     if ((s = path->plan(panel, start, flown, budget->speed_m_s.data(), budget->sweeps)) != Status::kOk) {
       fail(std::string("no coverage plan at the budget's speeds: ") + pvcoat::to_string(s));
     }

@@ -309,6 +309,9 @@ TYPED_TEST(LiquidBudgetTest, BadInputIsRefusedAndChangesNothing) {
   CoverageOptions<S> past = su.cov;
   past.first_sweep = geo->sweep_count();
   EXPECT_EQ(plan_liquid(*geo, past, su.model, su.full(), S(1), ao, lp), Status::kOutOfRange);
+  CoverageOptions<S> no_overrun = su.cov;  // (L2): no distance to reach a cruise in
+  no_overrun.overrun_m = S(0);
+  EXPECT_EQ(plan_liquid(*geo, no_overrun, su.model, su.full(), S(1), ao, lp), Status::kOutOfRange);
   // A path that is itself one tank load is not the whole panel's geometry.
   CoverageOptions<S> part = su.cov;
   part.sweep_limit = 2;

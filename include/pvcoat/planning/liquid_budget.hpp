@@ -44,9 +44,12 @@
 //
 // Sweeps before CoverageOptions::first_sweep count as done (a resumed plan).
 // The geometry comes from a CoveragePath planned over the whole panel
-// (first_sweep 0, no limit) with the same options. Offline work: called once
-// per plan, O(50 N) model evaluations (closed form for the isothermal model,
-// Simpson's 200 panels otherwise); no allocation.
+// (first_sweep 0, no limit) with the same options. Called once per plan:
+// about 100 passes over the N sweeps, each sweep one model evaluation, a
+// closed form for the isothermal model (17 us for the paper's panel,
+// benchmarks/README.md) but Simpson's rule over 200 panels for n != 1, about
+// 200 times that: inside CoatingMission it runs in the control step that
+// enters Approach. No allocation.
 #pragma once
 
 #include <array>
@@ -160,7 +163,8 @@ int feed_sweeps(const CoveragePath<Scalar, MaxLegs>& path, const payload::Blowdo
 /// on, with `liquid_m3` in the tank now and the flow scale s_q (> 0; 1 if the
 /// flight side has none). kNotInitialized for a path not planned over the
 /// whole panel; kNonFinite / kInvalidParameter for bad inputs or options;
-/// kOutOfRange when first_sweep is not a sweep of the path; kCapacityFull as
+/// kOutOfRange when first_sweep is not a sweep of the path or (L2) leaves
+/// below 1 mm/s (an overrun too short to reach a cruise); kCapacityFull as
 /// the policies say. `out` is written on kOk and kCapacityFull (then it says
 /// what would fit), untouched otherwise.
 template <typename Scalar, int MaxLegs, int MaxSweeps>
@@ -187,6 +191,7 @@ Status plan_liquid(const CoveragePath<Scalar, MaxLegs>& path, const CoverageOpti
   const Scalar v_cruise = std::sqrt(Scalar(2) * coverage.max_accel_m_s2 * coverage.overrun_m);
   const Scalar v_max = v_cruise < opt.max_sweep_speed_m_s ? v_cruise : opt.max_sweep_speed_m_s;
   const Scalar v_min = opt.min_sweep_speed_m_s < v_max ? opt.min_sweep_speed_m_s : v_max;
+  if (!(v_max >= Scalar(1e-3))) return Status::kOutOfRange;  // no overrun to reach a cruise in
   p.max_speed_m_s = v_max;
   const Scalar v0 = model.liquid_m3(model.state_at_liquid(liquid_m3));
   const Scalar releasable = v0 - model.stall_liquid_m3();
