@@ -49,6 +49,8 @@ struct Options {
   std::string nozzle = "single";
   double film_um = 40.0;  // > 0: liquid-aware sweep speeds for this film
   bool valve_by_position = true;
+  bool wind_ff = true;
+  double tracking_sigma_cm = 0.0;
   std::string csv_dir;
   bool csv = false;
   int monte_carlo = 0;
@@ -72,6 +74,10 @@ int usage(FILE* f, int status) {
                "                         flow, thinned to what the tank holds; 0: the paper's fixed 0.3 m/s (40)\n"
                "  --valve position|plan  valve keyed to the estimated position along the sweep, or to the\n"
                "                         plan's time windows (position)\n"
+               "  --wind-ff on|off       feed the outside force read from the IMU (wind) forward to the\n"
+               "                         position loop (on)\n"
+               "  --tracking-sigma-cm S  across-track tracking error (std, cm) the bar's sweep spacing allows\n"
+               "                         for: a previous flight's rmse y in the same wind; 0: exact passes (0)\n"
                "  --csv-dir DIR          write timeseries.csv, events.csv, deposit.csv there\n"
                "  --format table|csv     output format (table); csv rows are mission,condition,metric,value\n"
                "  --monte-carlo N        N missions with random wind, noise and model mismatch, on all cores\n"
@@ -142,6 +148,13 @@ Options parse(int argc, char** argv) {
       const std::string s = v;
       if (s != "position" && s != "plan") fail("--valve must be position or plan");
       o.valve_by_position = s == "position";
+    } else if (a == "--wind-ff") {
+      const std::string s = v;
+      if (s != "on" && s != "off") fail("--wind-ff must be on or off");
+      o.wind_ff = s == "on";
+    } else if (a == "--tracking-sigma-cm") {
+      o.tracking_sigma_cm = number("--tracking-sigma-cm", v);
+      if (!(o.tracking_sigma_cm >= 0.0 && o.tracking_sigma_cm <= 50.0)) fail("--tracking-sigma-cm must be in [0, 50]");
     } else if (a == "--csv-dir") {
       o.csv_dir = v;
     } else if (a == "--format") {
@@ -200,7 +213,13 @@ sim::CoatingScenario make_scenario(const Options& o) {
   sc.world.nozzle_bar = o.nozzle == "bar";
   sc.mission.valve_trigger =
       o.valve_by_position ? mission::ValveTrigger::kEstimatedPosition : mission::ValveTrigger::kPlanTime;
+  sc.mission.force_feedforward = o.wind_ff;
   if (o.film_um > 0.0) {
+    // Speeds follow the flow: room past the panel for the vehicle to reach
+    // up to 0.7 m/s and cruise 0.5 s before the valve opens
+    // (planning/liquid_budget.hpp (L2)).
+    sc.mission.application.settle_s = 0.5;
+    sc.mission.coverage.overrun_m = 0.6;
     sc.mission.liquid_aware = true;
     sc.mission.application.policy = pvcoat::planning::LiquidPolicy::kFitTank;
     sc.mission.application.film_um = o.film_um;
@@ -353,13 +372,16 @@ double quantile(std::vector<double> v, double q) {
 
 /// Sweep spacing for the bar: the widest whose film CV across the track
 /// stays <= 25 % (the upper end of agricultural practice's 10-25 %) by the
-/// footprint identified from the card test, at the nozzle's height.
-void bar_spacing(sim::CoatingScenario& sc, const sim::VehicleIdentification& id) {
+/// footprint identified from the card test, at the nozzle's height, with
+/// each pass off its line by the stated tracking error.
+void bar_spacing(sim::CoatingScenario& sc, const sim::VehicleIdentification& id, double tracking_sigma_cm) {
   if (!sc.world.nozzle_bar) return;
   pvcoat::payload::NozzleBar<double> bar;
   if (bar.configure(sc.world.bar_nozzles, sc.world.bar_pitch_m) != Status::kOk) fail("bar layout");
   const double h = sc.mission.coverage.standoff_m + sc.world.nozzle_b.z();
-  const auto d = pvcoat::planning::max_spacing_for_cv(id.footprint, bar, h, 0.25);
+  pvcoat::planning::SweepSpacingOptions<double> so;
+  so.cross_track_sigma_m = 0.01 * tracking_sigma_cm;
+  const auto d = pvcoat::planning::max_spacing_for_cv(id.footprint, bar, h, 0.25, so);
   if (!d.ok()) fail(std::string("no sweep spacing for the bar: ") + pvcoat::to_string(d.status));
   sc.mission.coverage.swath_m = d.value;
 }
@@ -378,7 +400,7 @@ int monte_carlo(const Options& o, const sim::VehicleIdentification& id_nominal) 
       oi.wind_m_s = o.wind_m_s * rng.uniform(0.0, 2.0);
       oi.gust_m_s = o.gust_m_s * rng.uniform(0.5, 1.5);
       sim::CoatingScenario sc = make_scenario(oi);
-      bar_spacing(sc, id_nominal);
+      bar_spacing(sc, id_nominal, o.tracking_sigma_cm);
       sc.world.wind.mean_w = Eigen::AngleAxisd(rng.uniform(0.0, 2 * kPiD), Eigen::Vector3d::UnitZ()) *
                              Eigen::Vector3d(oi.wind_m_s, 0, 0);
       sim::VehicleIdentification id = id_nominal;
@@ -463,7 +485,7 @@ int main(int argc, char** argv) {
   sim::CoatingScenario sc = make_scenario(o);
   const sim::VehicleIdentification id = sim::identify_vehicle(sc.world);
   if (id.status != Status::kOk) fail(std::string("identification failed: ") + pvcoat::to_string(id.status));
-  bar_spacing(sc, id);
+  bar_spacing(sc, id, o.tracking_sigma_cm);
   if (o.monte_carlo > 0) return monte_carlo(o, id);
   Logger log;
   const sim::CoatingReport r = fly_any(sc, id, o.csv_dir.empty() ? nullptr : &log);

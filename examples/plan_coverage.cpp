@@ -50,6 +50,8 @@ struct Options {
   int bar_nozzles = 5;
   double bar_pitch_m = 0.03;
   double sigma0_m = 0.0, growth = 0.05;
+  double tracking_sigma_cm = 0.0;
+  double overrun_m = 0.15, settle_s = 0.0;
   double film_um = 40.0;
   bool fit_tank = true;
   double sweep_speed_m_s = 0.3;
@@ -66,6 +68,9 @@ int usage(FILE* f, int status) {
                "  --nozzle single|bar    the paper's jet with 7 cm sweeps, or a bar (single)\n"
                "  --bar N,PITCH          bar nozzles and their spacing across the track, m (5,0.03)\n"
                "  --footprint S0,G       identified footprint sigma = S0 + G h (m, -) for the bar's spacing (0,0.05)\n"
+               "  --tracking-sigma-cm S  across-track tracking error (std, cm) the bar's spacing allows for (0)\n"
+               "  --overrun-m D          sweep extension past each panel edge, m (0.15)\n"
+               "  --settle-s T           time at cruise before the panel edge, s (0)\n"
                "  --film-um F            target wet film, um = ml/m^2; 0: every sweep at --sweep-speed (40)\n"
                "  --policy fit|target    fit: thin the film to what the tank feeds; target: refuse (fit)\n"
                "  --sweep-speed V        sweep speed with --film-um 0, m/s (0.3)\n"
@@ -120,6 +125,15 @@ Options parse(int argc, char** argv) {
       const auto f = numbers<2>(a, v);
       o.sigma0_m = f[0];
       o.growth = f[1];
+    } else if (a == "--tracking-sigma-cm") {
+      o.tracking_sigma_cm = number(a, v);
+      if (!(o.tracking_sigma_cm >= 0.0 && o.tracking_sigma_cm <= 50.0)) fail("--tracking-sigma-cm must be in [0, 50]");
+    } else if (a == "--overrun-m") {
+      o.overrun_m = number(a, v);
+      if (!(o.overrun_m >= 0.0 && o.overrun_m <= 10.0)) fail("--overrun-m must be in [0, 10]");
+    } else if (a == "--settle-s") {
+      o.settle_s = number(a, v);
+      if (!(o.settle_s >= 0.0 && o.settle_s <= 10.0)) fail("--settle-s must be in [0, 10]");
     } else if (a == "--film-um") {
       o.film_um = number(a, v);
       if (!(o.film_um >= 0.0 && o.film_um <= 1e4)) fail("--film-um must be in [0, 1e4]");
@@ -158,6 +172,7 @@ int main(int argc, char** argv) {
   pvcoat::planning::CoverageOptions<double> cov;
   cov.standoff_m = o.standoff_m;
   cov.sweep_speed_m_s = o.sweep_speed_m_s;
+  cov.overrun_m = o.overrun_m;
   if (o.bar) {
     pvcoat::payload::NozzleBar<double> layout;
     if (layout.configure(o.bar_nozzles, o.bar_pitch_m) != Status::kOk) fail("bad bar layout");
@@ -165,7 +180,9 @@ int main(int argc, char** argv) {
     fp.sigma0_m = o.sigma0_m;
     fp.growth = o.growth;
     if ((s = fp.validate()) != Status::kOk) fail(std::string("bad --footprint: ") + pvcoat::to_string(s));
-    const auto d = pvcoat::planning::max_spacing_for_cv(fp, layout, o.standoff_m, 0.25);
+    pvcoat::planning::SweepSpacingOptions<double> so;
+    so.cross_track_sigma_m = 0.01 * o.tracking_sigma_cm;
+    const auto d = pvcoat::planning::max_spacing_for_cv(fp, layout, o.standoff_m, 0.25, so);
     if (!d.ok()) fail(std::string("no sweep spacing for the bar: ") + pvcoat::to_string(d.status));
     cov.swath_m = d.value;
   }
@@ -184,6 +201,7 @@ int main(int argc, char** argv) {
   if (o.film_um > 0.0) {
     pvcoat::planning::ApplicationOptions<double> ao;
     ao.film_um = o.film_um;
+    ao.settle_s = o.settle_s;
     ao.policy = o.fit_tank ? pvcoat::planning::LiquidPolicy::kFitTank : pvcoat::planning::LiquidPolicy::kTargetFilm;
     liquid = pvcoat::planning::plan_liquid(*path, cov, model, tank.initial_liquid_m3, 1.0, ao, *budget);
     if (liquid != Status::kOk && liquid != Status::kCapacityFull) {

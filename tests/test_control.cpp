@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "pvcoat/control.hpp"
+#include "pvcoat/estimation/external_force_observer.hpp"
 #include "pvcoat/sim/plant.hpp"
 #include "support/cascade_compare.hpp"
 #include "support/alloc_counter.hpp"
@@ -631,6 +632,169 @@ TYPED_TEST(StepTest, PositionIntegratorRemovesTheGroundEffectOffset) {
       [&](double, const model::QuadrotorState<S>& x) { z_end = double(x.p_w.z()); });
   EXPECT_NEAR(z_end, 0.25, 1e-3);
   EXPECT_NEAR(double(c.position().integral_m_s2().z()), 9.81 * (1 / k - 1), 1e-3);
+}
+
+// -----------------------------------------------------------------------------
+// Outside force from the flight data (estimation/external_force_observer.hpp)
+// and its feed-forward into the position loop.
+
+/// Attitude tilted by `tilt` about the axis (1, 1, 0) / sqrt 2: the thrust has
+/// x, y and z parts.
+template <typename S>
+Quaternion<S> tilted(double tilt) {
+  return axis_angle<S>(tilt, Eigen::Vector3d(1, 1, 0));
+}
+
+/// Kinematic acceleration of a rigid body of mass m under thrust T along
+/// body z and an outside force F (paper eq. (3), computed here in double).
+Eigen::Vector3d newton_accel(double m, const Eigen::Quaterniond& q, double T, const Eigen::Vector3d& F) {
+  return (T * (q * Eigen::Vector3d::UnitZ()) + F) / m - Eigen::Vector3d(0, 0, 9.81);
+}
+
+TYPED_TEST(ControlTest, ForceObserverFollowsAStepInTheOutsideForceAsAFirstOrderLag) {
+  using S = TypeParam;
+  // Inputs consistent with Newton; the force steps on after the first
+  // reading. The ZOH low-pass after k steps: F (1 - exp(-w k dt)) exactly.
+  estimation::ExternalForceObserver<S> obs;
+  estimation::ExternalForceObserverOptions<S> o;
+  o.bandwidth_rad_s = Vector3<S>(S(3), S(5), S(0));
+  o.thrust_lag_s = S(0);
+  ASSERT_EQ(obs.configure(o), Status::kOk);
+  const double m = 1.56, T = 15.8, dt = 0.002;
+  const Quaternion<S> q = tilted<S>(0.08);
+  const Eigen::Quaterniond qd = q.template cast<double>();
+  const Eigen::Vector3d F(0.7, -0.4, 0.9);
+  ASSERT_EQ(obs.update(S(dt), S(m), q, S(T), newton_accel(m, qd, T, Eigen::Vector3d::Zero()).cast<S>()),
+            Status::kOk);
+  EXPECT_NEAR(double(obs.force_w().norm()), 0.0, 20 * tol<S>());
+  const Vector3<S> a = newton_accel(m, qd, T, F).cast<S>();
+  for (int k = 1; k <= 400; ++k) {
+    ASSERT_EQ(obs.update(S(dt), S(m), q, S(T), a), Status::kOk);
+    if (k % 50 != 0) continue;
+    EXPECT_NEAR(double(obs.force_w().x()), F.x() * (1 - std::exp(-3.0 * k * dt)), 20 * tol<S>()) << k;
+    EXPECT_NEAR(double(obs.force_w().y()), F.y() * (1 - std::exp(-5.0 * k * dt)), 20 * tol<S>()) << k;
+    EXPECT_EQ(obs.force_w().z(), S(0));  // w_z = 0: not estimated (the vertical has its own models)
+  }
+}
+
+TYPED_TEST(ControlTest, ForceObserverSeesNoForceInAThrustStepWhenItKnowsTheMotorLag) {
+  using S = TypeParam;
+  // The rotors follow a thrust step with the motor lag tau; the vehicle feels
+  // only that thrust. An observer that knows tau reads no outside force; one
+  // that takes the command as the thrust reads a phantom of up to
+  // (T1 - T0) sin(tilt) / sqrt 2 per horizontal axis.
+  const double m = 1.56, T0 = 14.0, T1 = 18.0, dt = 0.002, tau = 0.03, tilt = 0.2;
+  const Quaternion<S> q = tilted<S>(tilt);
+  const Eigen::Quaterniond qd = q.template cast<double>();
+  double worst[2] = {0.0, 0.0};
+  for (int knows = 0; knows < 2; ++knows) {
+    estimation::ExternalForceObserver<S> obs;
+    estimation::ExternalForceObserverOptions<S> o;
+    o.thrust_lag_s = S(knows ? tau : 0.0);
+    o.bandwidth_rad_s = Vector3<S>(S(3), S(3), S(3));
+    ASSERT_EQ(obs.configure(o), Status::kOk);
+    ASSERT_EQ(obs.update(S(dt), S(m), q, S(T0), newton_accel(m, qd, T0, Eigen::Vector3d::Zero()).cast<S>()),
+              Status::kOk);
+    for (int k = 1; k <= 200; ++k) {
+      const double T_true = T1 + (T0 - T1) * std::exp(-k * dt / tau);  // first order, exact
+      const Vector3<S> a = newton_accel(m, qd, T_true, Eigen::Vector3d::Zero()).cast<S>();
+      ASSERT_EQ(obs.update(S(dt), S(m), q, S(T1), a), Status::kOk);
+      worst[knows] = std::max(worst[knows], double(obs.force_w().norm()));
+    }
+  }
+  EXPECT_LT(worst[1], 2e3 * tol<S>());
+  EXPECT_GT(worst[0], 0.02 * (T1 - T0));
+}
+
+TYPED_TEST(ControlTest, ForceObserverRejectsBadInputAndKeepsItsState) {
+  using S = TypeParam;
+  estimation::ExternalForceObserver<S> obs;
+  ASSERT_EQ(obs.configure(estimation::ExternalForceObserverOptions<S>{}), Status::kOk);
+  const Quaternion<S> q = tilted<S>(0.05);
+  const Vector3<S> a(S(0.3), S(-0.2), S(0.1));
+  ASSERT_EQ(obs.update(S(0.002), S(1.5), q, S(15), a), Status::kOk);
+  ASSERT_EQ(obs.update(S(0.002), S(1.5), q, S(15), Vector3<S>(S(1), S(0), S(0))), Status::kOk);
+  const Vector3<S> f0 = obs.force_w();
+  const S lag0 = obs.thrust_lag_n();
+  ASSERT_GT(f0.norm(), S(0));
+  const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
+  const S denormal = std::numeric_limits<S>::denorm_min();
+  const Quaternion<S> q_bad(S(1.1), S(0), S(0), S(0));
+  EXPECT_EQ(obs.update(nan, S(1.5), q, S(15), a), Status::kNonFinite);
+  EXPECT_EQ(obs.update(S(0.002), S(1.5), q, inf, a), Status::kNonFinite);
+  EXPECT_EQ(obs.update(S(0.002), S(1.5), q, S(15), Vector3<S>(S(0), nan, S(0))), Status::kNonFinite);
+  EXPECT_EQ(obs.update(denormal, S(1.5), q, S(15), a), Status::kOutOfRange);  // a dt that means nothing
+  EXPECT_EQ(obs.update(S(0.5), S(1.5), q, S(15), a), Status::kOutOfRange);
+  EXPECT_EQ(obs.update(S(0.002), S(0), q, S(15), a), Status::kOutOfRange);
+  EXPECT_EQ(obs.update(S(0.002), S(1.5), q, S(-1), a), Status::kOutOfRange);
+  EXPECT_EQ(obs.update(S(0.002), S(1.5), q_bad, S(15), a), Status::kOutOfRange);
+  EXPECT_EQ(obs.update(S(0.002), S(1.5), q, S(15), Vector3<S>(S(2e3), S(0), S(0))), Status::kOutOfRange);
+  EXPECT_EQ(obs.force_w(), f0);
+  EXPECT_EQ(obs.thrust_lag_n(), lag0);
+  estimation::ExternalForceObserverOptions<S> bad;
+  bad.bandwidth_rad_s.x() = S(-1);
+  EXPECT_EQ(obs.configure(bad), Status::kInvalidParameter);
+  bad.bandwidth_rad_s.x() = nan;
+  EXPECT_EQ(obs.configure(bad), Status::kNonFinite);
+  EXPECT_EQ(obs.force_w(), f0);
+}
+
+TYPED_TEST(StepTest, ForceFeedForwardRemovesTheHoverOffsetInASteadyWind) {
+  using S = TypeParam;
+  // P-only position loop (the paper's controller) in a steady horizontal
+  // force F: it settles where Kp e m = F, e = F / (m Kp). The observer fed
+  // with the plant's acceleration over each control step and the thrust
+  // commanded over it reads F; fed forward as -F / m it leaves no offset.
+  const double m = 1.56, kp_xy = 2.25;
+  const Eigen::Vector3d F(0.6, -0.35, 0.0);
+  double offset[2] = {0, 0};
+  for (int ff = 0; ff < 2; ++ff) {
+    control::CascadeConfig<S> cfg;
+    cfg.position_gains.integrator_enabled = false;
+    Cascade<S> c;
+    ASSERT_EQ(c.configure(vehicle<S>(m), cfg), Status::kOk);
+    model::ConstantWrench<S> wind;
+    wind.wrench.force_w = F.cast<S>();
+    sim::Plant<S, model::ConstantWrench<S>> plant(wind);
+    const auto p = vehicle<S>(m);
+    ASSERT_EQ(plant.configure(p), Status::kOk);
+    const Vector3<S> p_ref(S(0), S(0), S(1));
+    ASSERT_EQ(plant.reset(hover_state<S>(p, p_ref)), Status::kOk);
+    estimation::ExternalForceObserver<S> obs;
+    ASSERT_EQ(obs.configure(estimation::ExternalForceObserverOptions<S>{}), Status::kOk);
+    const S dt = S(kControlDivider * kPhysicsDt);
+    Vector3<S> v_prev = plant.state().v_w;
+    S thrust_prev = S(m * 9.81);
+    Vector3<S> p_end = Vector3<S>::Zero();
+    run_closed_loop<S>(
+        plant, p.mass_kg, 12.0,
+        [&](const model::QuadrotorState<S>& x) {
+          EXPECT_EQ(obs.update(dt, S(m), x.q_wb, thrust_prev, ((x.v_w - v_prev) / dt).eval()), Status::kOk);
+          v_prev = x.v_w;
+          PositionSetpoint<S> sp;
+          sp.p_w = p_ref;
+          if (ff) sp.a_w = -obs.force_w() / S(m);
+          control::CascadeOutput<S> o;
+          EXPECT_EQ(c.step(x, sp, dt, o), Status::kOk);
+          thrust_prev = o.force_n.sum();
+          return o.omega_rad_s;
+        },
+        [&](double, const model::QuadrotorState<S>& x) { p_end = x.p_w; });
+    offset[ff] = double((p_end - p_ref).template head<2>().norm());
+    if (ff) {
+      // 2 %: the observer reads the force the rotors produce from the command,
+      // and the plant's rotors lag it by 30 ms (the observer's default lag).
+      EXPECT_NEAR(double(obs.force_w().x()), F.x(), 0.02 * F.norm());
+      EXPECT_NEAR(double(obs.force_w().y()), F.y(), 0.02 * F.norm());
+    }
+  }
+  const double balance = F.norm() / (m * kp_xy);
+  // The slowest xy pole, -zeta wn = -1.2 s^-1: after 12 s, e^-14 is left.
+  EXPECT_NEAR(offset[0], balance, 0.02 * balance);
+  EXPECT_LT(offset[1], 0.02 * balance);
+  std::printf("[figures] %s steady wind %.2f N: offset %.2f cm P-only (force balance %.2f cm), %.3f cm fed forward\n",
+              std::is_same<S, float>::value ? "float " : "double", F.norm(), 100 * offset[0], 100 * balance,
+              100 * offset[1]);
 }
 
 // -----------------------------------------------------------------------------

@@ -252,6 +252,19 @@ TYPED_TEST(LiquidBudgetTest, SpeedLimitAndFlowScale) {
   ASSERT_EQ(plan_liquid(*geo, su.cov, su.model, su.full(), S(1), ao, one), Status::kOk);
   // (L2): cruise must be reached within the overrun.
   EXPECT_NEAR(one.max_speed_m_s, std::sqrt(S(2) * su.cov.max_accel_m_s2 * su.cov.overrun_m), S(1e-6));
+  // With a settle time: accelerating, then cruising settle_s, uses the overrun.
+  {
+    ApplicationOptions<S> settle = ao;
+    settle.settle_s = S(0.5);
+    LiquidPlan<S, kLegs> st;
+    ASSERT_EQ(plan_liquid(*geo, su.cov, su.model, su.full(), S(1), settle, st), Status::kOk);
+    const S v = st.max_speed_m_s;
+    EXPECT_LT(v, one.max_speed_m_s);
+    EXPECT_NEAR(v * v / (S(2) * su.cov.max_accel_m_s2) + v * settle.settle_s, su.cov.overrun_m,
+                S(10) * rel_tol<S>() * su.cov.overrun_m);
+    settle.settle_s = S(-0.1);
+    EXPECT_EQ(plan_liquid(*geo, su.cov, su.model, su.full(), S(1), settle, st), Status::kInvalidParameter);
+  }
   // Twice the flow (a flow scale of 2, time-scaled model): the same liquid in
   // half the time, so every speed doubles where no limit binds.
   ao.max_sweep_speed_m_s = S(100);

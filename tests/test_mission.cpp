@@ -345,6 +345,51 @@ TEST(CoatingMission, LiquidAwareNeedsAMassEstimatorWithATankModel) {
   EXPECT_EQ(h->configure(pvcoat::model::paper_vehicle<double>(), o), Status::kInvalidParameter);
 }
 
+TEST(CoatingMission, OutsideForceFromTheEstimateIsFedForwardClampedAndForgottenOnTheGround) {
+  // Hand-fed: level attitude, an estimated acceleration a that the level
+  // thrust cannot explain, so the observer reads f = m a horizontally
+  // (Newton, estimation/external_force_observer.hpp); the feed-forward is
+  // -f / m = -a while it is below the limit, and the limit's length beyond.
+  for (const double a_mag : {0.6, 5.0}) {
+    auto o = hand_options();
+    o.force_feedforward = true;
+    auto m = hand_mission(o);
+    mission::NavigationEstimate<double> e;
+    e.p_w = V3(0, 0, 0.1);
+    e.healthy = true;
+    const V3 a = a_mag * V3(0.8, -0.6, 0.0);
+    mission::MissionOutput<double> out;
+    double t = 50.0;
+    for (int k = 0; k < 1500; ++k, t += 0.002) {  // 3 s: e^-9 of the observer's lag is left
+      e.t_s = t;
+      e.a_w = k > 10 ? a : V3::Zero();
+      ASSERT_EQ(m->navigation().set(e), Status::kOk);
+      mission::MissionCommands cmd;
+      cmd.start = k == 5;
+      ASSERT_EQ(m->step(t, cmd, out), Status::kOk);
+    }
+    ASSERT_NE(out.stage.stage, Stage::kIdle);
+    const double mass = m->mass_estimator().mass_kg();
+    EXPECT_LT((out.force_ext_w.head<2>() - mass * a.head<2>()).norm(), 1e-3 * mass * a_mag);
+    EXPECT_EQ(out.force_ext_w.z(), 0.0);  // the vertical is left to ground effect and mass
+    const V3 expect = a.norm() <= o.force_feedforward_limit_m_s2 ? V3(-a) : V3(-a.normalized() * o.force_feedforward_limit_m_s2);
+    EXPECT_LT((out.force_feedforward_m_s2 - expect).norm(), 1e-3 * a_mag);
+    // The setpoint reported is the plan's; the cascade flew it plus the feed-forward.
+    EXPECT_LT(out.setpoint.a_w.norm(), 1e-12);
+    // Abort and land: back on the ground the estimate is forgotten.
+    mission::MissionCommands abort;
+    abort.abort = true;
+    for (int k = 0; k < 20000 && out.stage.stage != Stage::kIdle; ++k, t += 0.002) {
+      e.t_s = t;
+      e.p_w.z() = std::max(0.0, e.p_w.z() - 0.002);
+      ASSERT_EQ(m->navigation().set(e), Status::kOk);
+      ASSERT_EQ(m->step(t, abort, out), Status::kOk);
+    }
+    EXPECT_EQ(out.stage.stage, Stage::kIdle);
+    EXPECT_FALSE(m->force_observer().started());
+  }
+}
+
 TEST(CoatingMission, RejectsBadTimeAndBadOptionsAndChangesNothing) {
   using Mass = pvcoat::payload::BlowdownMassEstimator<double>;
   using Mission = mission::CoatingMission<double, mission::ExternalNavigation<double>, Mass>;

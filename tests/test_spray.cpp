@@ -7,10 +7,14 @@
 // published settling velocities of water drops.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <memory>
+#include <random>
 #include <type_traits>
 #include <vector>
 
@@ -690,6 +694,85 @@ TYPED_TEST(SprayTest, CrossTrackCvOfAGaussianCombMatchesItsFourierSeries) {
             Status::kInvalidParameter);
   EXPECT_EQ(pvcoat::planning::sweep_count(S(2.3), S(0.07)).value, 33);
   EXPECT_EQ(pvcoat::planning::sweep_count(S(2.3), S(0)).status, Status::kInvalidParameter);
+}
+
+TEST(SweepSpacing, TrackingErrorCvMatchesPassesFlownWithRandomErrors) {
+  // Passes d apart, each displaced across the track by its own N(0, se^2):
+  // the RMS of the film's CV over many flown realisations (summed here pass
+  // by pass from the footprint's own density) against the closed form of
+  // planning/sweep_spacing.hpp. Monte Carlo: 16 realisations x 300 periods;
+  // the CV^2 of one period scatters by about its own size, so the RMS over
+  // 4800 periods is known to ~1.5 % (1 sigma): 6 % is 4 sigma.
+  pvcoat::payload::SprayFootprint<double> fp;
+  fp.sigma0_m = 0.002;
+  fp.growth = 0.05;
+  const double h = 0.25, se = 0.02;
+  NozzleBar<double> bar;
+  ASSERT_EQ(bar.configure(5, 0.03), Status::kOk);
+  pvcoat::planning::SweepSpacingOptions<double> opt;
+  opt.cross_track_sigma_m = se;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> err(0.0, se);
+  for (double d : {0.06, 0.12, 0.153}) {
+    const auto model = pvcoat::planning::cross_track_cv(fp, bar, h, d, opt);
+    ASSERT_EQ(model.status, Status::kOk);
+    const int passes = 340, periods = 300, per = 48;
+    double cv2 = 0.0;
+    const int realisations = 16;
+    for (int r = 0; r < realisations; ++r) {
+      std::vector<double> e(passes);
+      for (double& v : e) v = err(rng);
+      double m = 0, m2 = 0;
+      for (int i = 0; i < periods * per; ++i) {
+        const double x = (20 + (i + 0.5) / per) * d;  // passes 20 periods in from the first
+        double D = 0;
+        const int reach = static_cast<int>(std::ceil(0.5 / d)) + 2;  // 0.5 m: beyond 9 sigma + the bar
+        const int k0 = static_cast<int>(x / d);
+        for (int k = std::max(0, k0 - reach); k <= std::min(passes - 1, k0 + reach); ++k) {
+          const double c = k * d + e[static_cast<std::size_t>(k)];
+          for (int n = 0; n < bar.count(); ++n) {
+            D += bar.flow_share(n) * fp.lateral_density_per_m(x - c - bar.offset_b(n).y(), h);
+          }
+        }
+        m += D;
+        m2 += D * D;
+      }
+      m /= periods * per;
+      cv2 += (m2 / (periods * per) - m * m) / (m * m) / realisations;
+    }
+    EXPECT_NEAR(model.value, std::sqrt(cv2), 0.06 * std::sqrt(cv2)) << "d = " << d;
+    // Without the error the same comb is far more even at the comb's own
+    // width (5 x 3 cm): the tracking error is what the figure adds there.
+    const auto exact = pvcoat::planning::cross_track_cv(fp, bar, h, d);
+    ASSERT_EQ(exact.status, Status::kOk);
+    if (d > 0.15) {
+      EXPECT_LT(exact.value, 0.5 * model.value);
+    }
+    // float computes the same figure.
+    pvcoat::planning::SweepSpacingOptions<float> of;
+    of.cross_track_sigma_m = float(se);
+    pvcoat::payload::SprayFootprint<float> ff;
+    ff.sigma0_m = 0.002f;
+    ff.growth = 0.05f;
+    NozzleBar<float> bf;
+    ASSERT_EQ(bf.configure(5, 0.03f), Status::kOk);
+    EXPECT_NEAR(double(pvcoat::planning::cross_track_cv(ff, bf, 0.25f, float(d), of).value), model.value, 3e-3);
+  }
+  // The largest spacing for a target meets it under the error.
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto d = pvcoat::planning::max_spacing_for_cv(fp, bar, h, 0.25, opt);
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_EQ(d.status, Status::kOk);
+  EXPECT_LE(pvcoat::planning::cross_track_cv(fp, bar, h, d.value, opt).value, 0.25 + 1e-9);
+  std::printf("[figures] bar 5 x 3 cm, sigma %.1f mm, tracking error %.0f mm: spacing for CV 25 %% %.1f cm "
+              "(without the error %.1f cm), found in %.0f ms\n",
+              1e3 * fp.sigma_m(h), 1e3 * se, 100 * d.value,
+              100 * pvcoat::planning::max_spacing_for_cv(fp, bar, h, 0.25).value, ms);
+  // Bad input.
+  opt.cross_track_sigma_m = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(pvcoat::planning::cross_track_cv(fp, bar, h, 0.1, opt).status, Status::kNonFinite);
+  opt.cross_track_sigma_m = -0.01;
+  EXPECT_EQ(pvcoat::planning::max_spacing_for_cv(fp, bar, h, 0.25, opt).status, Status::kInvalidParameter);
 }
 
 /// Flies `passes` straight passes along world x at y = y0 + k d over a flat

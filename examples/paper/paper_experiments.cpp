@@ -594,10 +594,15 @@ std::vector<Row> run_e4(const Options& o) {
   // speed and valve schedule (the paper's conditions); the single jet with
   // liquid-aware sweeps (planning/liquid_budget.hpp: speeds follow the
   // identified blowdown model for a 40 um film, thinned to what the tank
-  // feeds) and the valve keyed to the estimated position along the sweep;
-  // then the best configuration: the same with a 5-nozzle bar (3 cm pitch)
-  // at the sweep spacing whose film CV stays <= 25 % by the footprint
-  // identified from the card test (planning::max_spacing_for_cv).
+  // feeds) and the valve keyed to the estimated position along the sweep,
+  // the outside force read from the IMU fed forward to the position loop
+  // (mission force_feedforward) and 0.6 m of overrun with 0.5 s at cruise
+  // before the panel (planning/liquid_budget.hpp (L2)); then the best
+  // configuration: the same with a 5-nozzle bar (3 cm pitch) at the sweep
+  // spacing whose film CV stays <= 25 % by the footprint identified from the
+  // card test when each pass is off its line by the across-track RMSE the
+  // single jet flew with (planning::max_spacing_for_cv, cross_track_sigma_m).
+  double film_rmse_y_m = 0.0;  // across-track RMSE the single jet flew with in comp_on_film
   for (int cond = 0; cond < 4; ++cond) {
     const bool comp = cond != 1, bar = cond == 3, liquid = cond >= 2;
     double sx = 0, sy = 0, sz = 0, cov = 0, used = 0, cvs = 0, over = 0, film = 0;
@@ -613,13 +618,18 @@ std::vector<Row> run_e4(const Options& o) {
         sc.mission.application.policy = pvcoat::planning::LiquidPolicy::kFitTank;
         sc.mission.application.film_um = 40.0;
         sc.mission.valve_trigger = pvcoat::mission::ValveTrigger::kEstimatedPosition;
+        sc.mission.force_feedforward = true;
+        sc.mission.application.settle_s = 0.5;
+        sc.mission.coverage.overrun_m = 0.6;
       }
       if (bar) {
         sc.world.nozzle_bar = true;
         payload::NozzleBar<S> layout;
         check(layout.configure(sc.world.bar_nozzles, sc.world.bar_pitch_m), "E4 bar");
+        pvcoat::planning::SweepSpacingOptions<S> so;
+        so.cross_track_sigma_m = film_rmse_y_m;
         const auto d = pvcoat::planning::max_spacing_for_cv(
-            id.footprint, layout, sc.mission.coverage.standoff_m + sc.world.nozzle_b.z(), S(0.25));
+            id.footprint, layout, sc.mission.coverage.standoff_m + sc.world.nozzle_b.z(), S(0.25), so);
         check(d.status, "E4 bar spacing");
         sc.mission.coverage.swath_m = d.value;
       }
@@ -641,6 +651,7 @@ std::vector<Row> run_e4(const Options& o) {
     }
     const std::string name = bar ? "comp_on_bar" : (liquid ? "comp_on_film" : (comp ? "comp_on" : "comp_off"));
     const auto rmse = [&](double se) { return n ? 100.0 * std::sqrt(se / double(n)) : 0.0; };
+    if (cond == 2) film_rmse_y_m = 0.01 * rmse(sy);
     const double nan = std::nan("");
     const bool single_on = comp && !liquid;
     const bool paper = !liquid;  // the paper's flight: its figures beside ours

@@ -52,6 +52,7 @@
 #include "pvcoat/core/scalar.hpp"
 #include "pvcoat/core/status.hpp"
 #include "pvcoat/core/types.hpp"
+#include "pvcoat/estimation/external_force_observer.hpp"
 #include "pvcoat/geometry/panel.hpp"
 #include "pvcoat/mission/navigation.hpp"
 #include "pvcoat/mission/stage_manager.hpp"
@@ -99,6 +100,16 @@ struct CoatingMissionOptions {
   bool ground_effect_compensation = true;
   bool mass_compensation = true;
   bool position_integrator = true;
+  /// The outside force on the vehicle (wind) read from the flight data
+  /// (estimation/external_force_observer.hpp) runs whenever airborne; with
+  /// force_feedforward its estimate enters the position loop as the
+  /// acceleration feed-forward -f / m, at most force_feedforward_limit_m_s2,
+  /// so a gust is met when the accelerometer feels it instead of when the
+  /// position error has grown (the integrator alone acts an order slower:
+  /// control/position_controller.hpp, Ki / Kp). Off: the paper's controller.
+  bool force_feedforward = false;
+  estimation::ExternalForceObserverOptions<Scalar> force_observer{};
+  Scalar force_feedforward_limit_m_s2 = Scalar(2);
   /// Where to hover while the detector looks for the panel (navigation frame,
   /// m): above where the site plan puts the panel, high enough for the depth
   /// camera to see all of it.
@@ -137,12 +148,13 @@ struct CoatingMissionOptions {
     if ((s = compensation.validate()) != Status::kOk) return s;
     if ((s = perception.validate()) != Status::kOk) return s;
     if (liquid_aware && (s = application.validate()) != Status::kOk) return s;
+    if ((s = force_observer.validate()) != Status::kOk) return s;
     if (valve_trigger != ValveTrigger::kPlanTime && valve_trigger != ValveTrigger::kEstimatedPosition) {
       return Status::kInvalidParameter;
     }
     const Scalar v[] = {transit_speed_m_s, vertical_speed_m_s, max_accel_m_s2, return_height_m,
                         land_below_home_m, detection_max_speed_m_s, max_estimate_age_s,
-                        search_climb_m, search_climb_speed_m_s};
+                        search_climb_m, search_climb_speed_m_s, force_feedforward_limit_m_s2};
     for (Scalar x : v) {
       if (!is_finite(x)) return Status::kNonFinite;
     }
@@ -153,7 +165,8 @@ struct CoatingMissionOptions {
         !within(land_below_home_m, Scalar(0), Scalar(10)) || !(detection_max_speed_m_s > Scalar(0)) ||
         !(max_estimate_age_s > Scalar(0)) || !all_within(search_point_w, Scalar(1e5)) ||
         !within(search_climb_m, Scalar(0), Scalar(100)) ||
-        !within(search_climb_speed_m_s, Scalar(1e-3), Scalar(10))) {
+        !within(search_climb_speed_m_s, Scalar(1e-3), Scalar(10)) ||
+        !within(force_feedforward_limit_m_s2, Scalar(0), Scalar(20))) {
       return Status::kInvalidParameter;
     }
     const Matrix3<Scalar> e = R_bc.transpose() * R_bc - Matrix3<Scalar>::Identity();
@@ -185,6 +198,11 @@ struct MissionOutput {
   bool estimate_healthy = false;
   /// Seconds along the coverage path (paused while holding); -1 before a plan.
   Scalar path_time_s = Scalar(-1);
+  /// Estimated outside force (N, world; options.force_observer) and the
+  /// acceleration fed forward for it (m/s^2, zero without force_feedforward);
+  /// `setpoint` is the plan's, without it.
+  Vector3<Scalar> force_ext_w = Vector3<Scalar>::Zero();
+  Vector3<Scalar> force_feedforward_m_s2 = Vector3<Scalar>::Zero();
 };
 
 namespace detail {
@@ -312,6 +330,7 @@ class CoatingMission {
     Cascade cascade(comp, cascade_.mass_policy());
     if ((s = cascade.configure(vehicle, o.cascade)) != Status::kOk) return s;
     if ((s = perception_.configure(o.perception)) != Status::kOk) return s;
+    if ((s = force_obs_.configure(o.force_observer)) != Status::kOk) return s;
     cascade_ = cascade;
     stages_ = stages;
     opt_ = o;
@@ -328,6 +347,7 @@ class CoatingMission {
     cascade_.set_compensation_enabled(false);
     cascade_.set_mass_compensation_enabled(opt_.mass_compensation);
     cascade_.set_integrator_enabled(opt_.position_integrator);
+    force_obs_.reset();
     perception_.reset();
     path_failed_ = false;
     planned_ = false;
@@ -447,14 +467,20 @@ class CoatingMission {
     if (so.stage == Stage::kIdle) {
       o.armed = false;
       o.omega_rad_s.setZero();
-      feed_mass(t, false);
+      feed_mass(t, false, Scalar(1));
+      force_obs_.reset();
     } else {
       model::QuadrotorState<Scalar> x;
       x.p_w = est_.p_w;
       x.v_w = est_.v_w;
       x.q_wb = est_.q_wb;
       x.omega_b = est_.omega_b;
-      feed_mass(t, airborne_for_mass(so.stage));
+      // The compensator's belief of T_out / T_in over the panel, once per
+      // step: both the mass estimator and the force observer read thrust.
+      const Scalar ge = believed_ge_ratio(last_.cascade.force_n);
+      feed_mass(t, airborne_for_mass(so.stage), ge);
+      feed_force(dt, ge, o);
+      sp.a_w += o.force_feedforward_m_s2;
       typename Cascade::Output co;
       o.cascade_status = cascade_.step(x, sp, dt, co);
       o.cascade = co;
@@ -497,6 +523,7 @@ class CoatingMission {
   const StageManager<Scalar>& stages() const { return stages_; }
   const Options& options() const { return opt_; }
   const Output& last_output() const { return last_; }
+  const estimation::ExternalForceObserver<Scalar>& force_observer() const { return force_obs_; }
   /// The liquid budget of the last plan (options.liquid_aware) and its
   /// Status: kNotInitialized before one, kCapacityFull when the tank did not
   /// feed the target film (planning/liquid_budget.hpp).
@@ -517,7 +544,7 @@ class CoatingMission {
            s == Stage::kHold;
   }
 
-  void feed_mass(Scalar t, bool use_thrust) {
+  void feed_mass(Scalar t, bool use_thrust, Scalar ge_ratio) {
     MassEstimator& m = cascade_.mass_policy();
     if constexpr (detail::has_thrust_update<MassEstimator, Scalar>::value) {
       if (!use_thrust) {
@@ -529,12 +556,29 @@ class CoatingMission {
       z.thrust_cmd_n = f.sum();
       z.q_wb = est_.q_wb.normalized();
       z.accel_z_w_m_s2 = est_.a_w.z();
-      z.ge_ratio = believed_ge_ratio(f);
+      z.ge_ratio = ge_ratio;
       (void)m.update(t, z);
     } else {
       (void)use_thrust;
       (void)m.update(t);
     }
+  }
+
+  /// The outside-force observer, fed like the mass estimator with the thrust
+  /// commanded over the last step; its feed-forward -f / m is clamped in
+  /// magnitude (a wrong estimate must not outrun the position loop).
+  void feed_force(Scalar dt, Scalar ge_ratio, Output& o) {
+    const Scalar m = cascade_.mass_policy().mass_kg();
+    // The thrust the rotors give over the panel is the commanded one times the
+    // ground-effect ratio the compensator believes (as for the mass estimator).
+    const Vector4<Scalar>& f = last_.cascade.force_n;
+    if (force_obs_.update(dt, m, est_.q_wb, f.sum() * ge_ratio, est_.a_w) != Status::kOk) return;
+    o.force_ext_w = force_obs_.force_w();
+    if (!opt_.force_feedforward) return;
+    Vector3<Scalar> a = -o.force_ext_w / m;
+    const Scalar n = a.norm(), lim = opt_.force_feedforward_limit_m_s2;
+    if (n > lim) a *= lim / n;
+    o.force_feedforward_m_s2 = a;
   }
 
   /// The compensator's model of T_out / T_in over the estimated panel
@@ -684,6 +728,7 @@ class CoatingMission {
   Navigation nav_;
   Cascade cascade_;
   PanelEstimator perception_;
+  estimation::ExternalForceObserver<Scalar> force_obs_{};
   Path path_{};
   LiquidPlan liquid_{};
   Status liquid_status_ = Status::kNotInitialized;

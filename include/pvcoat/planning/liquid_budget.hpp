@@ -16,10 +16,15 @@
 // empties.
 //
 // Speed limits. v_k is kept within [v_min, v_max'] with
-//     v_max' = min(v_max, sqrt(2 a_max overrun)):                     (L2)
+//     v_max' = min(v_max, v*),  v*^2 / (2 a_max) + v* t_settle = overrun:  (L2)
 // a rest-to-rest sweep accelerates over v^2 / (2 a_max) from its start, and
 // it must cruise before the impact point reaches the panel (the overrun
-// away), or the film would thin where it is still accelerating. A sweep held
+// away), or the film would vary where it is still accelerating; t_settle
+// (ApplicationOptions::settle_s) more at cruise lets the vehicle, which
+// overshoots the cruise speed when the planned acceleration stops (its tilt
+// lags the attitude command), settle before the valve opens. v* is the
+// positive root, a (sqrt(t_settle^2 + 2 overrun / a) - t_settle); t_settle = 0
+// gives sqrt(2 a_max overrun). A sweep held
 // to a limit releases what the model gives for L_k / v_limit instead, and
 // its film differs from h (speed_limited counts those sweeps).
 //
@@ -77,15 +82,19 @@ struct ApplicationOptions {
   Scalar max_sweep_speed_m_s = Scalar(1.0);
   /// Share of the releasable liquid kept out of the plan, in [0, 0.9].
   Scalar reserve_fraction = Scalar(0.05);
+  /// Time at cruise before the impact point reaches the panel (s), in
+  /// [0, 10]: (L2). The cascade's default loops settle a speed overshoot in
+  /// about 1 / (zeta wn) = 0.8 s (control/position_controller.hpp, xy).
+  Scalar settle_s = Scalar(0);
 
   Status validate() const {
-    const Scalar v[] = {film_um, min_sweep_speed_m_s, max_sweep_speed_m_s, reserve_fraction};
+    const Scalar v[] = {film_um, min_sweep_speed_m_s, max_sweep_speed_m_s, reserve_fraction, settle_s};
     for (Scalar x : v) {
       if (!is_finite(x)) return Status::kNonFinite;
     }
     if (!(film_um > Scalar(0)) || !(film_um <= Scalar(1e4)) || !(min_sweep_speed_m_s >= Scalar(1e-3)) ||
         !(max_sweep_speed_m_s > min_sweep_speed_m_s) || !(max_sweep_speed_m_s <= Scalar(100)) ||
-        !within(reserve_fraction, Scalar(0), Scalar(0.9)) ||
+        !within(reserve_fraction, Scalar(0), Scalar(0.9)) || !within(settle_s, Scalar(0), Scalar(10)) ||
         (policy != LiquidPolicy::kTargetFilm && policy != LiquidPolicy::kFitTank)) {
       return Status::kInvalidParameter;
     }
@@ -188,7 +197,12 @@ Status plan_liquid(const CoveragePath<Scalar, MaxLegs>& path, const CoverageOpti
   p.sweeps = path.sweep_count();
   p.first_sweep = first;
   // (L2): cruise before the impact point reaches the panel.
-  const Scalar v_cruise = std::sqrt(Scalar(2) * coverage.max_accel_m_s2 * coverage.overrun_m);
+  // (L2): the positive root of v^2 / (2 a) + v t = overrun.
+  const Scalar a_max = coverage.max_accel_m_s2, t_settle = opt.settle_s;
+  const Scalar v_cruise =
+      t_settle > Scalar(0)
+          ? a_max * (std::sqrt(t_settle * t_settle + Scalar(2) * coverage.overrun_m / a_max) - t_settle)
+          : std::sqrt(Scalar(2) * a_max * coverage.overrun_m);
   const Scalar v_max = v_cruise < opt.max_sweep_speed_m_s ? v_cruise : opt.max_sweep_speed_m_s;
   const Scalar v_min = opt.min_sweep_speed_m_s < v_max ? opt.min_sweep_speed_m_s : v_max;
   if (!(v_max >= Scalar(1e-3))) return Status::kOutOfRange;  // no overrun to reach a cruise in

@@ -17,6 +17,23 @@
 // below sigma). The passes are taken infinitely many: the panel's edges
 // (the first and last half-spacing) are not part of this figure.
 //
+// Tracking error (SweepSpacingOptions::cross_track_sigma_m = sigma_e > 0):
+// each pass lands displaced across the track by its own e_k ~ N(0, sigma_e^2),
+// independent between passes (the conservative case: a gust that pushes two
+// neighbours alike leaves no gap). The figure is then the RMS over those
+// errors of the period's CV,
+//     CV_e(d)^2 = (var_x E[D] + mean_x Var[D]) / (mean_x E[D])^2,
+// with, for the Gaussian footprint (products and convolutions of Gaussians
+// are Gaussians: g(x - a; s) g(x - b; s) = g(a - b; s sqrt 2) g(x - (a + b) / 2; s / sqrt 2)),
+//     E[P](x)   = sum_n share_n g(x - y_n; sqrt(s^2 + sigma_e^2)),
+//     E[P^2](x) = sum_n,m share_n share_m g(y_n - y_m; s sqrt 2) g(x - (y_n + y_m) / 2; sqrt(s^2 / 2 + sigma_e^2)),
+//     Var[D](x) = sum_k (E[P^2] - E[P]^2)(x - k d).
+// The mean pattern alone (E[D]) would be smoother than any flown one; the
+// variance term is what the gaps and double strips between misplaced
+// neighbours add. sigma_e is the vehicle's across-track tracking RMSE in the
+// wind it will fly in, from its own flight logs (sim::CoatingReport::rmse_y_cm
+// in simulation).
+//
 // max_spacing_for_cv returns the largest d such that CV(d') <= target for
 // every d' in [d - tol, d + tol] (tol: the spacing error the sweeps must
 // tolerate). A single nozzle's CV rises with d, so that is its first crossing
@@ -47,6 +64,9 @@ struct SweepSpacingOptions {
   /// CV <= target over [d - tol, d + tol]. 5 mm is a stated default, a tenth
   /// of the paper's 7 cm sweep spacing; 0 asks for the exact spacing.
   Scalar spacing_tolerance_m = Scalar(0.005);
+  /// Standard deviation of each pass's own across-track error (m; 0: passes
+  /// exactly where planned). See the header comment.
+  Scalar cross_track_sigma_m = Scalar(0);
 };
 
 namespace detail {
@@ -60,9 +80,50 @@ Scalar pass_profile(const payload::SprayFootprint<Scalar>& fp, const Layout& lay
   }
   return p;
 }
+template <typename Scalar>
+Scalar gaussian(Scalar x, Scalar s) {
+  return std::exp(-Scalar(0.5) * square(x / s)) / (std::sqrt(Scalar(2) * kPi<Scalar>) * s);
+}
+/// CV_e(d) of the header comment in closed form (Poisson summation): E[D]
+/// has the Fourier coefficients c_j = exp(-2 pi^2 j^2 s1^2 / d^2) S_j / d,
+/// S_j = sum_n share_n exp(-2 pi i j y_n / d), s1^2 = s^2 + sigma_e^2, so
+/// var_x E[D] = sum_{j != 0} |c_j|^2 (Parseval); and the mean over a period of
+/// a d-periodic sum is the integral of one term over the line divided by d,
+/// mean_x Var[D] = sum_n,m share_n share_m (g(y_nm; s sqrt 2) - g(y_nm; s1 sqrt 2)) / d.
+template <typename Scalar, typename Layout>
+Scalar cv_with_tracking_error(const payload::SprayFootprint<Scalar>& fp, const Layout& layout, Scalar h, Scalar d,
+                              const SweepSpacingOptions<Scalar>& opt) {
+  const Scalar s = fp.sigma_m(h), se = opt.cross_track_sigma_m;
+  const Scalar s1 = std::sqrt(s * s + se * se);
+  const Scalar two_pi = Scalar(2) * kPi<Scalar>;
+  // exp(-4 pi^2 j^2 s1^2 / d^2) < exp(-46) ~ 1e-20 beyond j = 1.08 d / s1.
+  const int jmax = static_cast<int>(std::ceil(Scalar(1.1) * d / s1)) + 1;
+  Scalar var_mean = Scalar(0);  // d^2 var_x E[D]
+  for (int j = 1; j <= jmax; ++j) {
+    Scalar re = Scalar(0), im = Scalar(0);
+    for (int n = 0; n < layout.count(); ++n) {
+      const Scalar ph = two_pi * Scalar(j) * layout.offset_b(n).template head<2>().dot(opt.cross_track_b) / d;
+      re += layout.flow_share(n) * std::cos(ph);
+      im -= layout.flow_share(n) * std::sin(ph);
+    }
+    var_mean += Scalar(2) * std::exp(-square(two_pi * Scalar(j) * s1 / d)) * (re * re + im * im);
+  }
+  Scalar var_pass = Scalar(0);  // d mean_x Var[D]
+  for (int n = 0; n < layout.count(); ++n) {
+    const Scalar yn = layout.offset_b(n).template head<2>().dot(opt.cross_track_b);
+    for (int m = 0; m < layout.count(); ++m) {
+      const Scalar ynm = yn - layout.offset_b(m).template head<2>().dot(opt.cross_track_b);
+      var_pass += layout.flow_share(n) * layout.flow_share(m) *
+                  (gaussian(ynm, s * std::sqrt(Scalar(2))) - gaussian(ynm, s1 * std::sqrt(Scalar(2))));
+    }
+  }
+  const Scalar cv2 = var_mean + d * var_pass;  // (var_x E[D] + mean_x Var[D]) / (1 / d)^2
+  return std::sqrt(cv2 > Scalar(0) ? cv2 : Scalar(0));
+}
 template <typename Scalar, typename Layout>
 Scalar cv_unchecked(const payload::SprayFootprint<Scalar>& fp, const Layout& layout, Scalar h, Scalar d,
                     const SweepSpacingOptions<Scalar>& opt) {
+  if (opt.cross_track_sigma_m > Scalar(0)) return cv_with_tracking_error(fp, layout, h, d, opt);
   const Scalar s = fp.sigma_m(h);
   Scalar reach = Scalar(9) * s;  // exp(-40): no pass farther than this contributes
   for (int n = 0; n < layout.count(); ++n) {
@@ -89,7 +150,10 @@ Status check_inputs(const payload::SprayFootprint<Scalar>& fp, const Layout& lay
   static_assert(payload::is_nozzle_layout_v<Layout, Scalar>, "Layout must be a NozzleLayout");
   const Status s = fp.validate();
   if (s != Status::kOk) return s;
-  if (!is_finite(h) || !all_finite(opt.cross_track_b)) return Status::kNonFinite;
+  if (!is_finite(h) || !all_finite(opt.cross_track_b) || !is_finite(opt.cross_track_sigma_m)) {
+    return Status::kNonFinite;
+  }
+  if (!within(opt.cross_track_sigma_m, Scalar(0), Scalar(1))) return Status::kInvalidParameter;
   if (!(h > Scalar(0)) || !(h <= Scalar(100)) || opt.samples < 8 || opt.samples > 65536 ||
       !(std::abs(opt.cross_track_b.norm() - Scalar(1)) <= ScalarTraits<Scalar>::kUnitNormBand) ||
       layout.count() < 1) {
@@ -129,10 +193,11 @@ Result<Scalar> max_spacing_for_cv(const payload::SprayFootprint<Scalar>& fp, con
   }
   const Scalar sg = fp.sigma_m(h_m), tol = opt.spacing_tolerance_m;
   // Beyond the pass's full width (twice its reach) passes no longer overlap.
-  Scalar reach = Scalar(9) * sg;
+  const Scalar r0 = Scalar(9) * (sg + opt.cross_track_sigma_m);
+  Scalar reach = r0;
   for (int n = 0; n < layout.count(); ++n) {
     const Scalar y = std::abs(layout.offset_b(n).template head<2>().dot(opt.cross_track_b));
-    if (Scalar(9) * sg + y > reach) reach = Scalar(9) * sg + y;
+    if (r0 + y > reach) reach = r0 + y;
   }
   const Scalar step = sg / Scalar(16), d0 = sg / Scalar(8);
   const Scalar d_max = Scalar(2) * reach + tol > Scalar(10) ? Scalar(10) : Scalar(2) * reach + tol;
