@@ -245,13 +245,19 @@ void print_table(const sim::CoatingReport& r, const Options& o) {
               r.coverage_pct, r.cv, r.mean_film_um, r.overspray_ml);
   std::printf("  liquid: used %.1f ml, left %.1f ml, valve open %.1f s\n", r.liquid_used_ml, r.liquid_left_ml,
               r.valve_open_s);
-  if (o.film_um > 0.0) {
+  if (o.film_um > 0.0 && !(r.max_film_um > 0.0)) {
+    std::printf("  liquid plan (%s): no film fits every sweep (at the speed limit they need more than the "
+                "tank holds); %d of %d sweeps fed at the limit, %d tank load(s) for the asked %.1f um\n",
+                pvcoat::to_string(r.liquid_status), r.sweeps_fed, r.sweeps, r.liquid_loads, o.film_um);
+  } else if (o.film_um > 0.0) {
     std::printf("  liquid plan (%s): film %.1f um planned for %.1f um asked (one tank feeds at most %.1f um), "
                 "%d of %d sweeps fed, %d at the speed limit (thicker film), %d tank load(s) for the asked film\n",
                 pvcoat::to_string(r.liquid_status), r.planned_film_um, o.film_um, r.max_film_um, r.sweeps_fed,
                 r.sweeps, r.speed_limited, r.liquid_loads);
   }
   std::printf("  navigation error while airborne: %.2f cm, %.2f deg\n", r.vio_rmse_pos_cm, r.vio_rmse_att_deg);
+  std::printf("  wind force while coating: estimate vs world rmse %.3f N, world's force rms %.3f N (feed-forward %s)\n",
+              r.wind_force_rmse_n, r.wind_force_rms_n, o.wind_ff ? "on" : "off");
   if (r.corner_error_max_cm >= 0) {
     std::printf("  panel corners: estimated vs true, mean %.1f cm, worst %.1f cm\n", r.corner_error_mean_cm,
                 r.corner_error_max_cm);
@@ -279,6 +285,7 @@ void print_csv_rows(const sim::CoatingReport& r, const char* mission_name, const
   row("collided", r.collided ? 1.0 : 0.0);
   row("vio_rmse_pos_cm", r.vio_rmse_pos_cm);
   row("corner_error_max_cm", r.corner_error_max_cm);
+  row("wind_force_rmse_n", r.wind_force_rmse_n);
   if (r.liquid_status == Status::kOk || r.liquid_status == Status::kCapacityFull) {
     row("planned_film_um", r.planned_film_um);
     row("max_film_um", r.max_film_um);

@@ -482,6 +482,13 @@ TEST_F(SimFixture, MocapMissionCoatsTheWholeSmallPanelAndLands) {
   EXPECT_FALSE(r.collided);
   EXPECT_EQ(r.non_finite, 0);
   EXPECT_LT(r.corner_error_max_cm, 5.0);
+  // The outside-force observer reads the world's wind force (sim/wind.hpp:
+  // rotor and body drag, a model the observer does not have): an estimate
+  // that read nothing would leave an RMSE equal to the force's RMS, one of the
+  // wrong sign twice that; its 3 rad/s low-pass lags the 2 s gusts by
+  // sqrt(beta / (beta + w)) = 0.38 of their part. Bound: a third of the RMS.
+  EXPECT_GT(r.wind_force_rms_n, 0.2);
+  EXPECT_LT(r.wind_force_rmse_n, r.wind_force_rms_n / 3.0);
 }
 
 // With VIO the error of the estimate enters the plan (through the panel
@@ -502,6 +509,8 @@ TEST_F(SimFixture, VioMissionCoatsTheSmallPanelAndLands) {
   EXPECT_GT(r.min_clearance_rotor_cm, 10.0);
   EXPECT_LT(r.vio_rmse_pos_cm, 15.0);
   EXPECT_EQ(r.non_finite, 0);
+  // As with motion capture, now from the VIO's attitude and bias-corrected accelerometer.
+  EXPECT_LT(r.wind_force_rmse_n, r.wind_force_rms_n / 3.0);
 }
 
 TEST_F(SimFixture, DetectorFailureEndsInReturnAndLandingWithTheTimeout) {

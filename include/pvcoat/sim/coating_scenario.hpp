@@ -171,6 +171,11 @@ struct CoatingReport {
   double liquid_used_ml = 0.0, liquid_left_ml = 0.0, deposited_ml = 0.0;
   double valve_open_s = 0.0;
   double vio_rmse_pos_cm = 0.0, vio_rmse_att_deg = 0.0;
+  /// While coating over the panel: the world's horizontal wind force on the
+  /// vehicle (sim/wind.hpp, at the true state) against the flight side's
+  /// outside-force estimate (MissionOutput::force_ext_w), RMS of their
+  /// difference and RMS of the world's force (N).
+  double wind_force_rmse_n = 0.0, wind_force_rms_n = 0.0;
   bool panel_planned = false;
   double sweep_spacing_cm = 0.0;            // of the flown plan
   /// Liquid budget of the plan (mission.liquid_aware): its Status, the film
@@ -367,7 +372,7 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
   const geometry::Panel<double>& panel = sc.world.panel;
   const model::QuadrotorParams<double>& veh = sc.world.vehicle;
   mission::MissionCommands cmd;
-  double se_x = 0, se_y = 0, se_z = 0, se_p = 0, se_a = 0;
+  double se_x = 0, se_y = 0, se_z = 0, se_p = 0, se_a = 0, se_f = 0, ss_f = 0;
   long n_nav = 0;
   double t_start = -1.0;
   bool airborne_seen = false, start_sent = false;
@@ -426,6 +431,9 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
         se_x += err.dot(ux) * err.dot(ux);
         se_y += err.dot(uy) * err.dot(uy);
         se_z += err.z() * err.z();
+        const Eigen::Vector2d f_true = world->wind().force_w(x.q_wb, x.v_w).head<2>();
+        se_f += (out.force_ext_w.head<2>() - f_true).squaredNorm();
+        ss_f += f_true.squaredNorm();
         ++r.samples_over_panel;
       }
       CoatingSample smp;
@@ -451,6 +459,8 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
     r.rmse_x_cm = 100.0 * std::sqrt(se_x / n);
     r.rmse_y_cm = 100.0 * std::sqrt(se_y / n);
     r.rmse_z_cm = 100.0 * std::sqrt(se_z / n);
+    r.wind_force_rmse_n = std::sqrt(se_f / n);
+    r.wind_force_rms_n = std::sqrt(ss_f / n);
   }
   if (n_nav > 0) {
     r.vio_rmse_pos_cm = 100.0 * std::sqrt(se_p / double(n_nav));
