@@ -94,7 +94,9 @@ add_executable(pvcoat_noexcept noexcept_main.cpp)
 foreach(t pvcoat_noexcept pvcoat_noexcept_float pvcoat_noexcept_double)
   # pvcoat_msckf (top-level CMakeLists.txt) is itself compiled with -fno-exceptions -fno-rtti.
   target_link_libraries(${t} PRIVATE pvcoat::pvcoat pvcoat_msckf pvcoat_warnings)
-  target_compile_options(${t} PRIVATE -fno-exceptions -fno-rtti)
+  # PX4 builds with -Werror -Wfloat-equal: the headers say exact comparisons
+  # through pvcoat::exactly_equal (core/scalar.hpp) and stay clean under it.
+  target_compile_options(${t} PRIVATE -fno-exceptions -fno-rtti -Wfloat-equal)
 endforeach()
 target_link_libraries(pvcoat_noexcept PRIVATE pvcoat_noexcept_float pvcoat_noexcept_double)
 add_test(NAME noexcept_build COMMAND pvcoat_noexcept)
@@ -119,5 +121,11 @@ add_test(NAME msckf_wrong_calibration_fails_readably COMMAND ${CMAKE_COMMAND}
   -DCXX=${CMAKE_CXX_COMPILER} -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/compile_fail/msckf_wrong_policy.cpp
   "-DINC=${pvcoat_inc}" -DDEFINE=PVCOAT_WRONG_CALIBRATION "-DEXPECT=Calibration is not a calibration policy"
   -P ${CMAKE_CURRENT_SOURCE_DIR}/compile_fail/check.cmake)
+# -ffast-math would let the compiler delete the NaN / Inf input checks: the
+# headers refuse to compile under it (core/finite.hpp).
+add_test(NAME fast_math_is_refused COMMAND ${CMAKE_COMMAND}
+  -DCXX=${CMAKE_CXX_COMPILER} -DSRC=${CMAKE_CURRENT_SOURCE_DIR}/compile_fail/fast_math.cpp
+  "-DINC=${pvcoat_inc}" -DFLAGS=-ffast-math "-DEXPECT=pvcoat needs IEEE NaN and infinity"
+  -P ${CMAKE_CURRENT_SOURCE_DIR}/compile_fail/check.cmake)
 set_tests_properties(msckf_wrong_config_fails_readably msckf_wrong_calibration_fails_readably
-                     PROPERTIES LABELS unit)
+                     fast_math_is_refused PROPERTIES LABELS unit)

@@ -1,6 +1,6 @@
 # Compiles SRC (with DEFINE, if given) and passes when the compiler refuses it
 # with exactly one error whose text matches EXPECT.
-#   cmake -DCXX=... -DSRC=... -DINC="a|b" [-DDEFINE=X] -DEXPECT=regex -P check.cmake
+#   cmake -DCXX=... -DSRC=... -DINC="a|b" [-DDEFINE=X] [-DFLAGS="f|g"] -DEXPECT=regex -P check.cmake
 string(REPLACE "|" ";" inc "${INC}")
 set(args -std=c++17 -fsyntax-only)
 foreach(d IN LISTS inc)
@@ -8,6 +8,10 @@ foreach(d IN LISTS inc)
 endforeach()
 if(DEFINE)
   list(APPEND args -D${DEFINE})
+endif()
+if(FLAGS)
+  string(REPLACE "|" ";" flags "${FLAGS}")
+  list(APPEND args ${flags})
 endif()
 execute_process(COMMAND ${CXX} ${args} ${SRC} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(rc EQUAL 0)

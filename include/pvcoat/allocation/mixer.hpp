@@ -181,7 +181,7 @@ class Mixer {
     const Scalar sum_max = std::fmin(pH, nH + Scalar(2) * y) + std::fmin(nH, pH);
     const Scalar lo = sum_min / Scalar(2), hi = sum_max / Scalar(2);
     const Scalar delta = lo > Scalar(0) ? lo : (hi < Scalar(0) ? hi : Scalar(0));
-    if (delta != Scalar(0) || t != thrust_n) sat |= kSaturationThrust;
+    if (!exactly_equal(delta, Scalar(0)) || !exactly_equal(t, thrust_n)) sat |= kSaturationThrust;
     Scalar u = std::fmin(y, std::fmin(pH - delta, delta - nL));
     u = clamp(u, Scalar(0), y);
     if (u < y) sat |= kSaturationYaw;

@@ -447,7 +447,7 @@ class Cascade {
                      (sp.p_w * Scalar(0)).sum() + (sp.v_w * Scalar(0)).sum() +
                      (sp.a_w * Scalar(0)).sum() + sp.yaw_rad * Scalar(0) +
                      sp.yaw_rate_rad_s * Scalar(0);
-    if (!(z == Scalar(0))) return Status::kNonFinite;
+    if (!exactly_equal(z, Scalar(0))) return Status::kNonFinite;
     const Scalar n2 = x.q_wb.squaredNorm();
     if (!(n2 >= Scalar(0.25) && n2 <= Scalar(4))) return Status::kInvalidParameter;
     if (!within(dt_s, Rate::kMinDt, Rate::kMaxDt) || !all_within(x.omega_b, Rate::kMaxRate) ||

@@ -309,7 +309,7 @@ class PositionController {
     }
     cmd.thrust_w = f;
     cmd.thrust_n = f.norm();
-    if (!(sp.yaw_rad == cached_yaw_rad_)) {  // trig only when the heading changes
+    if (!exactly_equal(sp.yaw_rad, cached_yaw_rad_)) {  // trig only when the heading changes
       cached_yaw_rad_ = sp.yaw_rad;
       cos_half_yaw_ = std::cos(sp.yaw_rad / Scalar(2));
       sin_half_yaw_ = std::sin(sp.yaw_rad / Scalar(2));

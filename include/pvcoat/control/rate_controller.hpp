@@ -185,7 +185,7 @@ class RateController {
     const Vector3<Scalar> e = omega_des_b - omega_b;
     // Derivative of the measurement, low-passed.
     if (has_prev_) {
-      if (dt_s != filter_dt_s_) {  // exp() only when the step changes
+      if (!exactly_equal(dt_s, filter_dt_s_)) {  // exp() only when the step changes
         filter_dt_s_ = dt_s;
         filter_k_ = Scalar(1) - std::exp(Scalar(-2) * kPi<Scalar> * gains_.derivative_cutoff_hz * dt_s);
       }

@@ -1,6 +1,13 @@
 // pvcoat/core/finite.hpp — finite-value checks for scalars and Eigen objects.
 #pragma once
 
+// Every input check in pvcoat rejects NaN and infinity; -ffast-math (through
+// -ffinite-math-only) lets the compiler assume neither exists and delete
+// those checks, so bad input would pass as kOk. Refuse such builds instead.
+#if defined(__FAST_MATH__) || (defined(__FINITE_MATH_ONLY__) && __FINITE_MATH_ONLY__)
+#error "pvcoat needs IEEE NaN and infinity (its input checks rely on them): build it without -ffast-math / -ffinite-math-only"
+#endif
+
 #include <cmath>
 
 #include <Eigen/Core>

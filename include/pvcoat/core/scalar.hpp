@@ -52,4 +52,21 @@ constexpr Scalar square(Scalar x) {
   return x * x;
 }
 
+// Exact floating-point equality where exactness is meant (a value that is
+// exactly zero by construction, an input the caller passed through, ties in
+// a sort). Flight stacks build with -Wfloat-equal (PX4 does); the comparison
+// is made here once, with that warning off, so every other line stays
+// clean under it and an accidental == on floats still warns.
+#if defined(__GNUC__)
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wfloat-equal"
+#endif
+template <typename Scalar>
+constexpr bool exactly_equal(Scalar a, Scalar b) {
+  return a == b;
+}
+#if defined(__GNUC__)
+#pragma GCC diagnostic pop
+#endif
+
 }  // namespace pvcoat

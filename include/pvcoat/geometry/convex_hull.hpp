@@ -9,6 +9,7 @@
 #include <array>
 #include <cstddef>
 
+#include "pvcoat/core/scalar.hpp"
 #include "pvcoat/core/types.hpp"
 #include "pvcoat/geometry/convex_polygon.hpp"
 
@@ -24,7 +25,7 @@ inline int convex_hull(const std::array<Vector2<Scalar>, N>& pts,
   for (std::size_t i = 1; i < N; ++i) {
     const Vector2<Scalar> key = s[i];
     std::size_t j = i;
-    while (j > 0 && (s[j - 1].x() > key.x() || (s[j - 1].x() == key.x() && s[j - 1].y() > key.y()))) {
+    while (j > 0 && (s[j - 1].x() > key.x() || (exactly_equal(s[j - 1].x(), key.x()) && s[j - 1].y() > key.y()))) {
       s[j] = s[j - 1];
       --j;
     }

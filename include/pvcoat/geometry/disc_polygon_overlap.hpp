@@ -74,7 +74,7 @@ inline Scalar disc_triangle_area(const Vector2<Scalar>& a, const Vector2<Scalar>
   const Scalar sq = std::sqrt(disc);
   // Roots without cancellation (Press et al., Numerical Recipes, Sec. 5.6).
   const Scalar q = B > Scalar(0) ? -(B + sq) : (sq - B);
-  Scalar t1 = q / A, t2 = q != Scalar(0) ? C / q : t1;
+  Scalar t1 = q / A, t2 = !exactly_equal(q, Scalar(0)) ? C / q : t1;
   if (t1 > t2) std::swap(t1, t2);
   if (t1 >= Scalar(1) || t2 <= Scalar(0)) return sector_area(a, b, r2);
   const Scalar ta = t1 > Scalar(0) ? t1 : Scalar(0);

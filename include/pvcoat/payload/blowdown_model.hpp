@@ -84,7 +84,7 @@ class BlowdownModel {
     if (s != Status::kOk) return s;
     tank_ = tank;
     params_ = params;
-    isothermal_ = params.polytropic_exponent == Scalar(1);
+    isothermal_ = exactly_equal(params.polytropic_exponent, Scalar(1));
     vc_ = tank.container_volume_m3;
     u0_ = tank.initial_gas_m3();
     p0_ = tank.initial_gauge_pressure_pa + tank.ambient_pressure_pa;
@@ -249,7 +249,7 @@ class BlowdownModel {
       }
       // dG/du = (1 / beta) sqrt(u1 / (beta - u1)) = s1 / (beta c1).
       const Scalar slope = a1.s * inv_beta_ / a1.c;
-      if (r == Scalar(0)) break;
+      if (exactly_equal(r, Scalar(0))) break;
       Scalar next = (a1.c > Scalar(0) && std::isfinite(slope)) ? du - r / slope : Scalar(-1);
       if (!(next >= lo && next <= hi)) {
         if (!hi_checked) {

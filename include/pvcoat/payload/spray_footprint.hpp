@@ -277,7 +277,7 @@ Result<SprayFootprintFit<Scalar, kMaxHeights>> fit_spray_footprint(const Scalar*
   Scalar rms_max = Scalar(0);
   while (i < n) {
     std::size_t e = i;
-    while (e < n && h_m[e] == h_m[i]) ++e;
+    while (e < n && exactly_equal(h_m[e], h_m[i])) ++e;
     if (out.heights >= static_cast<int>(kMaxHeights) || e - i > kMaxBins) return R::failure(Status::kCapacityFull);
     Scalar sg, vsg, ctr, rms;
     const Status s = detail::fit_one_height<Scalar, kMaxBins>(x_m + i, volume_m3 + i, e - i, opt, sg, vsg, ctr, rms);

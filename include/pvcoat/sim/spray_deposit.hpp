@@ -234,7 +234,7 @@ class SprayDeposit {
         !all_within(wind_w, Scalar(1e3)) || !(released_m3 <= Scalar(1))) {
       return Status::kOutOfRange;
     }
-    if (released_m3 == Scalar(0)) return Status::kOk;
+    if (exactly_equal(released_m3, Scalar(0))) return Status::kOk;
     const double vol = static_cast<double>(released_m3);
     released_m3_ += vol;
     const Matrix3<Scalar> R = q_wb.normalized().toRotationMatrix();

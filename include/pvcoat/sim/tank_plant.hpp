@@ -200,7 +200,7 @@ class TankPlant {
       const Scalar chunk = std::min(dt, p_.max_step_s * Scalar(kMaxSubsteps));
       const Scalar u_before = u_, p_before = pg_;
       integrate_chunk(chunk);
-      if (u_ == u_before && pg_ == p_before) return;
+      if (exactly_equal(u_, u_before) && exactly_equal(pg_, p_before)) return;
       dt -= chunk;  // may stay put in float for a huge dt: kMaxChunks ends it
     }
   }

@@ -17,6 +17,7 @@
 
 #include <Eigen/Core>
 
+#include "pvcoat/core/scalar.hpp"
 #include "pvcoat/core/so3.hpp"
 #include "pvcoat/estimation/msckf.hpp"
 #include "pvcoat/sim/imu_simulator.hpp"
@@ -104,7 +105,7 @@ VioScenarioResult run_vio_scenario(const VioScenarioOptions& o,
     fo.rig.R_ci[c] = true_rig.R_ci[c].cast<Scalar>();
     fo.rig.t_ci[c] = true_rig.t_ci[c].cast<Scalar>();
   }
-  if (o.extrinsic_rot_error_rad != 0.0 || o.extrinsic_pos_error_m != 0.0) {
+  if (!exactly_equal(o.extrinsic_rot_error_rad, 0.0) || !exactly_equal(o.extrinsic_pos_error_m, 0.0)) {
     // Own stream: the default runs keep their random sequence.
     Random rng_cal(o.seed * 104729 + 11);
     for (int c = 0; c < 2; ++c) {
