@@ -168,6 +168,7 @@ void BM_CoatingMissionTick(benchmark::State& state) {
     run->fly_imu(cmd);
     if (ev & sim::CoatingWorld::kEventStereo) run->fly_frame();
     if (ev & sim::CoatingWorld::kEventDepth) run->fly_detection();
+    if (ev & sim::CoatingWorld::kEventRange) run->fly_range();
     const auto t1 = std::chrono::steady_clock::now();
     const double us = std::chrono::duration<double, std::micro>(t1 - t0).count();
     if (timed) ticks_us.push_back(us);

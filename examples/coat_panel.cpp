@@ -50,6 +50,7 @@ struct Options {
   double film_um = 40.0;  // > 0: liquid-aware sweep speeds for this film
   bool valve_by_position = true;
   bool wind_ff = true;
+  bool rangefinder = false;
   double tracking_sigma_cm = 0.0;
   std::string csv_dir;
   bool csv = false;
@@ -74,6 +75,8 @@ int usage(FILE* f, int status) {
                "                         flow, thinned to what the tank holds; 0: the paper's fixed 0.3 m/s (40)\n"
                "  --valve position|plan  valve keyed to the estimated position along the sweep, or to the\n"
                "                         plan's time windows (position)\n"
+               "  --rangefinder on|off   a downward rangefinder (not on the paper's vehicle) keeps the plan\n"
+               "                         at its height over the panel while the VIO frame drifts (off)\n"
                "  --wind-ff on|off       feed the outside force read from the IMU (wind) forward to the\n"
                "                         position loop (on)\n"
                "  --tracking-sigma-cm S  across-track tracking error (std, cm) the bar's sweep spacing allows\n"
@@ -152,6 +155,10 @@ Options parse(int argc, char** argv) {
       const std::string s = v;
       if (s != "on" && s != "off") fail("--wind-ff must be on or off");
       o.wind_ff = s == "on";
+    } else if (a == "--rangefinder") {
+      const std::string s = v;
+      if (s != "on" && s != "off") fail("--rangefinder must be on or off");
+      o.rangefinder = s == "on";
     } else if (a == "--tracking-sigma-cm") {
       o.tracking_sigma_cm = number("--tracking-sigma-cm", v);
       if (!(o.tracking_sigma_cm >= 0.0 && o.tracking_sigma_cm <= 50.0)) fail("--tracking-sigma-cm must be in [0, 50]");
@@ -214,6 +221,7 @@ sim::CoatingScenario make_scenario(const Options& o) {
   sc.mission.valve_trigger =
       o.valve_by_position ? mission::ValveTrigger::kEstimatedPosition : mission::ValveTrigger::kPlanTime;
   sc.mission.force_feedforward = o.wind_ff;
+  sc.world.rangefinder.fitted = o.rangefinder;
   if (o.film_um > 0.0) {
     // Speeds follow the flow: room past the panel for the vehicle to reach
     // up to 0.7 m/s and cruise 0.5 s before the valve opens
@@ -239,6 +247,8 @@ void print_table(const sim::CoatingReport& r, const Options& o) {
               r.landed ? "landed" : "did NOT land", r.mission_time_s);
   std::printf("  tracking over the panel (vs the plan): rmse x %.2f cm, y %.2f cm, z %.2f cm (%ld samples)\n",
               r.rmse_x_cm, r.rmse_y_cm, r.rmse_z_cm, r.samples_over_panel);
+  std::printf("  height over the true panel vs the plan's: rmse %.2f cm (rangefinder %s)\n", r.rmse_height_cm,
+              o.rangefinder ? "on" : "off");
   std::printf("  minimum clearance to the panel: nozzle %.1f cm, rotors %.1f cm\n", r.min_clearance_nozzle_cm,
               r.min_clearance_rotor_cm);
   std::printf("  spray: coverage %.1f %% (film >= 5 um), film CV %.2f, mean film %.1f um, overspray %.1f ml\n",
@@ -279,6 +289,7 @@ void print_csv_rows(const sim::CoatingReport& r, const char* mission_name, const
   row("rmse_x_cm", r.rmse_x_cm);
   row("rmse_y_cm", r.rmse_y_cm);
   row("rmse_z_cm", r.rmse_z_cm);
+  row("rmse_height_cm", r.rmse_height_cm);
   row("min_clearance_cm", std::min(r.min_clearance_nozzle_cm, r.min_clearance_rotor_cm));
   row("mission_time_s", r.mission_time_s);
   row("landed", r.landed ? 1.0 : 0.0);
@@ -448,6 +459,7 @@ int monte_carlo(const Options& o, const sim::VehicleIdentification& id_nominal) 
       {"rmse_x_cm", [](const sim::CoatingReport& r) { return r.rmse_x_cm; }},
       {"rmse_y_cm", [](const sim::CoatingReport& r) { return r.rmse_y_cm; }},
       {"rmse_z_cm", [](const sim::CoatingReport& r) { return r.rmse_z_cm; }},
+      {"rmse_height_cm", [](const sim::CoatingReport& r) { return r.rmse_height_cm; }},
       {"min_clearance_cm", [](const sim::CoatingReport& r) { return std::min(r.min_clearance_nozzle_cm, r.min_clearance_rotor_cm); }},
       {"mission_time_s", [](const sim::CoatingReport& r) { return r.mission_time_s; }},
       {"vio_rmse_pos_cm", [](const sim::CoatingReport& r) { return r.vio_rmse_pos_cm; }},

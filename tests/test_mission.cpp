@@ -142,10 +142,11 @@ struct HandFlight {
 /// A perfect vehicle (it is wherever the mission's setpoint says; while
 /// coating, lag_s times the setpoint's velocity behind it: a first-order
 /// tracking lag) flown from the start command to the landing, the camera
-/// rendered by HandCamera (in double; the cloud handed over in S).
-template <typename S>
+/// rendered by HandCamera (in double; the cloud handed over in S). after(t,
+/// out, e) runs after each step with the estimate of the next one.
+template <typename S, typename After>
 HandFlight fly_by_hand(HandMissionT<S>& m, const pvcoat::geometry::Panel<double>& panel,
-                       const mission::CoatingMissionOptions<S>& o, double dt, double lag_s = 0.0) {
+                       const mission::CoatingMissionOptions<S>& o, double dt, double lag_s, After&& after) {
   using V3S = pvcoat::Vector3<S>;
   HandFlight f;
   mission::NavigationEstimate<S> e;
@@ -174,6 +175,7 @@ HandFlight fly_by_hand(HandMissionT<S>& m, const pvcoat::geometry::Panel<double>
     e.p_w = out.stage.stage == Stage::kIdle ? e.p_w : out.setpoint.p_w;
     e.v_w = out.stage.stage == Stage::kIdle ? V3S::Zero() : out.setpoint.v_w;
     if (out.stage.stage == Stage::kCoat) e.p_w -= S(lag_s) * e.v_w;
+    after(t, out, e);
     if (k % 250 == 0 && out.stage.stage == Stage::kSearch) {
       const Eigen::Matrix3d R_wc = o.R_bc.template cast<double>();  // level body: the mounting
       if (cam->render(panel, R_wc, (e.p_w + o.p_bc).template cast<double>())) {
@@ -185,6 +187,13 @@ HandFlight fly_by_hand(HandMissionT<S>& m, const pvcoat::geometry::Panel<double>
     if (k > 20 && out.stage.stage == Stage::kIdle) break;
   }
   return f;
+}
+
+template <typename S>
+HandFlight fly_by_hand(HandMissionT<S>& m, const pvcoat::geometry::Panel<double>& panel,
+                       const mission::CoatingMissionOptions<S>& o, double dt, double lag_s = 0.0) {
+  return fly_by_hand(m, panel, o, dt, lag_s,
+                     [](double, const mission::MissionOutput<S>&, const mission::NavigationEstimate<S>&) {});
 }
 
 template <typename S = double>
@@ -237,6 +246,86 @@ TEST(CoatingMission, HandFedEstimatesFlyEveryStageWithoutAllocatingAndOpenTheVal
     for (const auto& tc : panel.corners_w()) best = std::min(best, (c - tc).norm());
     EXPECT_LT(best, 0.03);
   }
+}
+
+TEST(CoatingMission, RangefinderMovesThePlanWithTheNavigationFramesDriftAndRefusesWhatItCannotUse) {
+  // The navigation frame jumps dz_frame up when Coat begins (a VIO drift
+  // after the plan was made): the vehicle, perfect in its own frame, is
+  // truly dz_frame below where it believes. A level downward rangefinder
+  // reads the vertical height of its mount above the panel the plan was made
+  // on (geometry/plane.hpp height_above_m: for a vertical beam it is the
+  // range), so the only disagreement is the frame's. Surface tracking must
+  // move the plan up by dz_frame: true height = planned height.
+  const auto panel = panel_at(V3(2.0, 0.0, 0.6), 1.0, 0.6, 0.2);
+  auto o = hand_options();
+  o.valve_trigger = mission::ValveTrigger::kEstimatedPosition;
+  // More than the sweep spacing: the valve keyed to the estimate must look
+  // for the vehicle on the moved sweep line.
+  const double dz_frame = 0.08, dt = 0.002;
+  ASSERT_GT(dz_frame, o.coverage.swath_m);
+  auto m = hand_mission(o);
+  pvcoat::geometry::Panel<double> planned;
+  long fed = 0, used = 0, refused_search = 0;
+  double last_offset = 0.0, worst_late_error = -1.0;
+  std::size_t allocations = 0;
+  V3 stepped = V3::Zero();  // the estimate the mission stepped with (the reading is taken there)
+  const HandFlight f = fly_by_hand(*m, panel, o, dt, 0.0, [&](double t, const mission::MissionOutput<double>& out,
+                                                              const mission::NavigationEstimate<double>& e) {
+    const V3 at = stepped;
+    stepped = e.p_w;
+    const long k = std::lround((t - 100.0) / dt);
+    if (k % 10 != 0) return;  // 50 Hz
+    const bool coat = out.stage.stage == Stage::kCoat;
+    if (out.stage.stage == Stage::kSearch) {
+      refused_search += m->observe_range(t, 0.5) == Status::kNotInitialized ? 1 : 0;
+      return;
+    }
+    if (!coat || m->planned_panel(planned) != Status::kOk) return;
+    const V3 mount = at - V3(0, 0, dz_frame) + o.rangefinder_p_b;
+    const double r = planned.height_above_m(mount);
+    if (!planned.footprint().contains(mount.head<2>()) || !(r > 0.0)) return;
+    ++fed;
+    // A reading 0.3 m long (through a gap to the ground) is refused.
+    EXPECT_EQ(m->observe_range(t, r + 0.3), Status::kOutOfRange);
+    EXPECT_EQ(m->observe_range(t, std::nan("")), Status::kNonFinite);
+    EXPECT_EQ(m->observe_range(t, -1.0), Status::kInvalidParameter);
+    Status st = Status::kOk;
+    allocations += pvcoat::testing::allocations_in([&] { st = m->observe_range(t, r); });
+    if (st == Status::kOk) {
+      ++used;
+      EXPECT_EQ(m->observe_range(t, r), Status::kOutOfOrder);  // the same reading twice
+    }
+    if (used > 500) {
+      // After 10 tau of readings (50 Hz) over the panel: the true height above the
+      // planned panel is the plan's (setpoint less the shift, in the frame).
+      const V3 truth = e.p_w - V3(0, 0, dz_frame);
+      const double planned_h = planned.height_above_m(out.setpoint.p_w - V3(0, 0, out.surface_offset_m));
+      worst_late_error = std::max(worst_late_error, std::abs(planned.height_above_m(truth) - planned_h));
+    }
+    last_offset = out.surface_offset_m;
+  });
+  EXPECT_EQ(f.stages, kWholeMission);
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_GT(refused_search, 0);
+  ASSERT_GT(fed, 100);
+  // Readings whose beam meets the panel within the edge margin are refused.
+  EXPECT_LT(used, fed);
+  EXPECT_GT(used, fed / 2);
+  EXPECT_NEAR(last_offset, dz_frame, 1e-4);
+  // e^-10 of the jump is left after 10 tau.
+  EXPECT_GE(worst_late_error, 0.0);  // measured at all
+  EXPECT_LT(worst_late_error, 1e-5);
+  // Without readings nothing moves; the valve opened over the panel as long
+  // with the moved plan as without it (to 2 % of the valve time).
+  auto quiet = hand_mission(o);
+  double quiet_offset = 1.0;
+  const HandFlight q = fly_by_hand(*quiet, panel, o, dt, 0.0,
+                    [&](double, const mission::MissionOutput<double>& out, const mission::NavigationEstimate<double>&) {
+                      if (out.stage.stage == Stage::kCoat) quiet_offset = out.surface_offset_m;
+                    });
+  EXPECT_EQ(quiet_offset, 0.0);
+  ASSERT_GT(q.valve_s, 1.0);
+  EXPECT_NEAR(f.valve_s, q.valve_s, 0.02 * q.valve_s);
 }
 
 TEST(CoatingMission, LiquidAwarePlanReleasesTheTargetFilmFromTheEstimatorsTank) {
@@ -402,6 +491,13 @@ TEST(CoatingMission, RejectsBadTimeAndBadOptionsAndChangesNothing) {
   bad = {};
   bad.R_bc = 2.0 * Eigen::Matrix3d::Identity();
   EXPECT_EQ(m->configure(pvcoat::model::paper_vehicle<double>(), bad), Status::kInvalidParameter);
+  bad = {};
+  bad.surface_tau_s = 0.0;
+  EXPECT_EQ(m->configure(pvcoat::model::paper_vehicle<double>(), bad), Status::kInvalidParameter);
+  bad = {};
+  bad.rangefinder_p_b.x() = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(m->configure(pvcoat::model::paper_vehicle<double>(), bad), Status::kNonFinite);
+  EXPECT_EQ(m->observe_range(1.0, 0.3), Status::kNotInitialized);  // not configured
   ASSERT_EQ(m->configure(pvcoat::model::paper_vehicle<double>(), {}), Status::kOk);
   mission::NavigationEstimate<double> e;
   e.healthy = true;
@@ -511,6 +607,21 @@ TEST_F(SimFixture, VioMissionCoatsTheSmallPanelAndLands) {
   EXPECT_EQ(r.non_finite, 0);
   // As with motion capture, now from the VIO's attitude and bias-corrected accelerometer.
   EXPECT_LT(r.wind_force_rmse_n, r.wind_force_rms_n / 3.0);
+}
+
+// With a downward rangefinder (sim/rangefinder.hpp) surface tracking takes
+// the VIO frame's drift out of the height over the true panel: what is left
+// is the tracking error, bounded as with motion capture (3 cm).
+TEST_F(SimFixture, VioMissionWithARangefinderFliesAtThePlannedHeightOverTheTruePanel) {
+  sim::CoatingScenario sc = small_panel(true);
+  sc.world.rangefinder.fitted = true;
+  const sim::CoatingReport r = fly<sim::VioNavigation>(sc);
+  ASSERT_EQ(r.status, Status::kOk);
+  EXPECT_TRUE(r.landed);
+  EXPECT_TRUE(visited(r, Stage::kReturn, Reason::kPathFinished));
+  EXPECT_LT(r.rmse_height_cm, 3.0);
+  EXPECT_GT(r.min_clearance_rotor_cm, 15.0);
+  EXPECT_EQ(r.non_finite, 0);
 }
 
 TEST_F(SimFixture, DetectorFailureEndsInReturnAndLandingWithTheTimeout) {

@@ -150,5 +150,62 @@ TEST(Mocap, NoiseHasItsSigma) {
   EXPECT_NEAR(std::sqrt(sa / (3 * n)), 2e-3, 0.1e-3);
 }
 
+TEST(Rangefinder, BeamMeetsTheTiltedPanelOrTheGroundWhereTheGeometrySays) {
+  geometry::Panel<double> panel;
+  ASSERT_EQ(panel.from_centre(Eigen::Vector3d(1.0, 0.0, 0.6), 1.0, 2.0, 0.3), Status::kOk);
+  const Eigen::Vector3d o(1.1, 0.2, 0.95);
+  // Level body: a vertical beam reads the mount's vertical height above the
+  // plane (geometry/plane.hpp), and the ground's height beside the panel.
+  const Eigen::Vector3d down(0, 0, -1);
+  EXPECT_NEAR(sim::true_range_m(panel, 0.0, o, down), panel.height_above_m(o), 1e-12);
+  const Eigen::Vector3d beside(3.0, 0.0, 0.95);
+  EXPECT_NEAR(sim::true_range_m(panel, 0.0, beside, down), 0.95, 1e-12);
+  // Rolled body: the hit lies on the plane, and a march along the beam in
+  // 1 mm steps finds nothing of the panel before it.
+  const Eigen::Matrix3d R = Eigen::AngleAxisd(0.25, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Vector3d u = -R.col(2);
+  const double r = sim::true_range_m(panel, 0.0, o, u);
+  ASSERT_TRUE(std::isfinite(r));
+  EXPECT_NEAR(panel.plane().signed_distance_m(o + r * u), 0.0, 1e-12);
+  for (double s = 0.0; s < r - 1e-3; s += 1e-3) EXPECT_GT(panel.plane().signed_distance_m(o + s * u), 0.0);
+  // Looking up: nothing.
+  EXPECT_FALSE(std::isfinite(sim::true_range_m(panel, 0.0, o, -down)));
+}
+
+TEST(Rangefinder, ReadingsHaveTheirSigmaDropoutsAndRange) {
+  geometry::Panel<double> panel;
+  ASSERT_EQ(panel.from_centre(Eigen::Vector3d(0.0, 0.0, 0.5), 1.0, 2.0, 0.0), Status::kOk);
+  sim::RangefinderParams rf;
+  rf.fitted = true;
+  ASSERT_EQ(rf.validate(), Status::kOk);
+  const Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  const Eigen::Vector3d p(0.0, 0.0, 0.8);
+  const double truth = 0.8 + rf.p_b.z() - 0.5;  // mount above the flat panel
+  const double sigma = rf.sigma_floor_m + rf.sigma_per_m * truth;
+  sim::Random rng(5);
+  const int n = 40000;
+  int dropped = 0;
+  double sum = 0, sq = 0;
+  for (int i = 0; i < n; ++i) {
+    const double z = sim::measure_range_m(rf, panel, 0.0, R, p, rng);
+    if (!std::isfinite(z)) {
+      ++dropped;
+      continue;
+    }
+    sum += z - truth;
+    sq += (z - truth) * (z - truth);
+  }
+  const double k = n - dropped;
+  // Mean within 4 standard errors, sigma within 2 % (its standard error at
+  // 40k samples is 0.35 %), dropouts within 4 binomial standard deviations.
+  EXPECT_NEAR(sum / k, 0.0, 4.0 * sigma / std::sqrt(k));
+  EXPECT_NEAR(std::sqrt(sq / k), sigma, 0.02 * sigma);
+  EXPECT_NEAR(dropped, n * rf.dropout_fraction, 4.0 * std::sqrt(n * rf.dropout_fraction));
+  // Beyond max_range_m: no return.
+  EXPECT_FALSE(std::isfinite(sim::measure_range_m(rf, panel, 0.0, R, Eigen::Vector3d(0, 0, 9.0), rng)));
+  rf.max_range_m = rf.min_range_m;
+  EXPECT_EQ(rf.validate(), Status::kInvalidParameter);
+}
+
 }  // namespace
 }  // namespace pvcoat

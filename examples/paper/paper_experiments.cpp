@@ -602,10 +602,14 @@ std::vector<Row> run_e4(const Options& o) {
   // spacing whose film CV stays <= 25 % by the footprint identified from the
   // card test when each pass is off its line by the across-track RMSE the
   // single jet flew with (planning::max_spacing_for_cv, cross_track_sigma_m).
+  // comp_on_range: comp_on with a downward rangefinder (not on the paper's
+  // vehicle) that keeps the plan at its height over the panel while the VIO
+  // frame drifts (mission surface tracking); the liquid-aware conditions fly
+  // with it too.
   double film_rmse_y_m = 0.0;  // across-track RMSE the single jet flew with in comp_on_film
-  for (int cond = 0; cond < 4; ++cond) {
-    const bool comp = cond != 1, bar = cond == 3, liquid = cond >= 2;
-    double sx = 0, sy = 0, sz = 0, cov = 0, used = 0, cvs = 0, over = 0, film = 0;
+  for (int cond = 0; cond < 5; ++cond) {
+    const bool comp = cond != 1, bar = cond == 4, liquid = cond >= 3, range = cond >= 2;
+    double sx = 0, sy = 0, sz = 0, sh = 0, cov = 0, used = 0, cvs = 0, over = 0, film = 0;
     long n = 0;
     int landed = 0, collided = 0;
     for (int r = 0; r < o.runs; ++r) {
@@ -613,6 +617,7 @@ std::vector<Row> run_e4(const Options& o) {
       sc.seed = sc.world.seed = static_cast<std::uint64_t>(r + 1);
       sc.mission.ground_effect_compensation = comp;
       sc.mission.mass_compensation = comp;
+      sc.world.rangefinder.fitted = range;
       if (liquid) {
         sc.mission.liquid_aware = true;
         sc.mission.application.policy = pvcoat::planning::LiquidPolicy::kFitTank;
@@ -640,6 +645,7 @@ std::vector<Row> run_e4(const Options& o) {
       sx += rep.rmse_x_cm * rep.rmse_x_cm * k;
       sy += rep.rmse_y_cm * rep.rmse_y_cm * k;
       sz += rep.rmse_z_cm * rep.rmse_z_cm * k;
+      sh += rep.rmse_height_cm * rep.rmse_height_cm * k;
       n += rep.samples_over_panel;
       cov += rep.coverage_pct / o.runs;
       used += rep.liquid_used_ml / o.runs;
@@ -649,15 +655,17 @@ std::vector<Row> run_e4(const Options& o) {
       landed += rep.landed ? 1 : 0;
       collided += rep.collided ? 1 : 0;
     }
-    const std::string name = bar ? "comp_on_bar" : (liquid ? "comp_on_film" : (comp ? "comp_on" : "comp_off"));
+    const char* const names[] = {"comp_on", "comp_off", "comp_on_range", "comp_on_film", "comp_on_bar"};
+    const std::string name = names[cond];
     const auto rmse = [&](double se) { return n ? 100.0 * std::sqrt(se / double(n)) : 0.0; };
-    if (cond == 2) film_rmse_y_m = 0.01 * rmse(sy);
+    if (cond == 3) film_rmse_y_m = 0.01 * rmse(sy);
     const double nan = std::nan("");
-    const bool single_on = comp && !liquid;
-    const bool paper = !liquid;  // the paper's flight: its figures beside ours
+    const bool single_on = cond == 0;
+    const bool paper = !range;  // the paper's flight: its figures beside ours
     rows.push_back({"E4", name, "rmse_x_cm", rmse(sx), !paper ? nan : (comp ? 29.0 : 31.1)});
     rows.push_back({"E4", name, "rmse_y_cm", rmse(sy), !paper ? nan : (comp ? 7.6 : 9.1)});
     rows.push_back({"E4", name, "rmse_z_cm", rmse(sz), !paper ? nan : (comp ? 3.0 : 8.9)});
+    rows.push_back({"E4", name, "rmse_height_cm", rmse(sh), nan});
     rows.push_back({"E4", name, "coverage_pct", cov, single_on ? 70.0 : nan});
     rows.push_back({"E4", name, "cv", cvs, nan});
     rows.push_back({"E4", name, "overspray_ml", over, nan});

@@ -13,6 +13,7 @@
 #include "pvcoat/sim/multirotor_ground_effect.hpp"
 #include "pvcoat/sim/plant.hpp"
 #include "pvcoat/sim/random.hpp"
+#include "pvcoat/sim/rangefinder.hpp"
 #include "pvcoat/sim/rate_divider.hpp"
 #include "pvcoat/sim/smooth_trajectory.hpp"
 #include "pvcoat/sim/spray_card_test.hpp"

@@ -21,8 +21,9 @@
 //                   Scalar remaining_liquid_m3() const (blowdown and
 //                   thrust-corrected do), and optionally Scalar flow_scale()
 //                   const (the thrust-corrected estimator's flow error).
-// The caller owns the sensors: it feeds its Navigation (navigation()) and
-// calls detect() with depth frames; step() runs everything else. Nothing here
+// The caller owns the sensors: it feeds its Navigation (navigation()),
+// calls detect() with depth frames and, when the vehicle has a downward
+// rangefinder, observe_range() with its readings; step() runs everything else. Nothing here
 // knows whether the world is simulated (tests drive it with hand-fed states).
 //
 // Frames: the navigation frame (mission/navigation.hpp), z up; `home` is the
@@ -36,11 +37,14 @@
 //
 // Timing: step() at the cascade's rate-loop rate (500 Hz by default, one
 // call per IMU sample); detect() at the detector's rate (2 Hz in the paper)
-// and only while searching. No heap allocation; the object is large (the
-// panel estimator's point buffer and the coverage path), keep it in static
-// storage or allocate it once at start-up.
+// and only while searching; observe_range() at the rangefinder's rate (tens
+// of Hz; a reading used costs a refit of the panel's 4 corners). No heap
+// allocation; the object is large (the panel estimator's point buffer and
+// the coverage path), keep it in static storage or allocate it once at
+// start-up.
 #pragma once
 
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <type_traits>
@@ -140,6 +144,23 @@ struct CoatingMissionOptions {
                           Scalar(0), Scalar(0), Scalar(0), Scalar(-1))
                              .finished();
   Vector3<Scalar> p_bc = Vector3<Scalar>(Scalar(0.05), Scalar(0), Scalar(-0.04));
+  /// Surface tracking (observe_range): the plan is fixed in the navigation
+  /// frame when it is made, but a VIO frame drifts by centimetres while the
+  /// vehicle descends and coats, and the panel estimate drifts with the frame
+  /// it was made in. A downward rangefinder (beam along the body's -z from
+  /// rangefinder_p_b) measures the height over the panel now; the mission
+  /// moves the plan and the compensator's panel vertically by the filtered
+  /// difference (terrain following, as a rangefinder-aided altitude hold).
+  /// Readings whose beam would meet the planned panel closer than
+  /// surface_edge_margin_m to an edge, or that differ from the prediction by
+  /// more than surface_gate_m (the ground beside the panel, a reflection),
+  /// are refused; the shift is a first-order filter with time constant
+  /// surface_tau_s, at most surface_offset_limit_m either way.
+  Vector3<Scalar> rangefinder_p_b = Vector3<Scalar>(Scalar(-0.05), Scalar(0), Scalar(-0.04));
+  Scalar surface_tau_s = Scalar(1);
+  Scalar surface_gate_m = Scalar(0.1);
+  Scalar surface_offset_limit_m = Scalar(0.15);
+  Scalar surface_edge_margin_m = Scalar(0.05);
 
   Status validate() const {
     Status s = stages.validate();
@@ -154,11 +175,14 @@ struct CoatingMissionOptions {
     }
     const Scalar v[] = {transit_speed_m_s, vertical_speed_m_s, max_accel_m_s2, return_height_m,
                         land_below_home_m, detection_max_speed_m_s, max_estimate_age_s,
-                        search_climb_m, search_climb_speed_m_s, force_feedforward_limit_m_s2};
+                        search_climb_m, search_climb_speed_m_s, force_feedforward_limit_m_s2,
+                        surface_tau_s, surface_gate_m, surface_offset_limit_m, surface_edge_margin_m};
     for (Scalar x : v) {
       if (!is_finite(x)) return Status::kNonFinite;
     }
-    if (!all_finite(search_point_w) || !all_finite(R_bc) || !all_finite(p_bc)) return Status::kNonFinite;
+    if (!all_finite(search_point_w) || !all_finite(R_bc) || !all_finite(p_bc) || !all_finite(rangefinder_p_b)) {
+      return Status::kNonFinite;
+    }
     if (!within(transit_speed_m_s, Scalar(1e-3), Scalar(20)) ||
         !within(vertical_speed_m_s, Scalar(1e-3), Scalar(10)) ||
         !within(max_accel_m_s2, Scalar(1e-2), Scalar(20)) || !within(return_height_m, Scalar(0), Scalar(1e3)) ||
@@ -166,7 +190,10 @@ struct CoatingMissionOptions {
         !(max_estimate_age_s > Scalar(0)) || !all_within(search_point_w, Scalar(1e5)) ||
         !within(search_climb_m, Scalar(0), Scalar(100)) ||
         !within(search_climb_speed_m_s, Scalar(1e-3), Scalar(10)) ||
-        !within(force_feedforward_limit_m_s2, Scalar(0), Scalar(20))) {
+        !within(force_feedforward_limit_m_s2, Scalar(0), Scalar(20)) ||
+        !within(surface_tau_s, Scalar(1e-2), Scalar(100)) || !within(surface_gate_m, Scalar(1e-3), Scalar(10)) ||
+        !within(surface_offset_limit_m, Scalar(0), Scalar(10)) ||
+        !within(surface_edge_margin_m, Scalar(0), Scalar(10)) || !all_within(rangefinder_p_b, Scalar(10))) {
       return Status::kInvalidParameter;
     }
     const Matrix3<Scalar> e = R_bc.transpose() * R_bc - Matrix3<Scalar>::Identity();
@@ -203,6 +230,9 @@ struct MissionOutput {
   /// `setpoint` is the plan's, without it.
   Vector3<Scalar> force_ext_w = Vector3<Scalar>::Zero();
   Vector3<Scalar> force_feedforward_m_s2 = Vector3<Scalar>::Zero();
+  /// Vertical shift (m, up) of the plan and the compensator's panel from
+  /// surface tracking (observe_range); included in `setpoint`.
+  Scalar surface_offset_m = Scalar(0);
 };
 
 namespace detail {
@@ -351,6 +381,8 @@ class CoatingMission {
     perception_.reset();
     path_failed_ = false;
     planned_ = false;
+    surface_dz_ = Scalar(0);
+    surface_t_s_ = -1.0;
     sweep_leg_ = valve_leg_ = -1;
     liquid_status_ = Status::kNotInitialized;
     path_time_s_ = Scalar(-1);
@@ -441,6 +473,7 @@ class CoatingMission {
       planning::CoverageSample<Scalar> smp;
       if (path_.sample(path_time_s_, smp) == Status::kOk) {
         sp = planning::to_position_setpoint(smp);
+        sp.p_w.z() += surface_dz_;
         if (smp.kind == planning::LegKind::kSweep) sweep_leg_ = smp.leg;
       } else {
         sp = last_.setpoint;
@@ -451,6 +484,7 @@ class CoatingMission {
     }
     o.setpoint = sp;
     o.path_time_s = path_time_s_;
+    o.surface_offset_m = surface_dz_;
 
     // Valve: open only while coating, inside a sweep's valve window by path
     // time or over the panel's part of the sweep by the estimate.
@@ -510,6 +544,58 @@ class CoatingMission {
     T_wc.R_wc = R_wb * opt_.R_bc;
     T_wc.p_wc = est_.p_w + R_wb * opt_.p_bc;
     return perception_.update(organised, width, height, box, T_wc, report);
+  }
+
+  /// One downward rangefinder reading taken at t_s (the step clock, double
+  /// s): range_m along the body's -z axis from options.rangefinder_p_b.
+  /// Used while flying the plan (Approach, Coat) with a healthy estimate:
+  /// the beam from the estimated pose against the planned panel (shifted by
+  /// the current offset) predicts the range; the difference, as a vertical
+  /// shift of the plane, updates the offset (options: surface tracking).
+  /// kNonFinite for NaN/Inf (a dropout: do not pass it), kInvalidParameter
+  /// for a range <= 0, kOutOfOrder for a time not after the last reading
+  /// used, kNotInitialized outside Approach/Coat or without a plan, kOutOfRange
+  /// when the beam is more than 60 deg off the panel's normal, would meet it
+  /// within surface_edge_margin_m of an edge or off it, or the reading is
+  /// outside surface_gate_m of the prediction. Nothing changes unless kOk.
+  Status observe_range(double t_s, Scalar range_m) {
+    if (!is_finite(t_s) || !is_finite(range_m)) return Status::kNonFinite;
+    if (!(range_m > Scalar(0))) return Status::kInvalidParameter;
+    if (!configured_ || !has_estimate_ || !planned_ || !last_.estimate_healthy) return Status::kNotInitialized;
+    if (stages_.stage() != Stage::kApproach && stages_.stage() != Stage::kCoat) return Status::kNotInitialized;
+    if (surface_t_s_ >= 0.0 && !(t_s > surface_t_s_)) return Status::kOutOfOrder;
+    const Matrix3<Scalar> R = est_.q_wb.normalized().toRotationMatrix();
+    const Vector3<Scalar> o = est_.p_w + R * opt_.rangefinder_p_b;
+    const Vector3<Scalar> u = -R.col(2);
+    const geometry::Plane<Scalar>& pl = planned_panel_.plane();
+    const Scalar cos_incidence = -pl.normal_w.dot(u);
+    if (!(cos_incidence >= Scalar(0.5))) return Status::kOutOfRange;
+    // The plane shifted up by dz has offset + n_z dz (geometry/plane.hpp).
+    const Scalar s_pred = pl.signed_distance_m(o) - pl.normal_w.z() * surface_dz_;
+    const Scalar r_pred = s_pred / cos_incidence;
+    if (!(r_pred > Scalar(0))) return Status::kOutOfRange;
+    const Vector3<Scalar> hit = o + r_pred * u;
+    const Vector2<Scalar> hit_xy = hit.template head<2>();
+    if (!(planned_panel_.footprint().max_edge_distance(hit_xy) <= -opt_.surface_edge_margin_m)) {
+      return Status::kOutOfRange;
+    }
+    if (!(std::abs(range_m - r_pred) <= opt_.surface_gate_m)) return Status::kOutOfRange;
+    // Measured normal distance r cos(incidence); its difference from the
+    // predicted one, over n_z, is the vertical shift of the plane.
+    const Scalar target = surface_dz_ + (s_pred - range_m * cos_incidence) / pl.normal_w.z();
+    const Scalar dt = surface_t_s_ < 0.0 ? kSurfaceMaxGapS : Scalar(std::fmin(t_s - surface_t_s_, double(kSurfaceMaxGapS)));
+    const Scalar k = Scalar(1) - std::exp(-dt / opt_.surface_tau_s);  // exact ZOH of the first-order filter
+    const Scalar lim = opt_.surface_offset_limit_m;
+    const Scalar dz = std::fmin(std::fmax(surface_dz_ + k * (target - surface_dz_), -lim), lim);
+    std::array<Vector3<Scalar>, 4> corners = planned_panel_.corners_w();
+    for (Vector3<Scalar>& c : corners) c.z() += dz;
+    Panel shifted;
+    const Status ps = shifted.from_corners(corners);
+    if (ps != Status::kOk) return ps;
+    surface_dz_ = dz;
+    surface_t_s_ = t_s;
+    cascade_.compensation().surface() = shifted;
+    return Status::kOk;
   }
 
   Navigation& navigation() { return nav_; }
@@ -670,7 +756,8 @@ class CoatingMission {
     if (leg.kind != planning::LegKind::kSweep || w < 0 || w >= path_.flown_sweep_count()) return false;
     const Scalar s_on = opt_.coverage.overrun_m;
     const Scalar s_off = s_on + path_.valve_window(w).on_panel_m;
-    const Vector3<Scalar> r = est_.p_w - leg.start_w;
+    // The leg as flown: moved up by surface tracking's shift.
+    const Vector3<Scalar> r = est_.p_w - (leg.start_w + Vector3<Scalar>(Scalar(0), Scalar(0), surface_dz_));
     const Scalar s = r.dot(leg.dir_w);
     const Scalar v = est_.v_w.dot(leg.dir_w);
     const bool on_line = (r - s * leg.dir_w).norm() <= path_.sweep_spacing_m();
@@ -693,6 +780,8 @@ class CoatingMission {
     }
     planned_panel_ = est;
     planned_ = true;
+    surface_dz_ = Scalar(0);
+    surface_t_s_ = -1.0;
     sweep_leg_ = valve_leg_ = -1;
     cascade_.compensation().surface() = est;
     cascade_.set_compensation_enabled(opt_.ground_effect_compensation);
@@ -746,6 +835,13 @@ class CoatingMission {
   int valve_leg_ = -1;
   std::uint8_t valve_phase_ = kValveBefore;
   double t_prev_s_ = 0.0, t0_s_ = 0.0;
+  // Surface tracking: vertical shift of the plan and the time of the last
+  // reading used (-1: none since the plan). A gap (the beam off the panel
+  // between sweeps) counts as kSurfaceMaxGapS, so one reading after it moves
+  // the shift by at most 1 - exp(-gap / tau) of its difference.
+  static constexpr Scalar kSurfaceMaxGapS = Scalar(0.1);
+  Scalar surface_dz_ = Scalar(0);
+  double surface_t_s_ = -1.0;
   bool configured_ = false, started_ = false, has_estimate_ = false, valve_ = false, path_failed_ = false,
        planned_ = false;
 };

@@ -165,6 +165,11 @@ struct CoatingReport {
   mission::Reason return_reason = mission::Reason::kNone;  // why Coat/Search/Approach ended
   double mission_time_s = 0.0;              // start command to touchdown
   double rmse_x_cm = 0.0, rmse_y_cm = 0.0, rmse_z_cm = 0.0;
+  /// Height of the body origin above the TRUE panel against the setpoint's
+  /// height above the panel the mission flew on (its estimate, shifted by
+  /// surface tracking): the clearance error, free of the navigation frame's
+  /// offset that rmse_z_cm (true z against the setpoint's z) also holds.
+  double rmse_height_cm = 0.0;
   long samples_over_panel = 0;
   double min_clearance_nozzle_cm = 1e9, min_clearance_rotor_cm = 1e9;
   double coverage_pct = 0.0, cv = 0.0, overspray_ml = 0.0, mean_film_um = 0.0;  // film >= 5 um counts
@@ -343,6 +348,13 @@ class CoatingRun {
                            perception::PixelBox{b.u_min, b.v_min, b.u_max, b.v_max}, rep);
   }
 
+  /// After a range event: a reading with a return into surface tracking
+  /// (a dropout is no reading). The mission refuses readings it cannot use.
+  void fly_range() {
+    const double r = world_->range_m();
+    if (std::isfinite(r)) (void)mission_->observe_range(world_->range_time_s(), r);
+  }
+
   CoatingWorld& world() { return *world_; }
   const CoatingWorld& world() const { return *world_; }
   Mission& mission() { return *mission_; }
@@ -372,7 +384,7 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
   const geometry::Panel<double>& panel = sc.world.panel;
   const model::QuadrotorParams<double>& veh = sc.world.vehicle;
   mission::MissionCommands cmd;
-  double se_x = 0, se_y = 0, se_z = 0, se_p = 0, se_a = 0, se_f = 0, ss_f = 0;
+  double se_x = 0, se_y = 0, se_z = 0, se_h = 0, se_p = 0, se_a = 0, se_f = 0, ss_f = 0;
   long n_nav = 0;
   double t_start = -1.0;
   bool airborne_seen = false, start_sent = false;
@@ -431,6 +443,8 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
         se_x += err.dot(ux) * err.dot(ux);
         se_y += err.dot(uy) * err.dot(uy);
         se_z += err.z() * err.z();
+        const double dh = panel.height_above_m(x.p_w) - m->cascade().compensation().surface().height_above_m(out.setpoint.p_w);
+        se_h += dh * dh;
         const Eigen::Vector2d f_true = world->wind().force_w(x.q_wb, x.v_w).head<2>();
         se_f += (out.force_ext_w.head<2>() - f_true).squaredNorm();
         ss_f += f_true.squaredNorm();
@@ -451,6 +465,7 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
     }
     if ((ev & CoatingWorld::kEventStereo) != 0u) run->fly_frame();
     if ((ev & CoatingWorld::kEventDepth) != 0u) run->fly_detection();
+    if ((ev & CoatingWorld::kEventRange) != 0u) run->fly_range();
   }
   r.collided = r.min_clearance_nozzle_cm < 0.0 || r.min_clearance_rotor_cm < 0.0;
   if (!r.landed) r.mission_time_s = t_start >= 0.0 ? world->time_s() - t_start : 0.0;
@@ -459,6 +474,7 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
     r.rmse_x_cm = 100.0 * std::sqrt(se_x / n);
     r.rmse_y_cm = 100.0 * std::sqrt(se_y / n);
     r.rmse_z_cm = 100.0 * std::sqrt(se_z / n);
+    r.rmse_height_cm = 100.0 * std::sqrt(se_h / n);
     r.wind_force_rmse_n = std::sqrt(se_f / n);
     r.wind_force_rms_n = std::sqrt(ss_f / n);
   }

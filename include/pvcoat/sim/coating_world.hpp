@@ -41,6 +41,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <memory>
 
 #include "pvcoat/core/finite.hpp"
@@ -59,6 +60,7 @@
 #include "pvcoat/sim/multirotor_ground_effect.hpp"
 #include "pvcoat/sim/plant.hpp"
 #include "pvcoat/sim/random.hpp"
+#include "pvcoat/sim/rangefinder.hpp"
 #include "pvcoat/payload/nozzle_layout.hpp"
 #include "pvcoat/sim/spray_deposit.hpp"
 #include "pvcoat/sim/stereo_feature_simulator.hpp"
@@ -80,6 +82,7 @@ struct CoatingWorldParams {
   LandmarkField<4096>::SiteOptions site{};
   DepthCameraParams depth{};
   MocapParams<double> mocap{};
+  RangefinderParams rangefinder{};  // not fitted by default (the paper's vehicle has none)
   /// Depth camera optical frame in the body (true mounting): looking down.
   Eigen::Matrix3d R_bc_depth = (Eigen::Matrix3d() << 1, 0, 0, 0, -1, 0, 0, 0, -1).finished();
   Eigen::Vector3d p_bc_depth = Eigen::Vector3d(0.05, 0.0, -0.04);
@@ -107,6 +110,7 @@ struct CoatingWorldParams {
     if ((s = tank.validate()) != Status::kOk) return s;
     if ((s = imu.validate()) != Status::kOk) return s;
     if ((s = spray.validate()) != Status::kOk) return s;
+    if ((s = rangefinder.validate()) != Status::kOk) return s;
     const double r[] = {physics_rate_hz, imu_rate_hz, camera_rate_hz, detector_rate_hz, bar_pitch_m,
                         spray_cell_m, ground_z_m, gear_height_m, sigma_initial_gyro_bias_rad_s, sigma_initial_accel_bias_m_s2};
     for (double x : r) {
@@ -137,7 +141,7 @@ class CoatingWorld {
   using BarDeposit = SprayDeposit<double, payload::NozzleBar<double>>;
   using State = model::QuadrotorState<double>;
 
-  enum Event : unsigned { kEventImu = 1u, kEventStereo = 2u, kEventDepth = 4u };
+  enum Event : unsigned { kEventImu = 1u, kEventStereo = 2u, kEventDepth = 4u, kEventRange = 8u };
 
   /// Builds the world (allocates its large parts once) and puts the vehicle
   /// on the pad, motors off. Status of the first invalid part.
@@ -191,6 +195,9 @@ class CoatingWorld {
     frame_index_ = 1;
     next_depth_s_ = 1.0 / p.detector_rate_hz;
     depth_index_ = 1;
+    next_range_s_ = 1.0 / p.rangefinder.rate_hz;
+    range_index_ = 1;
+    range_rng_ = Random(p.seed * 6007 + 17);
     on_ground_ = true;
     liquid0_m3_ = tank().liquid_m3();
     return Status::kOk;
@@ -256,6 +263,12 @@ class CoatingWorld {
       t_depth_s_ = now;
       ev |= kEventDepth;
     }
+    if (p_.rangefinder.fitted && now + 0.5 * dt >= next_range_s_) {
+      next_range_s_ = double(++range_index_) / p_.rangefinder.rate_hz;
+      range_m_ = measure_range_m(p_.rangefinder, p_.panel, p_.ground_z_m, R, x.p_w, range_rng_);
+      t_range_s_ = now;
+      ev |= kEventRange;
+    }
     return ev;
   }
 
@@ -272,6 +285,10 @@ class CoatingWorld {
   const Stereo::Frame& stereo_frame() const { return *frame_; }
   double depth_time_s() const { return t_depth_s_; }
   bool detection_available() const { return depth_ok_; }
+  /// Last rangefinder reading (m along the body's -z from its mount; NaN: no
+  /// return) and its time; valid after kEventRange.
+  double range_m() const { return range_m_; }
+  double range_time_s() const { return t_range_s_; }
   const Depth::Cloud& depth_cloud() const { return *cloud_; }
   const DetectorBox& detector_box() const { return box_; }
   State mocap_measurement() { return mocap_.measure(plant_->state(), rng_); }
@@ -335,9 +352,11 @@ class CoatingWorld {
   std::unique_ptr<ImuSimulator> imu_;
   Mocap<double> mocap_{};
   Random rng_{1};
-  long k_ = 0, imu_div_ = 2, frame_index_ = 1, depth_index_ = 1;
-  double next_frame_s_ = 0.0, next_depth_s_ = 0.0;
-  double t_imu_s_ = 0.0, t_frame_s_ = 0.0, t_depth_s_ = 0.0;
+  Random range_rng_{1};  // its own stream: fitting the sensor leaves the world's other draws as they were
+  long k_ = 0, imu_div_ = 2, frame_index_ = 1, depth_index_ = 1, range_index_ = 1;
+  double next_frame_s_ = 0.0, next_depth_s_ = 0.0, next_range_s_ = 0.0;
+  double t_imu_s_ = 0.0, t_frame_s_ = 0.0, t_depth_s_ = 0.0, t_range_s_ = 0.0;
+  double range_m_ = std::numeric_limits<double>::quiet_NaN();
   Eigen::Vector3d v_prev_imu_ = Eigen::Vector3d::Zero(), last_accel_w_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d gyro_ = Eigen::Vector3d::Zero(), accel_ = Eigen::Vector3d::Zero();
   DetectorBox box_{};
