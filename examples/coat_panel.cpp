@@ -19,7 +19,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <filesystem>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -29,6 +28,7 @@
 #include "pvcoat/sim.hpp"
 #include "pvcoat/sim/coating_scenario.hpp"
 #include "cli.hpp"
+#include "coating_run.hpp"
 
 namespace {
 
@@ -222,16 +222,7 @@ sim::CoatingScenario make_scenario(const Options& o) {
       o.valve_by_position ? mission::ValveTrigger::kEstimatedPosition : mission::ValveTrigger::kPlanTime;
   sc.mission.force_feedforward = o.wind_ff;
   sc.world.rangefinder.fitted = o.rangefinder;
-  if (o.film_um > 0.0) {
-    // Speeds follow the flow: room past the panel for the vehicle to reach
-    // up to 0.7 m/s and cruise 0.5 s before the valve opens
-    // (planning/liquid_budget.hpp (L2)).
-    sc.mission.application.settle_s = 0.5;
-    sc.mission.coverage.overrun_m = 0.6;
-    sc.mission.liquid_aware = true;
-    sc.mission.application.policy = pvcoat::planning::LiquidPolicy::kFitTank;
-    sc.mission.application.film_um = o.film_um;
-  }
+  if (o.film_um > 0.0) coating_run::liquid_aware_sweeps(sc, o.film_um);
   return sc;
 }
 
@@ -305,80 +296,6 @@ void print_csv_rows(const sim::CoatingReport& r, const char* mission_name, const
   }
 }
 
-/// Time series at 50 Hz for the plots.
-struct Logger {
-  std::vector<std::array<double, 16>> rows;
-  std::vector<std::array<double, 3>> deposit;  // cell centre x, y and its film (um), every 2nd cell
-  int k = 0;
-  void operator()(const sim::CoatingSample& s) {
-    if (k++ % 10 != 0) return;
-    const auto& x = *s.truth;
-    Eigen::Vector3d pe = x.p_w;
-    if (s.estimate) pe = s.estimate->p_w;
-    const auto& sp = s.output->setpoint;
-    rows.push_back({s.t_s, double(int(s.output->stage.stage)), x.p_w.x(), x.p_w.y(), x.p_w.z(), pe.x(), pe.y(),
-                    pe.z(), sp.p_w.x(), sp.p_w.y(), sp.p_w.z(), s.output->valve_open ? 1.0 : 0.0, 1e6 * s.liquid_m3,
-                    s.output->cascade.mass_kg, s.estimate && s.estimate->healthy ? 1.0 : 0.0, 0.0});
-  }
-};
-
-template <typename Nav>
-sim::CoatingReport fly(const sim::CoatingScenario& sc, const sim::VehicleIdentification& id, Logger* log) {
-  if (!log) return sim::run_coating_mission<Nav>(sc, id, [](const sim::CoatingSample&) {});
-  return sim::run_coating_mission<Nav>(sc, id, *log, [&](const sim::CoatingWorld& w) {
-    for (int i = 0; i < w.film_cells_u(); i += 2) {
-      for (int j = 0; j < w.film_cells_v(); j += 2) {
-        const Eigen::Vector3d c = w.film_cell_centre_w(i, j);
-        log->deposit.push_back({c.x(), c.y(), w.film_um(i, j)});
-      }
-    }
-  });
-}
-
-sim::CoatingReport fly_any(const sim::CoatingScenario& sc, const sim::VehicleIdentification& id, Logger* log) {
-  return sc.navigation == sim::NavigationSource::kVio ? fly<sim::VioNavigation>(sc, id, log)
-                                                      : fly<sim::MocapNavigation>(sc, id, log);
-}
-
-void write_csv(const std::string& dir, const Logger& log, const sim::CoatingReport& r,
-               const sim::CoatingScenario& sc) {
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) fail("cannot create " + dir + ": " + ec.message());
-  const auto open = [&](const char* name) {
-    FILE* f = std::fopen((dir + "/" + name).c_str(), "w");
-    if (!f) fail("cannot write " + dir + "/" + name);
-    return f;
-  };
-  FILE* f = open("timeseries.csv");
-  std::fprintf(f, "t_s,stage,x,y,z,x_est,y_est,z_est,x_ref,y_ref,z_ref,valve,liquid_ml,mass_est_kg,healthy\n");
-  for (const auto& row : log.rows) {
-    std::fprintf(f, "%.3f,%d", row[0], int(row[1]));
-    for (int i = 2; i < 15; ++i) std::fprintf(f, ",%.5f", row[static_cast<std::size_t>(i)]);
-    std::fprintf(f, "\n");
-  }
-  std::fclose(f);
-  f = open("events.csv");
-  std::fprintf(f, "t_s,from,to,reason\n");
-  for (int i = 0; i < r.n_events; ++i) {
-    const auto& e = r.events[static_cast<std::size_t>(i)];
-    std::fprintf(f, "%.3f,%s,%s,%s\n", e.t_s, mission::to_string(e.from), mission::to_string(e.to),
-                 mission::to_string(e.reason));
-  }
-  std::fclose(f);
-  f = open("deposit.csv");
-  std::fprintf(f, "x,y,film_um\n");
-  for (const auto& c : log.deposit) std::fprintf(f, "%.4f,%.4f,%g\n", c[0], c[1], c[2]);
-  std::fclose(f);
-  f = open("panel.csv");
-  std::fprintf(f, "corner,x,y,z\n");
-  for (std::size_t i = 0; i < 4; ++i) {
-    const auto& c = sc.world.panel.corners_w()[i];
-    std::fprintf(f, "%zu,%.4f,%.4f,%.4f\n", i, c.x(), c.y(), c.z());
-  }
-  std::fclose(f);
-}
-
 double quantile(std::vector<double> v, double q) {
   if (v.empty()) return 0.0;
   std::sort(v.begin(), v.end());
@@ -386,22 +303,6 @@ double quantile(std::vector<double> v, double q) {
   const std::size_t i = static_cast<std::size_t>(pos);
   const double f = pos - double(i);
   return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-}
-
-/// Sweep spacing for the bar: the widest whose film CV across the track
-/// stays <= 25 % (the upper end of agricultural practice's 10-25 %) by the
-/// footprint identified from the card test, at the nozzle's height, with
-/// each pass off its line by the stated tracking error.
-void bar_spacing(sim::CoatingScenario& sc, const sim::VehicleIdentification& id, double tracking_sigma_cm) {
-  if (!sc.world.nozzle_bar) return;
-  pvcoat::payload::NozzleBar<double> bar;
-  if (bar.configure(sc.world.bar_nozzles, sc.world.bar_pitch_m) != Status::kOk) fail("bar layout");
-  const double h = sc.mission.coverage.standoff_m + sc.world.nozzle_b.z();
-  pvcoat::planning::SweepSpacingOptions<double> so;
-  so.cross_track_sigma_m = 0.01 * tracking_sigma_cm;
-  const auto d = pvcoat::planning::max_spacing_for_cv(id.footprint, bar, h, 0.25, so);
-  if (!d.ok()) fail(std::string("no sweep spacing for the bar: ") + pvcoat::to_string(d.status));
-  sc.mission.coverage.swath_m = d.value;
 }
 
 int monte_carlo(const Options& o, const sim::VehicleIdentification& id_nominal) {
@@ -418,14 +319,14 @@ int monte_carlo(const Options& o, const sim::VehicleIdentification& id_nominal) 
       oi.wind_m_s = o.wind_m_s * rng.uniform(0.0, 2.0);
       oi.gust_m_s = o.gust_m_s * rng.uniform(0.5, 1.5);
       sim::CoatingScenario sc = make_scenario(oi);
-      bar_spacing(sc, id_nominal, o.tracking_sigma_cm);
+      coating_run::bar_spacing(sc, id_nominal, 0.01 * o.tracking_sigma_cm);
       sc.world.wind.mean_w = Eigen::AngleAxisd(rng.uniform(0.0, 2 * kPiD), Eigen::Vector3d::UnitZ()) *
                              Eigen::Vector3d(oi.wind_m_s, 0, 0);
       sim::VehicleIdentification id = id_nominal;
       id.rho.rho *= rng.uniform(0.7, 1.3);
       sc.world.tank.nozzle_cd_area_m2 *= rng.uniform(0.7, 1.3);
       sc.world.vehicle.motor_time_constant_s *= rng.uniform(0.7, 1.3);
-      reports[static_cast<std::size_t>(i)] = fly_any(sc, id, nullptr);
+      reports[static_cast<std::size_t>(i)] = coating_run::fly_any(sc, id, nullptr);
       const int d = ++done;
       std::lock_guard<std::mutex> lock(print_mutex);
       std::fprintf(stderr, "\rcoat_panel: %d / %d missions", d, n);
@@ -504,12 +405,12 @@ int main(int argc, char** argv) {
   sim::CoatingScenario sc = make_scenario(o);
   const sim::VehicleIdentification id = sim::identify_vehicle(sc.world);
   if (id.status != Status::kOk) fail(std::string("identification failed: ") + pvcoat::to_string(id.status));
-  bar_spacing(sc, id, o.tracking_sigma_cm);
+  coating_run::bar_spacing(sc, id, 0.01 * o.tracking_sigma_cm);
   if (o.monte_carlo > 0) return monte_carlo(o, id);
-  Logger log;
-  const sim::CoatingReport r = fly_any(sc, id, o.csv_dir.empty() ? nullptr : &log);
+  coating_run::Log log;
+  const sim::CoatingReport r = coating_run::fly_any(sc, id, o.csv_dir.empty() ? nullptr : &log);
   if (r.status != Status::kOk) fail(std::string("mission setup failed: ") + pvcoat::to_string(r.status));
-  if (!o.csv_dir.empty()) write_csv(o.csv_dir, log, r, sc);
+  if (!o.csv_dir.empty()) coating_run::write_csv(o.csv_dir, log, r, sc);
   if (o.csv) {
     std::printf("mission,condition,metric,value\n");
     print_csv_rows(r, "coat_panel", o.vio ? (o.comp ? "vio_comp_on" : "vio_comp_off") : (o.comp ? "mocap_comp_on" : "mocap_comp_off"));

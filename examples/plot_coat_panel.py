@@ -21,11 +21,9 @@ def read(path):
         return list(csv.DictReader(f))
 
 
-def main():
-    if len(sys.argv) != 2 or sys.argv[1] in ("-h", "--help"):
-        print(__doc__.strip())
-        return 0 if len(sys.argv) == 2 else 2
-    d = sys.argv[1]
+def plot_run(d, title="coat_panel", out=None):
+    """Writes path_top.png, z_time.png and deposit.png from d's CSV files into out (default d)."""
+    out = out or d
     ts = read(f"{d}/timeseries.csv")
     panel = read(f"{d}/panel.csv")
     dep = read(f"{d}/deposit.csv")
@@ -42,9 +40,9 @@ def main():
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.legend(loc="best")
-    ax.set_title("coat_panel: path, top view")
+    ax.set_title(f"{title}: path, top view")
     fig.tight_layout()
-    fig.savefig(f"{d}/path_top.png", dpi=130)
+    fig.savefig(f"{out}/path_top.png", dpi=130)
 
     fig, ax = plt.subplots(figsize=(10, 4))
     stage = [int(r["stage"]) for r in ts]
@@ -62,9 +60,10 @@ def main():
     ax.plot(t, col("z_est"), "--", color="tab:orange", lw=0.8, label="estimate")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("z (m)")
+    ax.set_title(f"{title}: height, stages shaded")
     ax.legend(loc="upper right")
     fig.tight_layout()
-    fig.savefig(f"{d}/z_time.png", dpi=130)
+    fig.savefig(f"{out}/z_time.png", dpi=130)
 
     fig, ax = plt.subplots(figsize=(6, 6))
     sc = ax.scatter([float(r["x"]) for r in dep], [float(r["y"]) for r in dep],
@@ -72,9 +71,17 @@ def main():
     fig.colorbar(sc, ax=ax, label="film thickness (um, clipped at 300)")
     ax.plot(px, py, "k-", lw=1)
     ax.set_aspect("equal")
-    ax.set_title("deposit on the true panel")
+    ax.set_title(f"{title}: deposit on the true panel")
     fig.tight_layout()
-    fig.savefig(f"{d}/deposit.png", dpi=130)
+    fig.savefig(f"{out}/deposit.png", dpi=130)
+    plt.close("all")
+
+
+def main():
+    if len(sys.argv) != 2 or sys.argv[1] in ("-h", "--help"):
+        print(__doc__.strip())
+        return 0 if len(sys.argv) == 2 else 2
+    plot_run(sys.argv[1])
     return 0
 
 

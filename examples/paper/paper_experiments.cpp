@@ -58,6 +58,7 @@
 #include "pvcoat/sim.hpp"
 #include "pvcoat/sim/coating_scenario.hpp"
 #include "e5_vio.hpp"
+#include "../coating_run.hpp"
 
 namespace {
 
@@ -612,6 +613,7 @@ std::vector<Row> run_e4(const Options& o) {
     double sx = 0, sy = 0, sz = 0, sh = 0, cov = 0, used = 0, cvs = 0, over = 0, film = 0;
     long n = 0;
     int landed = 0, collided = 0;
+    const char* const names[] = {"comp_on", "comp_off", "comp_on_range", "comp_on_film", "comp_on_bar"};
     for (int r = 0; r < o.runs; ++r) {
       sim::CoatingScenario sc = base;
       sc.seed = sc.world.seed = static_cast<std::uint64_t>(r + 1);
@@ -619,28 +621,18 @@ std::vector<Row> run_e4(const Options& o) {
       sc.mission.mass_compensation = comp;
       sc.world.rangefinder.fitted = range;
       if (liquid) {
-        sc.mission.liquid_aware = true;
-        sc.mission.application.policy = pvcoat::planning::LiquidPolicy::kFitTank;
-        sc.mission.application.film_um = 40.0;
+        coating_run::liquid_aware_sweeps(sc, 40.0);
         sc.mission.valve_trigger = pvcoat::mission::ValveTrigger::kEstimatedPosition;
         sc.mission.force_feedforward = true;
-        sc.mission.application.settle_s = 0.5;
-        sc.mission.coverage.overrun_m = 0.6;
       }
-      if (bar) {
-        sc.world.nozzle_bar = true;
-        payload::NozzleBar<S> layout;
-        check(layout.configure(sc.world.bar_nozzles, sc.world.bar_pitch_m), "E4 bar");
-        pvcoat::planning::SweepSpacingOptions<S> so;
-        so.cross_track_sigma_m = film_rmse_y_m;
-        const auto d = pvcoat::planning::max_spacing_for_cv(
-            id.footprint, layout, sc.mission.coverage.standoff_m + sc.world.nozzle_b.z(), S(0.25), so);
-        check(d.status, "E4 bar spacing");
-        sc.mission.coverage.swath_m = d.value;
-      }
-      const sim::CoatingReport rep =
-          sim::run_coating_mission<sim::VioNavigation>(sc, id, [](const sim::CoatingSample&) {});
+      sc.world.nozzle_bar = bar;
+      coating_run::bar_spacing(sc, id, film_rmse_y_m);
+      // The first run of each condition logged for the plots (--csv-dir).
+      coating_run::Log log;
+      const bool logged = r == 0 && !o.csv_dir.empty();
+      const sim::CoatingReport rep = coating_run::fly<sim::VioNavigation>(sc, id, logged ? &log : nullptr);
       check(rep.status, "E4 mission");
+      if (logged) coating_run::write_csv(o.csv_dir + "/E4_" + names[cond], log, rep, sc);
       const double k = double(rep.samples_over_panel) * 1e-4;
       sx += rep.rmse_x_cm * rep.rmse_x_cm * k;
       sy += rep.rmse_y_cm * rep.rmse_y_cm * k;
@@ -655,7 +647,6 @@ std::vector<Row> run_e4(const Options& o) {
       landed += rep.landed ? 1 : 0;
       collided += rep.collided ? 1 : 0;
     }
-    const char* const names[] = {"comp_on", "comp_off", "comp_on_range", "comp_on_film", "comp_on_bar"};
     const std::string name = names[cond];
     const auto rmse = [&](double se) { return n ? 100.0 * std::sqrt(se / double(n)) : 0.0; };
     if (cond == 3) film_rmse_y_m = 0.01 * rmse(sy);
@@ -760,6 +751,7 @@ int parse_options(int argc, char** argv, Options& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  cli::program = "paper_experiments";
   Options o;
   const int refused = parse_options(argc, argv, o);
   if (refused) return refused;

@@ -8,8 +8,11 @@ Reads DIR/E*_timeseries.csv (columns experiment, condition, run, t, x, y, z,
 y_ref, z_ref, in_metric) and writes OUT_DIR/E*.png (OUT_DIR defaults to DIR):
 altitude against time, the mean over the runs as a line and +-1 standard
 deviation as a band, one colour per condition, the reference dashed and the
-samples the metric uses shaded. E2 adds the y position. Uses Debian's
-python3-matplotlib with the Agg backend (no display needed); no numpy.
+samples the metric uses shaded. E2 adds the y position. E4's missions differ
+in length, so each condition's first run has its own plots, drawn by
+examples/plot_coat_panel.py into OUT_DIR/E4_<condition>/ (top-down path,
+height with the stages shaded, deposit map). Uses Debian's python3-matplotlib with
+the Agg backend (no display needed); no numpy.
 """
 import csv
 import glob
@@ -19,6 +22,9 @@ import sys
 from collections import OrderedDict, defaultdict
 
 import matplotlib
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+import plot_coat_panel  # noqa: E402  (examples/plot_coat_panel.py)
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -104,12 +110,19 @@ def main(argv):
     out = argv[2] if len(argv) > 2 else src
     os.makedirs(out, exist_ok=True)
     files = sorted(glob.glob(os.path.join(src, "E*_timeseries.csv")))
-    if not files:
-        print(f"no E*_timeseries.csv in {src}", file=sys.stderr)
+    missions = sorted(glob.glob(os.path.join(src, "E4_*", "timeseries.csv")))
+    if not files and not missions:
+        print(f"no E*_timeseries.csv or E4_*/timeseries.csv in {src}", file=sys.stderr)
         return 1
     for path in files:
         experiment = os.path.basename(path).split("_")[0]
         print(plot(experiment, load(path), out))
+    for path in missions:
+        run_dir = os.path.dirname(path)
+        run_out = os.path.join(out, os.path.basename(run_dir))
+        os.makedirs(run_out, exist_ok=True)
+        plot_coat_panel.plot_run(run_dir, "E4 " + os.path.basename(run_dir)[3:], run_out)
+        print(os.path.join(run_out, "deposit.png"))
     return 0
 
 
