@@ -172,18 +172,13 @@ TYPED_TEST(PayloadTest, ClockJumpToUnixTimeEndsAtTheStallVolume) {
   ASSERT_EQ(est.configure(payload::TankSpec<S>{}, bp, payload::ValveLatency<S>{},
                           payload::ThrustCorrectionOptions<S>{}),
             Status::kOk);
-  ASSERT_EQ(est.command_valve(S(0), true), Status::kOk);
-  if (kIsFloat<S>) {  // beyond the float clock's range (valve_timer.hpp)
-    EXPECT_EQ(est.predict(S(1.7e9)), Status::kOutOfRange);
-    return;
-  }
-  ASSERT_EQ(est.predict(S(1.7e9)), Status::kOk);
+  ASSERT_EQ(est.command_valve(0.0, true), Status::kOk);
+  ASSERT_EQ(est.predict(1.7e9), Status::kOk);  // the clock is double in both builds (valve_timer.hpp)
   const double m_stall = t.dry_mass_kg + t.fluid_density_kg_m3 * (t.container_volume_m3 - u_stall);
   EXPECT_NEAR(double(est.mass_kg()), m_stall, kIsFloat<S> ? 1e-4 : 1e-9);
 }
 
-// Issue 20, item 14: the constant-flow fit never returns kOk with f = inf, and
-// the valve clock states the time range where float resolves its latency.
+// Issue 20, item 14: the constant-flow fit never returns kOk with f = inf.
 TYPED_TEST(PayloadTest, ConstantFlowFitRefusesSamplesBeyondPhysicalRanges) {
   using S = TypeParam;
   // V(t) = V0 - f t exactly: the least-squares slope is f.
@@ -203,39 +198,34 @@ TYPED_TEST(PayloadTest, ConstantFlowFitRefusesSamplesBeyondPhysicalRanges) {
   EXPECT_EQ(payload::fit_constant_flow(t, v, 10, S(20)).status, Status::kOutOfRange);
 }
 
-TYPED_TEST(PayloadTest, ValveTimerRefusesTimesWhoseUlpExceedsAFractionOfTheLatency) {
+TYPED_TEST(PayloadTest, ValveTimerKeepsADoubleClockSoAFloatBuildResolvesPulsesAtUnixTime) {
   using S = TypeParam;
   payload::ValveTimer<S> v;
   const payload::ValveLatency<S> lat{S(0.010), S(0.010)};
-  // Float at 1e5 s: ulp 7.8 ms, most of a 10 ms latency; refused. Double there
-  // resolves the pulse to rounding.
-  const S t0 = S(1e5);
-  if (kIsFloat<S>) {
-    EXPECT_EQ(v.configure(lat, t0), Status::kOutOfRange);
-    ASSERT_EQ(v.configure(lat), Status::kOk);
-    EXPECT_EQ(v.command(t0, true), Status::kOutOfRange);
-    S out = S(-1);
-    EXPECT_EQ(v.open_time_s(t0, out), Status::kOutOfRange);
-    EXPECT_EQ(out, S(-1));
-    EXPECT_FALSE(v.commanded_open());
-  } else {
-    ASSERT_EQ(v.configure(lat, t0), Status::kOk);
-    ASSERT_EQ(v.command(t0 + S(1), true), Status::kOk);
-    ASSERT_EQ(v.command(t0 + S(1.03), false), Status::kOk);
-    S out = S(-1);
-    ASSERT_EQ(v.open_time_s(t0 + S(2), out), Status::kOk);
-    EXPECT_NEAR(double(out), 0.03, 1e-9);  // (t_c + d_c) - (t_o + d_o)
-  }
-  // At the end of either range a 30 ms pulse is still resolved to one ulp
-  // (2^-11 s = 0.49 ms) per edge: 30 ms +- 1 ms.
-  const S t1 = payload::ValveTimer<S>::kMaxTime - S(10);
-  ASSERT_EQ(v.configure(lat, t1 - S(1)), Status::kOk);
-  ASSERT_EQ(v.command(t1, true), Status::kOk);
-  ASSERT_EQ(v.command(t1 + S(0.03), false), Status::kOk);
+  // Unix time: a float timestamp there has an ulp of 128 s. The clock is
+  // double (ulp 2.4e-7 s at 1.7e9 s), so a 30 ms pulse, (t_c + d_c) - (t_o +
+  // d_o), comes out to two ulp of the timestamps in both builds.
+  const double t0 = 1.7e9;
+  ASSERT_EQ(v.configure(lat, t0), Status::kOk);
+  ASSERT_EQ(v.command(t0 + 1.0, true), Status::kOk);
+  ASSERT_EQ(v.command(t0 + 1.03, false), Status::kOk);
   S out = S(-1);
-  ASSERT_EQ(v.open_time_s(t1 + S(1), out), Status::kOk);
+  ASSERT_EQ(v.open_time_s(t0 + 2.0, out), Status::kOk);
+  EXPECT_NEAR(double(out), 0.03, 1e-6);
+  EXPECT_TRUE(v.flowing(t0 + 1.035));   // 5 ms after the close command, inside d_c
+  EXPECT_FALSE(v.flowing(t0 + 1.045));
+  EXPECT_EQ(v.last_command_time_s(), t0 + 1.03);
+  // At the end of the accepted range a 30 ms pulse is still resolved to one
+  // ulp (2^-11 s = 0.49 ms) per edge: 30 ms +- 1 ms; beyond it, kOutOfRange.
+  const double t1 = payload::ValveTimer<S>::kMaxTime - 10.0;
+  ASSERT_EQ(v.configure(lat, t1 - 1.0), Status::kOk);
+  ASSERT_EQ(v.command(t1, true), Status::kOk);
+  ASSERT_EQ(v.command(t1 + 0.03, false), Status::kOk);
+  out = S(-1);
+  ASSERT_EQ(v.open_time_s(t1 + 1.0, out), Status::kOk);
   EXPECT_NEAR(double(out), 0.03, 1e-3);
-  EXPECT_EQ(v.command(payload::ValveTimer<S>::kMaxTime * S(2), true), Status::kOutOfRange);
+  EXPECT_EQ(v.command(payload::ValveTimer<S>::kMaxTime * 2.0, true), Status::kOutOfRange);
+  EXPECT_EQ(v.configure(lat, -payload::ValveTimer<S>::kMaxTime * 2.0), Status::kOutOfRange);
 }
 
 TYPED_TEST(PayloadTest, BlowdownAdvanceIsASemigroup) {
@@ -272,7 +262,7 @@ TYPED_TEST(PayloadTest, PaperModelIntegratesManyShortPulsesExactly) {
   int updates = 0;
   auto update_until = [&](double t_end) {
     while (t_next_update < t_end) {
-      ASSERT_EQ(est.update(S(t_next_update)), Status::kOk);
+      ASSERT_EQ(est.update(double(S(t_next_update))), Status::kOk);
       t_next_update += 0.002;
       ++updates;
     }
@@ -284,16 +274,16 @@ TYPED_TEST(PayloadTest, PaperModelIntegratesManyShortPulsesExactly) {
     const S tc = S(t);
     t += off(rng);
     update_until(double(to));
-    ASSERT_EQ(est.command_valve(to, true), Status::kOk);
+    ASSERT_EQ(est.command_valve(double(to), true), Status::kOk);
     update_until(double(tc));
-    ASSERT_EQ(est.command_valve(tc, false), Status::kOk);
+    ASSERT_EQ(est.command_valve(double(tc), false), Status::kOk);
     const double a = double(to) + double(lat.open_delay_s), b = double(tc) + double(lat.close_delay_s);
     // The close delay (20 ms) can outlast a gap shorter than 8 ms: merge.
     const double start = std::max(a, prev_close_eff);
     if (b > start) expected_open += b - start;
     prev_close_eff = std::max(prev_close_eff, b);
   }
-  ASSERT_EQ(est.update(S(t + 1.0)), Status::kOk);
+  ASSERT_EQ(est.update(double(S(t + 1.0))), Status::kOk);
   EXPECT_GT(updates, 10000);
   // Float: each timestamp difference carries one rounding of |t| < 128 s
   // (ulp 7.6e-6 s); 4000 of them as a random walk ~ 5e-4 s, bound 2e-3 s.
@@ -312,29 +302,29 @@ TYPED_TEST(PayloadTest, ValveLatencyAndMerging) {
   ASSERT_EQ(v.configure({S(0.015), S(0.005)}), Status::kOk);
   S out;
   // A 5 ms pulse with 15 ms pull-in and 5 ms drop-out passes nothing.
-  ASSERT_EQ(v.command(S(1.0), true), Status::kOk);
-  ASSERT_EQ(v.command(S(1.005), false), Status::kOk);
-  ASSERT_EQ(v.open_time_s(S(2), out), Status::kOk);
+  ASSERT_EQ(v.command(1.0, true), Status::kOk);
+  ASSERT_EQ(v.command(1.005, false), Status::kOk);
+  ASSERT_EQ(v.open_time_s(2.0, out), Status::kOk);
   EXPECT_NEAR(out, S(0), S(1e-6));
   // A 1 s pulse passes 1 - 0.015 + 0.005 s.
-  ASSERT_EQ(v.command(S(3.0), true), Status::kOk);
-  EXPECT_FALSE(v.flowing(S(3.01)));
-  EXPECT_TRUE(v.flowing(S(3.02)));
-  ASSERT_EQ(v.command(S(4.0), false), Status::kOk);
-  EXPECT_TRUE(v.flowing(S(4.004)));
-  EXPECT_FALSE(v.flowing(S(4.006)));
-  ASSERT_EQ(v.open_time_s(S(5), out), Status::kOk);
+  ASSERT_EQ(v.command(3.0, true), Status::kOk);
+  EXPECT_FALSE(v.flowing(3.01));
+  EXPECT_TRUE(v.flowing(3.02));
+  ASSERT_EQ(v.command(4.0, false), Status::kOk);
+  EXPECT_TRUE(v.flowing(4.004));
+  EXPECT_FALSE(v.flowing(4.006));
+  ASSERT_EQ(v.open_time_s(5.0, out), Status::kOk);
   EXPECT_NEAR(out, S(0.990), S(1e-5));
   // Half-way through a pulse the open time grows with t.
-  ASSERT_EQ(v.command(S(6.0), true), Status::kOk);
-  ASSERT_EQ(v.open_time_s(S(6.515), out), Status::kOk);
+  ASSERT_EQ(v.command(6.0, true), Status::kOk);
+  ASSERT_EQ(v.open_time_s(6.515, out), Status::kOk);
   EXPECT_NEAR(out, S(0.990 + 0.5), S(1e-5));
   // Out of order and non-finite are rejected, the log unchanged.
-  EXPECT_EQ(v.command(S(5.9), false), Status::kOutOfOrder);
-  EXPECT_EQ(v.command(std::numeric_limits<S>::quiet_NaN(), false), Status::kNonFinite);
-  EXPECT_EQ(v.open_time_s(S(5.0), out), Status::kOutOfOrder);
+  EXPECT_EQ(v.command(5.9, false), Status::kOutOfOrder);
+  EXPECT_EQ(v.command(double(std::numeric_limits<S>::quiet_NaN()), false), Status::kNonFinite);
+  EXPECT_EQ(v.open_time_s(5.0, out), Status::kOutOfOrder);
   EXPECT_TRUE(v.commanded_open());
-  ASSERT_EQ(v.open_time_s(S(6.515), out), Status::kOk);
+  ASSERT_EQ(v.open_time_s(6.515, out), Status::kOk);
   EXPECT_NEAR(out, S(1.490), S(1e-5));
   EXPECT_EQ(v.configure({S(-1), S(0)}), Status::kInvalidParameter);
 }
@@ -345,12 +335,12 @@ TYPED_TEST(PayloadTest, EstimatorsClampAtDryMassAndReportEmpty) {
   payload::ConstantFlowMassEstimator<S> paper;
   payload::BlowdownMassEstimator<S> blow;
   payload::ThrustCorrectedMassEstimator<S> corr;
-  ASSERT_EQ(paper.command_valve(S(1), true), Status::kOk);
-  ASSERT_EQ(blow.command_valve(S(1), true), Status::kOk);
-  ASSERT_EQ(corr.command_valve(S(1), true), Status::kOk);
-  ASSERT_EQ(paper.update(S(30)), Status::kOk);
-  ASSERT_EQ(blow.update(S(30)), Status::kOk);
-  ASSERT_EQ(corr.predict(S(30)), Status::kOk);
+  ASSERT_EQ(paper.command_valve(1.0, true), Status::kOk);
+  ASSERT_EQ(blow.command_valve(1.0, true), Status::kOk);
+  ASSERT_EQ(corr.command_valve(1.0, true), Status::kOk);
+  ASSERT_EQ(paper.update(30.0), Status::kOk);
+  ASSERT_EQ(blow.update(30.0), Status::kOk);
+  ASSERT_EQ(corr.predict(30.0), Status::kOk);
   EXPECT_FALSE(paper.empty());
   EXPECT_FALSE(blow.empty());
   EXPECT_FALSE(corr.empty());
@@ -359,9 +349,9 @@ TYPED_TEST(PayloadTest, EstimatorsClampAtDryMassAndReportEmpty) {
   // Filter prediction with k = 1 is the blowdown model itself.
   EXPECT_NEAR(corr.remaining_liquid_m3(), blow.remaining_liquid_m3(), kIsFloat<S> ? S(2e-9) : S(1e-12));
   for (S t : {S(100), S(500), S(1000)}) {
-    ASSERT_EQ(paper.update(t), Status::kOk);
-    ASSERT_EQ(blow.update(t), Status::kOk);
-    ASSERT_EQ(corr.predict(t), Status::kOk);
+    ASSERT_EQ(paper.update(double(t)), Status::kOk);
+    ASSERT_EQ(blow.update(double(t)), Status::kOk);
+    ASSERT_EQ(corr.predict(double(t)), Status::kOk);
     EXPECT_EQ(paper.mass_kg(), tank.dry_mass_kg);
     EXPECT_EQ(blow.mass_kg(), tank.dry_mass_kg);
     EXPECT_EQ(corr.mass_kg(), tank.dry_mass_kg);
@@ -378,48 +368,48 @@ TYPED_TEST(PayloadTest, BadInputLeavesStateUnchanged) {
   payload::ConstantFlowMassEstimator<S> paper;
   payload::BlowdownMassEstimator<S> blow;
   payload::ThrustCorrectedMassEstimator<S> corr;
-  ASSERT_EQ(paper.command_valve(S(1), true), Status::kOk);
-  ASSERT_EQ(blow.command_valve(S(1), true), Status::kOk);
-  ASSERT_EQ(corr.command_valve(S(1), true), Status::kOk);
+  ASSERT_EQ(paper.command_valve(1.0, true), Status::kOk);
+  ASSERT_EQ(blow.command_valve(1.0, true), Status::kOk);
+  ASSERT_EQ(corr.command_valve(1.0, true), Status::kOk);
   payload::ThrustMeasurement<S> z;
   z.thrust_cmd_n = S(15);
-  ASSERT_EQ(paper.update(S(10)), Status::kOk);
-  ASSERT_EQ(blow.update(S(10)), Status::kOk);
-  ASSERT_EQ(corr.update(S(10), z), Status::kOk);
+  ASSERT_EQ(paper.update(10.0), Status::kOk);
+  ASSERT_EQ(blow.update(10.0), Status::kOk);
+  ASSERT_EQ(corr.update(10.0, z), Status::kOk);
   const S m_paper = paper.mass_kg(), m_blow = blow.mass_kg();
   const auto x_corr = corr.state();
   const auto P_corr = corr.covariance();
 
   for (S t : {nan, inf}) {
-    EXPECT_EQ(paper.update(t), Status::kNonFinite);
-    EXPECT_EQ(blow.update(t), Status::kNonFinite);
-    EXPECT_EQ(corr.update(t, z), Status::kNonFinite);
-    EXPECT_EQ(paper.command_valve(t, false), Status::kNonFinite);
-    EXPECT_EQ(blow.command_valve(t, false), Status::kNonFinite);
-    EXPECT_EQ(corr.command_valve(t, false), Status::kNonFinite);
+    EXPECT_EQ(paper.update(double(t)), Status::kNonFinite);
+    EXPECT_EQ(blow.update(double(t)), Status::kNonFinite);
+    EXPECT_EQ(corr.update(double(t), z), Status::kNonFinite);
+    EXPECT_EQ(paper.command_valve(double(t), false), Status::kNonFinite);
+    EXPECT_EQ(blow.command_valve(double(t), false), Status::kNonFinite);
+    EXPECT_EQ(corr.command_valve(double(t), false), Status::kNonFinite);
   }
-  EXPECT_EQ(paper.update(S(9)), Status::kOutOfOrder);
-  EXPECT_EQ(blow.update(S(9)), Status::kOutOfOrder);
-  EXPECT_EQ(corr.update(S(9), z), Status::kOutOfOrder);
-  EXPECT_EQ(corr.predict(S(9)), Status::kOutOfOrder);
-  EXPECT_EQ(paper.command_valve(S(9), false), Status::kOutOfOrder);
-  EXPECT_EQ(blow.command_valve(S(9), false), Status::kOutOfOrder);
-  EXPECT_EQ(corr.command_valve(S(9), false), Status::kOutOfOrder);
+  EXPECT_EQ(paper.update(9.0), Status::kOutOfOrder);
+  EXPECT_EQ(blow.update(9.0), Status::kOutOfOrder);
+  EXPECT_EQ(corr.update(9.0, z), Status::kOutOfOrder);
+  EXPECT_EQ(corr.predict(9.0), Status::kOutOfOrder);
+  EXPECT_EQ(paper.command_valve(9.0, false), Status::kOutOfOrder);
+  EXPECT_EQ(blow.command_valve(9.0, false), Status::kOutOfOrder);
+  EXPECT_EQ(corr.command_valve(9.0, false), Status::kOutOfOrder);
   auto bad = z;
   bad.accel_z_w_m_s2 = nan;
-  EXPECT_EQ(corr.update(S(11), bad), Status::kNonFinite);
+  EXPECT_EQ(corr.update(11.0, bad), Status::kNonFinite);
   bad = z;
   bad.q_wb.coeffs() << nan, S(0), S(0), S(1);
-  EXPECT_EQ(corr.update(S(11), bad), Status::kNonFinite);
+  EXPECT_EQ(corr.update(11.0, bad), Status::kNonFinite);
   bad = z;
   bad.q_wb.coeffs() << S(0), S(0), S(0), S(2);
-  EXPECT_EQ(corr.update(S(11), bad), Status::kOutOfRange);
+  EXPECT_EQ(corr.update(11.0, bad), Status::kOutOfRange);
   bad = z;
   bad.ge_ratio = S(0);
-  EXPECT_EQ(corr.update(S(11), bad), Status::kOutOfRange);
+  EXPECT_EQ(corr.update(11.0, bad), Status::kOutOfRange);
   bad = z;
   bad.thrust_cmd_n = S(-1);
-  EXPECT_EQ(corr.update(S(11), bad), Status::kOutOfRange);
+  EXPECT_EQ(corr.update(11.0, bad), Status::kOutOfRange);
 
   EXPECT_EQ(paper.mass_kg(), m_paper);
   EXPECT_EQ(blow.mass_kg(), m_blow);
@@ -782,9 +772,9 @@ void fly(Flight<S>& f) {
     z.ge_ratio = f.hide_ge ? S(1) : gamma_belief;
     z.q_wb = xs.q_wb;
     z.accel_z_w_m_s2 = f.hide_accel ? S(0) : az;
-    ASSERT_EQ(corr.update(t, z), Status::kOk);
-    ASSERT_EQ(paper.update(t), Status::kOk);
-    ASSERT_EQ(blow.update(t), Status::kOk);
+    ASSERT_EQ(corr.update(double(t), z), Status::kOk);
+    ASSERT_EQ(paper.update(double(t)), Status::kOk);
+    ASSERT_EQ(blow.update(double(t)), Status::kOk);
     // Valve schedule: sweeps, until the planner's (blowdown) model says empty.
     if (!spraying && t >= f.spray_start && t < f.spray_stop && !blow.empty()) spraying = true;
     if (spraying && (t >= f.spray_stop || blow.empty())) spraying = false;
@@ -793,9 +783,9 @@ void fly(Flight<S>& f) {
     if (want != valve) {
       valve = want;
       plant.effect().template get<0>().command_valve(valve);
-      ASSERT_EQ(paper.command_valve(t, valve), Status::kOk);
-      ASSERT_EQ(blow.command_valve(t, valve), Status::kOk);
-      ASSERT_EQ(corr.command_valve(t, valve), Status::kOk);
+      ASSERT_EQ(paper.command_valve(double(t), valve), Status::kOk);
+      ASSERT_EQ(blow.command_valve(double(t), valve), Status::kOk);
+      ASSERT_EQ(corr.command_valve(double(t), valve), Status::kOk);
     }
     f.t.push_back(double(t));
     f.m_true.push_back(double(plant.effect().template get<0>().mass_kg()));
@@ -961,7 +951,7 @@ TYPED_TEST(PayloadTest, UpdatesDoNotAllocate) {
   z.thrust_cmd_n = S(15.3);
   const std::size_t n = pvcoat::testing::allocations_in([&] {
     for (int i = 0; i < 500; ++i) {
-      const S t = S(i) * S(0.002);
+      const double t = i * 0.002;
       const bool open = (i / 50) % 2 == 1;
       paper.command_valve(t, open);
       blow.command_valve(t, open);

@@ -12,10 +12,10 @@
 //   Navigation    — mission/navigation.hpp: Status estimate(NavigationEstimate&) const.
 //                   MsckfNavigation (VIO) or ExternalNavigation (hand-fed).
 //   MassEstimator — a cascade MassPolicy (payload/mass_policy.hpp) that also has
-//                   Status command_valve(Scalar t_s, bool open), bool empty() const
-//                   and either Status update(Scalar t_s) (constant-flow, blowdown)
-//                   or Status update(Scalar t_s, const ThrustMeasurement&) plus
-//                   Status predict(Scalar t_s) (thrust-corrected). For
+//                   Status command_valve(double t_s, bool open), bool empty() const
+//                   and either Status update(double t_s) (constant-flow, blowdown)
+//                   or Status update(double t_s, const ThrustMeasurement&) plus
+//                   Status predict(double t_s) (thrust-corrected). For
 //                   liquid-aware sweeps (options.liquid_aware) it also has
 //                   const payload::BlowdownModel<Scalar>& model() const and
 //                   Scalar remaining_liquid_m3() const (blowdown and
@@ -30,10 +30,12 @@
 // estimated position at the start command. The depth camera's optical frame
 // in the body is R_bc, p_bc.
 //
-// Clock: t_s is double seconds on the caller's clock (may be Unix time); the
-// components get Scalar time since the first step, so a float build does not
-// run a float clock (1 ulp of 2^20 s is 0.06 s; from the first step a float
-// mission keeps 1 ms resolution for 2.3 h).
+// Clock: t_s is double seconds on the caller's clock (may be Unix time). The
+// mass estimator (payload clocks are double for every Scalar) gets double
+// time since the first step; the stage manager's timeouts and the path's
+// clock are Scalar time since the first step and since the plan (1 ulp of
+// 2^20 s is 0.06 s in float; from the first step a float mission keeps 1 ms
+// resolution for 2.3 h).
 //
 // Timing: step() at the cascade's rate-loop rate (500 Hz by default, one
 // call per IMU sample); detect() at the detector's rate (2 Hz in the paper)
@@ -241,15 +243,15 @@ struct has_thrust_update : std::false_type {};
 template <typename M, typename Scalar>
 struct has_thrust_update<M, Scalar,
                          std::void_t<decltype(std::declval<M&>().update(
-                                         std::declval<Scalar>(), std::declval<const payload::ThrustMeasurement<Scalar>&>())),
-                                     decltype(std::declval<M&>().predict(std::declval<Scalar>()))>>
+                                         std::declval<double>(), std::declval<const payload::ThrustMeasurement<Scalar>&>())),
+                                     decltype(std::declval<M&>().predict(std::declval<double>()))>>
     : std::true_type {};
 template <typename M, typename Scalar, typename = void>
 struct is_mission_mass_estimator : std::false_type {};
 template <typename M, typename Scalar>
 struct is_mission_mass_estimator<
     M, Scalar,
-    std::enable_if_t<std::is_same_v<decltype(std::declval<M&>().command_valve(std::declval<Scalar>(), true)), Status> &&
+    std::enable_if_t<std::is_same_v<decltype(std::declval<M&>().command_valve(std::declval<double>(), true)), Status> &&
                      std::is_same_v<decltype(std::declval<const M&>().empty()), bool> &&
                      payload::is_mass_policy_v<M, Scalar>>> : std::true_type {};
 
@@ -328,7 +330,7 @@ class CoatingMission {
   static_assert(is_navigation_v<Navigation, Scalar>,
                 "Navigation must provide Status estimate(NavigationEstimate<Scalar>&) const");
   static_assert(detail::is_mission_mass_estimator<MassEstimator, Scalar>::value,
-                "MassEstimator must provide Scalar mass_kg() const, Status command_valve(Scalar, bool) "
+                "MassEstimator must provide Scalar mass_kg() const, Status command_valve(double, bool) "
                 "and bool empty() const");
 
  public:
@@ -417,6 +419,7 @@ class CoatingMission {
     if (!started_) t0_s_ = t_s;
     const Scalar dt = started_ ? Scalar(t_s - t_prev_s_) : Scalar(1) / opt_.cascade.rate_rate_hz;
     const Scalar t = Scalar(t_s - t0_s_);
+    const double t_mass = t_s - t0_s_;  // payload clocks are double for every Scalar
 
     // Navigation: the newest valid estimate; unhealthy when missing or stale.
     NavigationEstimate<Scalar> e;
@@ -492,7 +495,7 @@ class CoatingMission {
                        (opt_.valve_trigger == ValveTrigger::kPlanTime ? path_.valve_open(path_time_s_)
                                                                       : valve_at_estimate());
     if (valve != valve_) {
-      (void)cascade_.mass_policy().command_valve(t, valve);
+      (void)cascade_.mass_policy().command_valve(t_mass, valve);
       valve_ = valve;
     }
     o.valve_open = valve_;
@@ -501,7 +504,7 @@ class CoatingMission {
     if (so.stage == Stage::kIdle) {
       o.armed = false;
       o.omega_rad_s.setZero();
-      feed_mass(t, false, Scalar(1));
+      feed_mass(t_mass, false, Scalar(1));
       force_obs_.reset();
     } else {
       model::QuadrotorState<Scalar> x;
@@ -512,7 +515,7 @@ class CoatingMission {
       // The compensator's belief of T_out / T_in over the panel, once per
       // step: both the mass estimator and the force observer read thrust.
       const Scalar ge = believed_ge_ratio(last_.cascade.force_n);
-      feed_mass(t, airborne_for_mass(so.stage), ge);
+      feed_mass(t_mass, airborne_for_mass(so.stage), ge);
       feed_force(dt, ge, o);
       sp.a_w += o.force_feedforward_m_s2;
       typename Cascade::Output co;
@@ -630,7 +633,7 @@ class CoatingMission {
            s == Stage::kHold;
   }
 
-  void feed_mass(Scalar t, bool use_thrust, Scalar ge_ratio) {
+  void feed_mass(double t, bool use_thrust, Scalar ge_ratio) {
     MassEstimator& m = cascade_.mass_policy();
     if constexpr (detail::has_thrust_update<MassEstimator, Scalar>::value) {
       if (!use_thrust) {

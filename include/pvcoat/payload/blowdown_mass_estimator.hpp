@@ -32,7 +32,7 @@ class BlowdownMassEstimator {
   /// Adopts the tank, the (identified) blowdown parameters and the valve
   /// latency; restarts full at t0_s. Unchanged on failure.
   Status configure(const TankSpec<Scalar>& tank, const BlowdownParams<Scalar>& params,
-                   const ValveLatency<Scalar>& latency = {}, Scalar t0_s = Scalar(0)) {
+                   const ValveLatency<Scalar>& latency = {}, double t0_s = 0.0) {
     BlowdownModel<Scalar> model;
     Status s = model.configure(tank, params);
     if (s != Status::kOk) return s;
@@ -46,10 +46,10 @@ class BlowdownMassEstimator {
   }
 
   /// Valve command (true = open) at t_s >= the last input time.
-  Status command_valve(Scalar t_s, bool open) { return clock_.command(t_s, open); }
+  Status command_valve(double t_s, bool open) { return clock_.command(t_s, open); }
 
   /// Brings the tank state to time t_s >= the last input time.
-  Status update(Scalar t_s) {
+  Status update(double t_s) {
     Scalar open_s;
     const Status s = clock_.open_time_at(t_s, open_s);
     if (s != Status::kOk) return s;
@@ -69,7 +69,7 @@ class BlowdownMassEstimator {
   Scalar jet_force_n() const { return model_.jet_force_n(x_); }
   bool flowing() const { return clock_.flowing() && !model_.exhausted(x_); }
   Scalar open_time_s() const { return clock_.open_time_s(); }
-  Scalar time_s() const { return clock_.time_s(); }
+  double time_s() const { return clock_.time_s(); }
   const State& gas_state() const { return x_; }
   const BlowdownModel<Scalar>& model() const { return model_; }
   const ValveTimer<Scalar>& valve() const { return clock_.timer(); }

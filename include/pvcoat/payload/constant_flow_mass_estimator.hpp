@@ -40,7 +40,7 @@ class ConstantFlowMassEstimator {
   /// Adopts the tank, the bench-measured flow f (m^3/s, >= 0) and the valve
   /// latency, and restarts full at time t0_s. Unchanged on failure.
   Status configure(const TankSpec<Scalar>& tank, Scalar flow_rate_m3_s,
-                   const ValveLatency<Scalar>& latency = {}, Scalar t0_s = Scalar(0)) {
+                   const ValveLatency<Scalar>& latency = {}, double t0_s = 0.0) {
     Status s = tank.validate();
     if (s != Status::kOk) return s;
     if (!std::isfinite(flow_rate_m3_s) || !std::isfinite(t0_s)) return Status::kNonFinite;
@@ -55,10 +55,10 @@ class ConstantFlowMassEstimator {
   }
 
   /// Valve command (true = open) at t_s >= the last input time.
-  Status command_valve(Scalar t_s, bool open) { return clock_.command(t_s, open); }
+  Status command_valve(double t_s, bool open) { return clock_.command(t_s, open); }
 
   /// Brings the estimate to time t_s >= the last input time.
-  Status update(Scalar t_s) { return clock_.update(t_s); }
+  Status update(double t_s) { return clock_.update(t_s); }
 
   /// Paper eq. (7), clamped at the dry mass.
   Scalar mass_kg() const { return tank_.mass_with_liquid_kg(remaining_liquid_m3()); }
@@ -66,7 +66,7 @@ class ConstantFlowMassEstimator {
   bool empty() const { return !(unclamped_liquid_m3() > Scalar(0)); }
   /// Delta t of eq. (7) at the last update.
   Scalar open_time_s() const { return clock_.open_time_s(); }
-  Scalar time_s() const { return clock_.time_s(); }
+  double time_s() const { return clock_.time_s(); }
   Scalar flow_rate_m3_s() const { return flow_m3_s_; }
   const TankSpec<Scalar>& tank() const { return tank_; }
   const ValveTimer<Scalar>& valve() const { return clock_.timer(); }

@@ -141,7 +141,7 @@ class ThrustCorrectedMassEstimator {
   /// filter tuning; restarts full at t0_s. Unchanged on failure.
   Status configure(const TankSpec<Scalar>& tank, const BlowdownParams<Scalar>& blowdown,
                    const ValveLatency<Scalar>& latency, const ThrustCorrectionOptions<Scalar>& p,
-                   Scalar t0_s = Scalar(0)) {
+                   double t0_s = 0.0) {
     BlowdownModel<Scalar> model;
     Status s = model.configure(tank, blowdown);
     if (s != Status::kOk) return s;
@@ -174,7 +174,7 @@ class ThrustCorrectedMassEstimator {
   }
 
   /// Valve command (true = open) at t_s >= the last input time.
-  Status command_valve(Scalar t_s, bool open) {
+  Status command_valve(double t_s, bool open) {
     // Bring the tank to the command time first (predict() checks t_s), so
     // the flow before it uses the old valve state.
     const Status s0 = predict(t_s);
@@ -183,7 +183,7 @@ class ThrustCorrectedMassEstimator {
   }
 
   /// Model-only step to t_s >= the last input time.
-  Status predict(Scalar t_s) {
+  Status predict(double t_s) {
     Scalar open_s;
     Vec x;
     Mat P;
@@ -199,7 +199,7 @@ class ThrustCorrectedMassEstimator {
 
   /// Predicts to t_s and fuses one measurement. kOk also when the measurement
   /// was gated or skipped (see gated_count(), measurement_used()).
-  Status update(Scalar t_s, const ThrustMeasurement<Scalar>& z) {
+  Status update(double t_s, const ThrustMeasurement<Scalar>& z) {
     if (!std::isfinite(t_s) || !std::isfinite(z.thrust_cmd_n) || !std::isfinite(z.ge_ratio) ||
         !z.q_wb.coeffs().allFinite() || !std::isfinite(z.accel_z_w_m_s2)) {
       return Status::kNonFinite;
@@ -217,7 +217,7 @@ class ThrustCorrectedMassEstimator {
     if (s != Status::kOk) return s;
 
     // Thrust through the believed motor lag, the previous command held (ZOH).
-    const Scalar gap = t_s - t_meas_s_;
+    const Scalar gap = Scalar(t_s - t_meas_s_);
     Scalar thrust_lag = z.thrust_cmd_n;
     Scalar decay = decay_, decay_gap = decay_gap_s_;
     if (have_thrust_ && gap <= params_.max_gap_s && params_.thrust_lag_s > Scalar(0)) {
@@ -305,7 +305,7 @@ class ThrustCorrectedMassEstimator {
   int gated_count() const { return gated_; }
   /// Normalised innovation squared of the last measurement.
   Scalar last_nis() const { return last_nis_; }
-  Scalar time_s() const { return clock_.time_s(); }
+  double time_s() const { return clock_.time_s(); }
   const BlowdownModel<Scalar>& model() const { return model_; }
   const ValveTimer<Scalar>& valve() const { return clock_.timer(); }
 
@@ -314,12 +314,12 @@ class ThrustCorrectedMassEstimator {
 
   /// The prediction from the last input to t_s (checked), not committed:
   /// cumulative open time at t_s, state, covariance and tank state.
-  Status predicted(Scalar t_s, Scalar& open_s, Vec& x, Mat& P, GasState<Scalar>& g) const {
+  Status predicted(double t_s, Scalar& open_s, Vec& x, Mat& P, GasState<Scalar>& g) const {
     const Status s = clock_.open_time_at(t_s, open_s);
     if (s != Status::kOk) return s;
     x = x_;
     P = P_;
-    propagate(open_s - clock_.open_time_s(), t_s - clock_.time_s(), x, P, g);
+    propagate(open_s - clock_.open_time_s(), Scalar(t_s - clock_.time_s()), x, P, g);
     return Status::kOk;
   }
 
@@ -377,7 +377,7 @@ class ThrustCorrectedMassEstimator {
   ThrustCorrectionOptions<Scalar> params_{};
   Vec x_ = Vec::Zero();
   Mat P_ = Mat::Identity();
-  Scalar t_meas_s_ = Scalar(0);
+  double t_meas_s_ = 0.0;
   bool have_thrust_ = false;
   Scalar thrust_lag_n_ = Scalar(0);
   Scalar thrust_prev_n_ = Scalar(0);

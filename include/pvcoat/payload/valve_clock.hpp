@@ -3,7 +3,8 @@
 // input and the cumulative open time Delta t of paper eq. (7) at the last
 // update, with the checks each input makes (a finite time, not before the
 // last input). The estimators hold one (composition) and add their own tank
-// model on top; the clock itself knows nothing about liquid.
+// model on top; the clock itself knows nothing about liquid. Times are double
+// seconds for every Scalar (valve_timer.hpp).
 #pragma once
 
 #include <cmath>
@@ -20,7 +21,7 @@ class ValveClock {
 
   /// A fresh log with `latency`, time origin and last input t0_s, no open
   /// time yet. Unchanged on failure.
-  Status configure(const ValveLatency<Scalar>& latency, Scalar t0_s = Scalar(0)) {
+  Status configure(const ValveLatency<Scalar>& latency, double t0_s = 0.0) {
     ValveTimer<Scalar> timer;
     const Status s = timer.configure(latency, t0_s);
     if (s != Status::kOk) return s;
@@ -32,7 +33,7 @@ class ValveClock {
 
   /// kNonFinite, kOutOfRange (valve_timer.hpp's time range) or kOutOfOrder
   /// unless t_s is finite, in range and >= the last input time.
-  Status check_time(Scalar t_s) const {
+  Status check_time(double t_s) const {
     const Status ts = ValveTimer<Scalar>::check_time(t_s);
     if (ts != Status::kOk) return ts;
     if (t_s < t_s_) return Status::kOutOfOrder;
@@ -41,7 +42,7 @@ class ValveClock {
 
   /// Logs a valve command (true = open) at t_s (checked), which becomes the
   /// last input time. Unchanged on failure.
-  Status command(Scalar t_s, bool open) {
+  Status command(double t_s, bool open) {
     const Status s0 = check_time(t_s);
     if (s0 != Status::kOk) return s0;
     const Status s = timer_.command(t_s, open);
@@ -51,21 +52,21 @@ class ValveClock {
 
   /// Cumulative open time at t_s (checked); changes nothing, so an estimator
   /// can validate its own step before advance().
-  Status open_time_at(Scalar t_s, Scalar& open_s) const {
+  Status open_time_at(double t_s, Scalar& open_s) const {
     const Status s = check_time(t_s);
     if (s != Status::kOk) return s;
     return timer_.open_time_s(t_s, open_s);
   }
 
   /// Commits an update at t_s with open_s = open_time_at(t_s).
-  void advance(Scalar t_s, Scalar open_s) {
+  void advance(double t_s, Scalar open_s) {
     t_s_ = t_s;
     open_s_ = open_s;
   }
 
   /// open_time_at() and advance() in one, for estimators whose state is the
   /// open time alone (paper eq. (7)). Unchanged on failure.
-  Status update(Scalar t_s) {
+  Status update(double t_s) {
     Scalar open_s;
     const Status s = open_time_at(t_s, open_s);
     if (s != Status::kOk) return s;
@@ -74,7 +75,7 @@ class ValveClock {
   }
 
   /// Last input time and Delta t at the last update.
-  Scalar time_s() const { return t_s_; }
+  double time_s() const { return t_s_; }
   Scalar open_time_s() const { return open_s_; }
   /// Whether liquid passes at the last input time.
   bool flowing() const { return timer_.flowing(t_s_); }
@@ -82,7 +83,7 @@ class ValveClock {
 
  private:
   ValveTimer<Scalar> timer_{};
-  Scalar t_s_ = Scalar(0);
+  double t_s_ = 0.0;
   Scalar open_s_ = Scalar(0);
 };
 

@@ -16,12 +16,12 @@
 // Sec. 4.3), so that thousands of short pulses in float lose no more than a few
 // ulp in total.
 //
-// Accepted time range: |t| <= 2^13 s (2.3 h) in float and 2^42 s in double,
-// where ulp(t) <= 0.5 ms, a twentieth of a 10 ms latency; kOutOfRange beyond.
-// A float timestamp near 1e5 s has an ulp of 7.8 ms, so each pulse edge and
-// each "still flowing" decision was off by up to one latency. Long missions
-// in float must restart the log (configure with a new origin and pass times
-// relative to it) or use double; Unix time needs double.
+// Clock: timestamps are double seconds whatever Scalar is, so a float build
+// does not run a float clock (a float timestamp near 1e5 s has an ulp of
+// 7.8 ms, most of a 10 ms latency); pulse lengths and the open time are
+// Scalar, computed from differences of nearby doubles. Accepted time range:
+// |t| <= 2^42 s (139 000 years; Unix time fits), where ulp(t) <= 2^-11 s =
+// 0.5 ms, a twentieth of a 10 ms latency; kOutOfRange beyond.
 #pragma once
 
 #include <cmath>
@@ -50,20 +50,19 @@ template <typename Scalar>
 class ValveTimer {
  public:
   /// Largest accepted |t| (header comment): ulp(t) <= 2^-11 s below it.
-  static constexpr Scalar kMaxTime =
-      Scalar(std::numeric_limits<Scalar>::digits == 24 ? 8192.0 : 4398046511104.0);  // 2^13, 2^42
+  static constexpr double kMaxTime = 4398046511104.0;  // 2^42
 
   ValveTimer() = default;
 
   /// kNonFinite, kOutOfRange outside the accepted time range, else kOk.
-  static Status check_time(Scalar t_s) {
+  static Status check_time(double t_s) {
     if (!std::isfinite(t_s)) return Status::kNonFinite;
     if (!(std::abs(t_s) <= kMaxTime)) return Status::kOutOfRange;
     return Status::kOk;
   }
 
   /// Adopts the latency and clears the log (time origin t0_s).
-  Status configure(const ValveLatency<Scalar>& latency, Scalar t0_s = Scalar(0)) {
+  Status configure(const ValveLatency<Scalar>& latency, double t0_s = 0.0) {
     const Status s = latency.validate();
     if (s != Status::kOk) return s;
     const Status ts = check_time(t0_s);
@@ -74,7 +73,7 @@ class ValveTimer {
   }
 
   /// Valve closed, nothing logged, time origin t0_s.
-  void reset(Scalar t0_s = Scalar(0)) {
+  void reset(double t0_s = 0.0) {
     commanded_open_ = false;
     has_pulse_ = false;
     t_last_s_ = t0_s;
@@ -86,15 +85,15 @@ class ValveTimer {
 
   /// Logs an open (true) or close (false) command issued at t_s. Times must
   /// not decrease; a repeated command is accepted and changes nothing.
-  Status command(Scalar t_s, bool open) {
+  Status command(double t_s, bool open) {
     const Status ts = check_time(t_s);
     if (ts != Status::kOk) return ts;
     if (t_s < t_last_s_) return Status::kOutOfOrder;
     t_last_s_ = t_s;
     if (open == commanded_open_) return Status::kOk;
     if (open) {
-      const bool still_flowing = has_pulse_ && t_s + latency_.open_delay_s <
-                                                   t_close_cmd_s_ + latency_.close_delay_s;
+      const bool still_flowing = has_pulse_ && t_s + double(latency_.open_delay_s) <
+                                                   t_close_cmd_s_ + double(latency_.close_delay_s);
       if (!still_flowing) {
         if (has_pulse_) commit(closed_pulse_length());
         t_open_cmd_s_ = t_s;
@@ -109,7 +108,7 @@ class ValveTimer {
   }
 
   /// Cumulative effective open time (s) at t_s >= the last command time.
-  Status open_time_s(Scalar t_s, Scalar& out) const {
+  Status open_time_s(double t_s, Scalar& out) const {
     const Status ts = check_time(t_s);
     if (ts != Status::kOk) return ts;
     if (t_s < t_last_s_) return Status::kOutOfOrder;
@@ -118,29 +117,29 @@ class ValveTimer {
   }
 
   /// Whether liquid passes at t_s (>= last command time; false before it).
-  bool flowing(Scalar t_s) const {
+  bool flowing(double t_s) const {
     if (!has_pulse_) return false;
-    const Scalar e = (t_s - t_open_cmd_s_) - latency_.open_delay_s;
+    const Scalar e = Scalar(t_s - t_open_cmd_s_) - latency_.open_delay_s;
     if (!(e >= Scalar(0))) return false;
     return commanded_open_ || e < closed_pulse_length();
   }
 
   bool commanded_open() const { return commanded_open_; }
-  Scalar last_command_time_s() const { return t_last_s_; }
+  double last_command_time_s() const { return t_last_s_; }
   const ValveLatency<Scalar>& latency() const { return latency_; }
 
  private:
   /// Effective length of the current pulse once closed: (t_c + d_c) - (t_o + d_o),
-  /// written as differences of nearby numbers to keep float timestamps exact.
+  /// written as differences of nearby numbers so that only durations meet Scalar.
   Scalar closed_pulse_length() const {
     const Scalar len =
-        (t_close_cmd_s_ - t_open_cmd_s_) + (latency_.close_delay_s - latency_.open_delay_s);
+        Scalar(t_close_cmd_s_ - t_open_cmd_s_) + (latency_.close_delay_s - latency_.open_delay_s);
     return len > Scalar(0) ? len : Scalar(0);
   }
 
-  Scalar pulse_length(Scalar t_s) const {
+  Scalar pulse_length(double t_s) const {
     if (!has_pulse_) return Scalar(0);
-    Scalar e = (t_s - t_open_cmd_s_) - latency_.open_delay_s;
+    Scalar e = Scalar(t_s - t_open_cmd_s_) - latency_.open_delay_s;
     if (!(e > Scalar(0))) return Scalar(0);
     if (!commanded_open_) {
       const Scalar len = closed_pulse_length();
@@ -160,9 +159,9 @@ class ValveTimer {
   ValveLatency<Scalar> latency_{};
   bool commanded_open_ = false;
   bool has_pulse_ = false;
-  Scalar t_last_s_ = Scalar(0);
-  Scalar t_open_cmd_s_ = Scalar(0);
-  Scalar t_close_cmd_s_ = Scalar(0);
+  double t_last_s_ = 0.0;
+  double t_open_cmd_s_ = 0.0;
+  double t_close_cmd_s_ = 0.0;
   Scalar sum_s_ = Scalar(0);
   Scalar comp_s_ = Scalar(0);
 };
