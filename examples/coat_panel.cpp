@@ -236,8 +236,11 @@ void print_table(const sim::CoatingReport& r, const Options& o) {
   std::printf("\nmission (%s, compensation %s, %s nozzle, sweeps %.1f cm apart): %s in %.1f s\n",
               o.vio ? "VIO" : "mocap", o.comp ? "on" : "off", o.nozzle.c_str(), r.sweep_spacing_cm,
               r.landed ? "landed" : "did NOT land", r.mission_time_s);
-  std::printf("  tracking over the panel (vs the plan): rmse x %.2f cm, y %.2f cm, z %.2f cm (%ld samples)\n",
+  std::printf("  over the panel, true position vs the plan: rmse x %.2f cm, y %.2f cm, z %.2f cm (%ld samples)\n",
               r.rmse_x_cm, r.rmse_y_cm, r.rmse_z_cm, r.samples_over_panel);
+  std::printf("  over the panel, estimate vs the plan (what the vehicle measures): rmse x %.2f cm, y %.2f cm, "
+              "z %.2f cm\n",
+              r.rmse_est_x_cm, r.rmse_est_y_cm, r.rmse_est_z_cm);
   std::printf("  height over the true panel vs the plan's: rmse %.2f cm (rangefinder %s)\n", r.rmse_height_cm,
               o.rangefinder ? "on" : "off");
   std::printf("  minimum clearance to the panel: nozzle %.1f cm, rotors %.1f cm\n", r.min_clearance_nozzle_cm,
@@ -281,6 +284,9 @@ void print_csv_rows(const sim::CoatingReport& r, const char* mission_name, const
   row("rmse_y_cm", r.rmse_y_cm);
   row("rmse_z_cm", r.rmse_z_cm);
   row("rmse_height_cm", r.rmse_height_cm);
+  row("rmse_est_x_cm", r.rmse_est_x_cm);
+  row("rmse_est_y_cm", r.rmse_est_y_cm);
+  row("rmse_est_z_cm", r.rmse_est_z_cm);
   row("min_clearance_cm", std::min(r.min_clearance_nozzle_cm, r.min_clearance_rotor_cm));
   row("mission_time_s", r.mission_time_s);
   row("landed", r.landed ? 1.0 : 0.0);
@@ -361,6 +367,7 @@ int monte_carlo(const Options& o, const sim::VehicleIdentification& id_nominal) 
       {"rmse_y_cm", [](const sim::CoatingReport& r) { return r.rmse_y_cm; }},
       {"rmse_z_cm", [](const sim::CoatingReport& r) { return r.rmse_z_cm; }},
       {"rmse_height_cm", [](const sim::CoatingReport& r) { return r.rmse_height_cm; }},
+      {"rmse_est_z_cm", [](const sim::CoatingReport& r) { return r.rmse_est_z_cm; }},
       {"min_clearance_cm", [](const sim::CoatingReport& r) { return std::min(r.min_clearance_nozzle_cm, r.min_clearance_rotor_cm); }},
       {"mission_time_s", [](const sim::CoatingReport& r) { return r.mission_time_s; }},
       {"vio_rmse_pos_cm", [](const sim::CoatingReport& r) { return r.vio_rmse_pos_cm; }},

@@ -592,9 +592,29 @@ TEST_F(SimFixture, MocapMissionCoatsTheWholeSmallPanelAndLands) {
 // 8 cm (E4's uncompensated paper figure 8.9 cm), VIO position RMSE 15 cm.
 // Coverage as above, less the strips a panel estimate shifted by the mean
 // corner error e loses along both sides: e / W + e / L.
+//
+// The estimate's tracking error and the true one over the same samples differ
+// by the estimate's own error: by Minkowski's inequality
+// |rmse_z - rmse_est_z| <= rms(z_est - z_true), and the same across the sweeps.
 TEST_F(SimFixture, VioMissionCoatsTheSmallPanelAndLands) {
   const sim::CoatingScenario sc = small_panel(true);
-  const sim::CoatingReport r = fly<sim::VioNavigation>(sc);
+  double se_z = 0.0, se_xy = 0.0;
+  long n = 0;
+  const auto nav_error = [&](const sim::CoatingSample& s) {
+    if (s.estimate == nullptr || s.output->stage.stage != Stage::kCoat) return;
+    if (!sc.world.panel.footprint().contains(s.truth->p_w.head<2>())) return;
+    const V3 d = s.estimate->p_w - s.truth->p_w;
+    se_z += d.z() * d.z();
+    se_xy += d.head<2>().squaredNorm();
+    ++n;
+  };
+  const sim::CoatingReport r = sim::run_coating_mission<sim::VioNavigation>(sc, id(), nav_error);
+  ASSERT_GT(n, 0);
+  EXPECT_EQ(n, r.samples_over_panel);
+  const double nav_z_cm = 100.0 * std::sqrt(se_z / double(n)), nav_xy_cm = 100.0 * std::sqrt(se_xy / double(n));
+  EXPECT_LE(std::abs(r.rmse_z_cm - r.rmse_est_z_cm), nav_z_cm + 1e-9);
+  EXPECT_LE(std::abs(r.rmse_y_cm - r.rmse_est_y_cm), nav_xy_cm + 1e-9);
+  EXPECT_GT(r.rmse_est_z_cm, 0.0);
   ASSERT_EQ(r.status, Status::kOk);
   EXPECT_TRUE(r.landed);
   EXPECT_TRUE(visited(r, Stage::kReturn, Reason::kPathFinished));

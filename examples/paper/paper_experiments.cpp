@@ -610,7 +610,7 @@ std::vector<Row> run_e4(const Options& o) {
   double film_rmse_y_m = 0.0;  // across-track RMSE the single jet flew with in comp_on_film
   for (int cond = 0; cond < 5; ++cond) {
     const bool comp = cond != 1, bar = cond == 4, liquid = cond >= 3, range = cond >= 2;
-    double sx = 0, sy = 0, sz = 0, sh = 0, cov = 0, used = 0, cvs = 0, over = 0, film = 0;
+    double sx = 0, sy = 0, sz = 0, sh = 0, ex = 0, ey = 0, ez = 0, cov = 0, used = 0, cvs = 0, over = 0, film = 0;
     long n = 0;
     int landed = 0, collided = 0;
     const char* const names[] = {"comp_on", "comp_off", "comp_on_range", "comp_on_film", "comp_on_bar"};
@@ -638,6 +638,9 @@ std::vector<Row> run_e4(const Options& o) {
       sy += rep.rmse_y_cm * rep.rmse_y_cm * k;
       sz += rep.rmse_z_cm * rep.rmse_z_cm * k;
       sh += rep.rmse_height_cm * rep.rmse_height_cm * k;
+      ex += rep.rmse_est_x_cm * rep.rmse_est_x_cm * k;
+      ey += rep.rmse_est_y_cm * rep.rmse_est_y_cm * k;
+      ez += rep.rmse_est_z_cm * rep.rmse_est_z_cm * k;
       n += rep.samples_over_panel;
       cov += rep.coverage_pct / o.runs;
       used += rep.liquid_used_ml / o.runs;
@@ -652,10 +655,15 @@ std::vector<Row> run_e4(const Options& o) {
     if (cond == 3) film_rmse_y_m = 0.01 * rmse(sy);
     const double nan = std::nan("");
     const bool single_on = cond == 0;
-    const bool paper = !range;  // the paper's flight: its figures beside ours
-    rows.push_back({"E4", name, "rmse_x_cm", rmse(sx), !paper ? nan : (comp ? 29.0 : 31.1)});
-    rows.push_back({"E4", name, "rmse_y_cm", rmse(sy), !paper ? nan : (comp ? 7.6 : 9.1)});
-    rows.push_back({"E4", name, "rmse_z_cm", rmse(sz), !paper ? nan : (comp ? 3.0 : 8.9)});
+    // The paper's figures stand beside the estimate's rows: its outdoor
+    // flight had no ground truth (its Fig. 10 plots the z estimate).
+    const bool paper = !range;
+    rows.push_back({"E4", name, "rmse_est_x_cm", rmse(ex), !paper ? nan : (comp ? 29.0 : 31.1)});
+    rows.push_back({"E4", name, "rmse_est_y_cm", rmse(ey), !paper ? nan : (comp ? 7.6 : 9.1)});
+    rows.push_back({"E4", name, "rmse_est_z_cm", rmse(ez), !paper ? nan : (comp ? 3.0 : 8.9)});
+    rows.push_back({"E4", name, "rmse_x_cm", rmse(sx), nan});
+    rows.push_back({"E4", name, "rmse_y_cm", rmse(sy), nan});
+    rows.push_back({"E4", name, "rmse_z_cm", rmse(sz), nan});
     rows.push_back({"E4", name, "rmse_height_cm", rmse(sh), nan});
     rows.push_back({"E4", name, "coverage_pct", cov, single_on ? 70.0 : nan});
     rows.push_back({"E4", name, "cv", cvs, nan});

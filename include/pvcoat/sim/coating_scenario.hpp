@@ -15,8 +15,12 @@
 //   rmse_{x,y,z}_cm — true position minus the flown setpoint while coating
 //     with the body over the true panel; x along the sweep direction and y
 //     across it, both horizontal (the paper's E4 axes: x along the short
-//     side), z vertical. The setpoint is in the navigation frame, so VIO
-//     error is part of it, as in the paper's outdoor flight.
+//     side), z vertical. The setpoint is in the navigation frame, so the
+//     navigation frame's offset from the truth is part of it.
+//   rmse_est_{x,y,z}_cm — the navigation ESTIMATE minus the flown setpoint
+//     over the same samples: the tracking error the vehicle itself can
+//     measure. The paper's outdoor figures are of this kind (E4 had no
+//     ground truth; its Fig. 10 plots "the z estimate").
 //   min_clearance_*_cm — lowest height above the true panel plane of the
 //     nozzle and of any rotor centre while over the panel.
 //   vio_rmse_* — navigation estimate against truth while airborne.
@@ -165,6 +169,7 @@ struct CoatingReport {
   mission::Reason return_reason = mission::Reason::kNone;  // why Coat/Search/Approach ended
   double mission_time_s = 0.0;              // start command to touchdown
   double rmse_x_cm = 0.0, rmse_y_cm = 0.0, rmse_z_cm = 0.0;
+  double rmse_est_x_cm = 0.0, rmse_est_y_cm = 0.0, rmse_est_z_cm = 0.0;  // estimate - setpoint
   /// Height of the body origin above the TRUE panel against the setpoint's
   /// height above the panel the mission flew on (its estimate, shifted by
   /// surface tracking): the clearance error, free of the navigation frame's
@@ -384,8 +389,8 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
   const geometry::Panel<double>& panel = sc.world.panel;
   const model::QuadrotorParams<double>& veh = sc.world.vehicle;
   mission::MissionCommands cmd;
-  double se_x = 0, se_y = 0, se_z = 0, se_h = 0, se_p = 0, se_a = 0, se_f = 0, ss_f = 0;
-  long n_nav = 0;
+  double se_x = 0, se_y = 0, se_z = 0, se_h = 0, se_ex = 0, se_ey = 0, se_ez = 0, se_p = 0, se_a = 0, se_f = 0, ss_f = 0;
+  long n_nav = 0, n_est = 0;
   double t_start = -1.0;
   bool airborne_seen = false, start_sent = false;
   const long max_steps = std::lround(sc.max_duration_s * sc.world.physics_rate_hz);
@@ -443,6 +448,13 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
         se_x += err.dot(ux) * err.dot(ux);
         se_y += err.dot(uy) * err.dot(uy);
         se_z += err.z() * err.z();
+        if (has_e) {
+          const Eigen::Vector3d err_e = e.p_w - out.setpoint.p_w;
+          se_ex += err_e.dot(ux) * err_e.dot(ux);
+          se_ey += err_e.dot(uy) * err_e.dot(uy);
+          se_ez += err_e.z() * err_e.z();
+          ++n_est;
+        }
         const double dh = panel.height_above_m(x.p_w) - m->cascade().compensation().surface().height_above_m(out.setpoint.p_w);
         se_h += dh * dh;
         const Eigen::Vector2d f_true = world->wind().force_w(x.q_wb, x.v_w).head<2>();
@@ -475,6 +487,11 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
     r.rmse_y_cm = 100.0 * std::sqrt(se_y / n);
     r.rmse_z_cm = 100.0 * std::sqrt(se_z / n);
     r.rmse_height_cm = 100.0 * std::sqrt(se_h / n);
+    if (n_est > 0) {
+      r.rmse_est_x_cm = 100.0 * std::sqrt(se_ex / double(n_est));
+      r.rmse_est_y_cm = 100.0 * std::sqrt(se_ey / double(n_est));
+      r.rmse_est_z_cm = 100.0 * std::sqrt(se_ez / double(n_est));
+    }
     r.wind_force_rmse_n = std::sqrt(se_f / n);
     r.wind_force_rms_n = std::sqrt(ss_f / n);
   }
