@@ -51,6 +51,7 @@ struct Options {
   bool valve_by_position = true;
   bool wind_ff = true;
   bool rangefinder = false;
+  bool depth_tracking = true;
   double tracking_sigma_cm = 0.0;
   std::string csv_dir;
   bool csv = false;
@@ -77,6 +78,9 @@ int usage(FILE* f, int status) {
                "                         plan's time windows (position)\n"
                "  --rangefinder on|off   a downward rangefinder (not on the paper's vehicle) keeps the plan\n"
                "                         at its height over the panel while the VIO frame drifts (off)\n"
+               "  --depth-tracking on|off\n"
+               "                         depth frames while approaching the panel re-anchor the plan in the\n"
+               "                         drifted VIO frame (the camera sees nothing nearer than 52 cm) (on)\n"
                "  --wind-ff on|off       feed the outside force read from the IMU (wind) forward to the\n"
                "                         position loop (on)\n"
                "  --tracking-sigma-cm S  across-track tracking error (std, cm) the bar's sweep spacing allows\n"
@@ -159,6 +163,10 @@ Options parse(int argc, char** argv) {
       const std::string s = v;
       if (s != "on" && s != "off") fail("--rangefinder must be on or off");
       o.rangefinder = s == "on";
+    } else if (a == "--depth-tracking") {
+      const std::string s = v;
+      if (s != "on" && s != "off") fail("--depth-tracking must be on or off");
+      o.depth_tracking = s == "on";
     } else if (a == "--tracking-sigma-cm") {
       o.tracking_sigma_cm = number("--tracking-sigma-cm", v);
       if (!(o.tracking_sigma_cm >= 0.0 && o.tracking_sigma_cm <= 50.0)) fail("--tracking-sigma-cm must be in [0, 50]");
@@ -222,6 +230,7 @@ sim::CoatingScenario make_scenario(const Options& o) {
       o.valve_by_position ? mission::ValveTrigger::kEstimatedPosition : mission::ValveTrigger::kPlanTime;
   sc.mission.force_feedforward = o.wind_ff;
   sc.world.rangefinder.fitted = o.rangefinder;
+  sc.surface_from_depth = o.depth_tracking;
   if (o.film_um > 0.0) coating_run::liquid_aware_sweeps(sc, o.film_um);
   return sc;
 }
@@ -241,8 +250,8 @@ void print_table(const sim::CoatingReport& r, const Options& o) {
   std::printf("  over the panel, estimate vs the plan (what the vehicle measures): rmse x %.2f cm, y %.2f cm, "
               "z %.2f cm\n",
               r.rmse_est_x_cm, r.rmse_est_y_cm, r.rmse_est_z_cm);
-  std::printf("  height over the true panel vs the plan's: rmse %.2f cm (rangefinder %s)\n", r.rmse_height_cm,
-              o.rangefinder ? "on" : "off");
+  std::printf("  height over the true panel vs the plan's: rmse %.2f cm (depth tracking %s, rangefinder %s)\n",
+              r.rmse_height_cm, o.depth_tracking ? "on" : "off", o.rangefinder ? "on" : "off");
   std::printf("  minimum clearance to the panel: nozzle %.1f cm, rotors %.1f cm\n", r.min_clearance_nozzle_cm,
               r.min_clearance_rotor_cm);
   std::printf("  spray: coverage %.1f %% (film >= 5 um), film CV %.2f, mean film %.1f um, overspray %.1f ml\n",

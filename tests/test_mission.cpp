@@ -328,6 +328,66 @@ TEST(CoatingMission, RangefinderMovesThePlanWithTheNavigationFramesDriftAndRefus
   EXPECT_NEAR(f.valve_s, q.valve_s, 0.02 * q.valve_s);
 }
 
+TEST(CoatingMission, DepthFramesReanchorThePlanInTheDriftedFrameAndRefuseWhatTheyCannotUse) {
+  // The navigation frame jumps dz_frame up when Approach begins (the VIO
+  // drift of the descent). The depth camera, at the TRUE pose (dz_frame below
+  // the estimate), sees the panel dz_frame higher than planned in the frame:
+  // every point's vertical residual, hence the median, is the jump. The
+  // offset follows it as the first-order filter of one source: the first
+  // frame counts the 1 s gap cap, each next one its 0.5 s, so after n frames
+  // dz_frame * exp(-(1 + 0.5 (n - 1)) / tau) is left.
+  const auto panel = panel_at(V3(2.0, 0.0, 0.6), 1.0, 0.6, 0.2);
+  const auto o = hand_options();
+  const double dz_frame = 0.06, dt = 0.002, tau = o.surface_tau_s;
+  auto m = hand_mission(o);
+  auto cam = std::make_unique<HandCamera>();
+  long used = 0, refused_search = 0;
+  double worst_filter_error = -1.0;
+  std::size_t allocations = 0;
+  V3 stepped = V3::Zero();
+  const HandFlight f = fly_by_hand(*m, panel, o, dt, 0.0, [&](double t, const mission::MissionOutput<double>& out,
+                                                              const mission::NavigationEstimate<double>& e) {
+    const V3 at = stepped;
+    stepped = e.p_w;
+    if (std::lround((t - 100.0) / dt) % 250 != 0) return;  // 2 Hz
+    const Stage st = out.stage.stage;
+    if (st == Stage::kSearch) {
+      refused_search += m->observe_depth(t, cam->cloud.data(), HandCamera::kW, HandCamera::kH) ==
+                                Status::kNotInitialized ? 1 : 0;
+      return;
+    }
+    if (st != Stage::kApproach && st != Stage::kCoat) return;
+    EXPECT_EQ(m->observe_depth(t, nullptr, HandCamera::kW, HandCamera::kH), Status::kInvalidParameter);
+    EXPECT_EQ(m->observe_depth(t, cam->cloud.data(), 0, HandCamera::kH), Status::kInvalidParameter);
+    const V3 p_wc_true = at - V3(0, 0, dz_frame) + o.p_bc;  // level body: R_wc is the mounting
+    // The ground 0.6 m below the panel: every point outside the gate.
+    (void)cam->render(panel_at(V3(2.0, 0.0, 0.0), 1.0, 0.6, 0.2), o.R_bc, p_wc_true);
+    EXPECT_EQ(m->observe_depth(t, cam->cloud.data(), HandCamera::kW, HandCamera::kH), Status::kOutOfRange);
+    (void)cam->render(panel, o.R_bc, p_wc_true);
+    Status s = Status::kOk;
+    allocations += pvcoat::testing::allocations_in(
+        [&] { s = m->observe_depth(t, cam->cloud.data(), HandCamera::kW, HandCamera::kH); });
+    if (s != Status::kOk) return;
+    ++used;
+    EXPECT_EQ(m->observe_depth(t, cam->cloud.data(), HandCamera::kW, HandCamera::kH), Status::kOutOfOrder);
+    // The compensator's panel carries the offset at once: a plane moved up by
+    // dz has offset + n_z dz (geometry/plane.hpp).
+    pvcoat::geometry::Panel<double> planned;
+    ASSERT_EQ(m->planned_panel(planned), Status::kOk);
+    const auto& shifted = m->cascade().compensation().surface().plane();
+    const double dz = (shifted.offset_m - planned.plane().offset_m) / planned.plane().normal_w.z();
+    const double expected = dz_frame * (1.0 - std::exp(-(1.0 + 0.5 * double(used - 1)) / tau));
+    worst_filter_error = std::max(worst_filter_error, std::abs(dz - expected));
+  });
+  EXPECT_EQ(f.stages, kWholeMission);
+  EXPECT_EQ(allocations, 0u);
+  EXPECT_GT(refused_search, 0);
+  ASSERT_GT(used, 10);
+  // The planned plane comes from a noiseless cloud: 1 mm bounds its vertical error.
+  EXPECT_GE(worst_filter_error, 0.0);
+  EXPECT_LT(worst_filter_error, 1e-3);
+}
+
 TEST(CoatingMission, LiquidAwarePlanReleasesTheTargetFilmFromTheEstimatorsTank) {
   const auto panel = panel_at(V3(2.0, 0.0, 0.6), 1.0, 0.6, 0.2);
   auto o = hand_options();

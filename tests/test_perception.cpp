@@ -544,6 +544,40 @@ TYPED_TEST(PerceptionTest, DepthCameraNoiseDropoutsAndBoxAreAsSpecified) {
             Status::kOutOfRange);
 }
 
+// A stereo camera matches no disparity nearer than its Min-Z: the panel 0.45
+// m below the camera is inside the D455's 0.52 m and gives no point, while
+// the ground 1.45 m below, seen past the panel's edges, does.
+TYPED_TEST(PerceptionTest, DepthCameraSeesNothingNearerThanItsMinimumDepth) {
+  using S = TypeParam;
+  std::array<Vector3<S>, 4> k = {Vector3<S>(S(-0.3), S(-0.2), S(1)), Vector3<S>(S(0.3), S(-0.2), S(1)),
+                                 Vector3<S>(S(0.3), S(0.2), S(1)), Vector3<S>(S(-0.3), S(0.2), S(1))};
+  pvcoat::geometry::Panel<S> panel;
+  ASSERT_EQ(panel.from_corners(k), Status::kOk);
+  pvcoat::sim::DepthCameraParams o;
+  o.outlier_fraction = 0.0;
+  o.dropout_fraction = 0.0;
+  ASSERT_GT(0.45, o.min_range_m - 0.1);
+  ASSERT_LT(0.45, o.min_range_m);
+  using Cam = pvcoat::sim::DepthCamera<S, 160, 120>;
+  auto cam = std::make_unique<Cam>(o, 3);
+  auto cloud = std::make_unique<typename Cam::Cloud>();
+  pvcoat::sim::DetectorBox box;
+  (void)cam->render(panel, pvcoat::sim::nadir_camera_rotation<S>(), Vector3<S>(S(0), S(0), S(1.45)), *cloud, box);
+  int n_nan = 0, n_near = 0;
+  for (const auto& p : *cloud) {
+    if (!p.allFinite()) {
+      ++n_nan;
+    } else if (static_cast<double>(p.z()) < o.min_range_m) {
+      ++n_near;
+    }
+  }
+  EXPECT_EQ(n_near, 0);
+  // The panel's projection: 0.6 x 0.4 m at 0.45 m, f px per unit of x / z.
+  const double f = 80.0 / std::tan(0.5 * 87.0 * kPiD / 180.0);
+  const double panel_px = (f * 0.6 / 0.45) * (f * 0.4 / 0.45);
+  EXPECT_NEAR(n_nan, panel_px, 0.05 * panel_px);
+}
+
 // ---------------------------------------------------------------------------
 // The whole estimator on simulated depth frames
 

@@ -22,8 +22,10 @@
 //                   thrust-corrected do), and optionally Scalar flow_scale()
 //                   const (the thrust-corrected estimator's flow error).
 // The caller owns the sensors: it feeds its Navigation (navigation()),
-// calls detect() with depth frames and, when the vehicle has a downward
-// rangefinder, observe_range() with its readings; step() runs everything else. Nothing here
+// calls detect() with depth frames and the detector's box, observe_depth()
+// with depth frames while flying the plan and, when the vehicle has a
+// downward rangefinder, observe_range() with its readings; step() runs
+// everything else. Nothing here
 // knows whether the world is simulated (tests drive it with hand-fed states).
 //
 // Frames: the navigation frame (mission/navigation.hpp), z up; `home` is the
@@ -39,13 +41,16 @@
 //
 // Timing: step() at the cascade's rate-loop rate (500 Hz by default, one
 // call per IMU sample); detect() at the detector's rate (2 Hz in the paper)
-// and only while searching; observe_range() at the rangefinder's rate (tens
-// of Hz; a reading used costs a refit of the panel's 4 corners). No heap
+// and only while searching; observe_depth() at the depth camera's rate
+// (reads at most kSurfaceDepthPoints pixels) and observe_range() at the
+// rangefinder's rate (tens of Hz); a reading used costs a refit of the
+// panel's 4 corners. No heap
 // allocation; the object is large (the panel estimator's point buffer and
 // the coverage path), keep it in static storage or allocate it once at
 // start-up.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdint>
@@ -70,6 +75,9 @@
 #include "pvcoat/planning/trapezoidal_profile.hpp"
 
 namespace pvcoat::mission {
+
+/// Most depth pixels observe_depth reads from one frame (evenly strided).
+inline constexpr int kSurfaceDepthPoints = 1024;
 
 /// What opens the valve while coating (CoatingMissionOptions::valve_trigger).
 enum class ValveTrigger : std::uint8_t {
@@ -146,11 +154,12 @@ struct CoatingMissionOptions {
                           Scalar(0), Scalar(0), Scalar(0), Scalar(-1))
                              .finished();
   Vector3<Scalar> p_bc = Vector3<Scalar>(Scalar(0.05), Scalar(0), Scalar(-0.04));
-  /// Surface tracking (observe_range): the plan is fixed in the navigation
-  /// frame when it is made, but a VIO frame drifts by centimetres while the
-  /// vehicle descends and coats, and the panel estimate drifts with the frame
-  /// it was made in. A downward rangefinder (beam along the body's -z from
-  /// rangefinder_p_b) measures the height over the panel now; the mission
+  /// Surface tracking (observe_range, observe_depth): the plan is fixed in
+  /// the navigation frame when it is made, but a VIO frame drifts by
+  /// centimetres while the vehicle descends and coats, and the panel estimate
+  /// drifts with the frame it was made in. A downward rangefinder (beam along
+  /// the body's -z from rangefinder_p_b) or the depth camera measures the
+  /// height over the panel now; the mission
   /// moves the plan and the compensator's panel vertically by the filtered
   /// difference (terrain following, as a rangefinder-aided altitude hold).
   /// Readings whose beam would meet the planned panel closer than
@@ -163,6 +172,9 @@ struct CoatingMissionOptions {
   Scalar surface_gate_m = Scalar(0.1);
   Scalar surface_offset_limit_m = Scalar(0.15);
   Scalar surface_edge_margin_m = Scalar(0.05);
+  /// Surface tracking from depth frames (observe_depth): the fewest points
+  /// over the planned panel, inside the gate, that a frame must give.
+  int surface_depth_min_points = 50;
 
   Status validate() const {
     Status s = stages.validate();
@@ -195,7 +207,8 @@ struct CoatingMissionOptions {
         !within(force_feedforward_limit_m_s2, Scalar(0), Scalar(20)) ||
         !within(surface_tau_s, Scalar(1e-2), Scalar(100)) || !within(surface_gate_m, Scalar(1e-3), Scalar(10)) ||
         !within(surface_offset_limit_m, Scalar(0), Scalar(10)) ||
-        !within(surface_edge_margin_m, Scalar(0), Scalar(10)) || !all_within(rangefinder_p_b, Scalar(10))) {
+        !within(surface_edge_margin_m, Scalar(0), Scalar(10)) || !all_within(rangefinder_p_b, Scalar(10)) ||
+        !(surface_depth_min_points >= 1 && surface_depth_min_points <= kSurfaceDepthPoints)) {
       return Status::kInvalidParameter;
     }
     const Matrix3<Scalar> e = R_bc.transpose() * R_bc - Matrix3<Scalar>::Identity();
@@ -384,7 +397,7 @@ class CoatingMission {
     path_failed_ = false;
     planned_ = false;
     surface_dz_ = Scalar(0);
-    surface_t_s_ = -1.0;
+    range_t_s_ = depth_t_s_ = -1.0;
     sweep_leg_ = valve_leg_ = -1;
     liquid_status_ = Status::kNotInitialized;
     path_time_s_ = Scalar(-1);
@@ -566,7 +579,7 @@ class CoatingMission {
     if (!(range_m > Scalar(0))) return Status::kInvalidParameter;
     if (!configured_ || !has_estimate_ || !planned_ || !last_.estimate_healthy) return Status::kNotInitialized;
     if (stages_.stage() != Stage::kApproach && stages_.stage() != Stage::kCoat) return Status::kNotInitialized;
-    if (surface_t_s_ >= 0.0 && !(t_s > surface_t_s_)) return Status::kOutOfOrder;
+    if (range_t_s_ >= 0.0 && !(t_s > range_t_s_)) return Status::kOutOfOrder;
     const Matrix3<Scalar> R = est_.q_wb.normalized().toRotationMatrix();
     const Vector3<Scalar> o = est_.p_w + R * opt_.rangefinder_p_b;
     const Vector3<Scalar> u = -R.col(2);
@@ -586,19 +599,55 @@ class CoatingMission {
     // Measured normal distance r cos(incidence); its difference from the
     // predicted one, over n_z, is the vertical shift of the plane.
     const Scalar target = surface_dz_ + (s_pred - range_m * cos_incidence) / pl.normal_w.z();
-    const Scalar dt = surface_t_s_ < 0.0 ? kSurfaceMaxGapS : Scalar(std::fmin(t_s - surface_t_s_, double(kSurfaceMaxGapS)));
-    const Scalar k = Scalar(1) - std::exp(-dt / opt_.surface_tau_s);  // exact ZOH of the first-order filter
-    const Scalar lim = opt_.surface_offset_limit_m;
-    const Scalar dz = std::fmin(std::fmax(surface_dz_ + k * (target - surface_dz_), -lim), lim);
-    std::array<Vector3<Scalar>, 4> corners = planned_panel_.corners_w();
-    for (Vector3<Scalar>& c : corners) c.z() += dz;
-    Panel shifted;
-    const Status ps = shifted.from_corners(corners);
-    if (ps != Status::kOk) return ps;
-    surface_dz_ = dz;
-    surface_t_s_ = t_s;
-    cascade_.compensation().surface() = shifted;
-    return Status::kOk;
+    return pull_surface(t_s, range_t_s_, kRangeMaxGapS, target);
+  }
+
+  /// One depth frame taken at t_s (the step clock, double s): an organised
+  /// cloud of width x height points in the camera's optical frame (options
+  /// R_bc, p_bc), NaN where the camera has no return. Used while flying the
+  /// plan (Approach, Coat) with a healthy estimate, as observe_range: the
+  /// points over the planned panel (inside its footprint by
+  /// surface_edge_margin_m) and within surface_gate_m of it (shifted by the
+  /// current offset) measure the panel's vertical shift in the navigation
+  /// frame now, as the median of their vertical residuals (robust to the
+  /// reflections a glass panel gives a stereo camera); it pulls the offset
+  /// as a range reading does. A stereo camera sees nothing nearer than its
+  /// minimum depth (about 52 cm for the paper's D455), so on such a vehicle
+  /// this re-anchors the plan in the frame of the descent's last metres, not
+  /// during the coat at 25 cm. At most kSurfaceDepthPoints pixels, evenly
+  /// strided, are read. kInvalidParameter for a null cloud or a size <= 0,
+  /// kNonFinite for a bad time, kOutOfOrder for a time not after the last
+  /// frame used, kNotInitialized as observe_range, kOutOfRange for fewer than
+  /// surface_depth_min_points usable points. Nothing changes unless kOk.
+  Status observe_depth(double t_s, const Vector3<Scalar>* organised, int width, int height) {
+    if (!is_finite(t_s)) return Status::kNonFinite;
+    if (organised == nullptr || width <= 0 || height <= 0) return Status::kInvalidParameter;
+    if (!configured_ || !has_estimate_ || !planned_ || !last_.estimate_healthy) return Status::kNotInitialized;
+    if (stages_.stage() != Stage::kApproach && stages_.stage() != Stage::kCoat) return Status::kNotInitialized;
+    if (depth_t_s_ >= 0.0 && !(t_s > depth_t_s_)) return Status::kOutOfOrder;
+    const Matrix3<Scalar> R_wb = est_.q_wb.normalized().toRotationMatrix();
+    const Matrix3<Scalar> R_wc = R_wb * opt_.R_bc;
+    const Vector3<Scalar> p_wc = est_.p_w + R_wb * opt_.p_bc;
+    const geometry::Plane<Scalar>& pl = planned_panel_.plane();
+    const Scalar nz = pl.normal_w.z();
+    const long n_px = long(width) * long(height);
+    const long stride = (n_px + kSurfaceDepthPoints - 1) / kSurfaceDepthPoints;
+    int n = 0;
+    for (long i = 0; i < n_px && n < kSurfaceDepthPoints; i += stride) {
+      const Vector3<Scalar>& p_c = organised[i];
+      if (!all_finite(p_c)) continue;
+      const Vector3<Scalar> p_w = R_wc * p_c + p_wc;
+      const Vector2<Scalar> xy = p_w.template head<2>();
+      if (!(planned_panel_.footprint().max_edge_distance(xy) <= -opt_.surface_edge_margin_m)) continue;
+      // Height above the plane shifted up by dz (offset + n_z dz), vertically.
+      const Scalar r = (pl.signed_distance_m(p_w) - nz * surface_dz_) / nz;
+      if (!(std::abs(r) <= opt_.surface_gate_m)) continue;
+      depth_residual_[static_cast<std::size_t>(n++)] = r;
+    }
+    if (n < opt_.surface_depth_min_points) return Status::kOutOfRange;
+    const auto mid = depth_residual_.begin() + n / 2;
+    std::nth_element(depth_residual_.begin(), mid, depth_residual_.begin() + n);
+    return pull_surface(t_s, depth_t_s_, kDepthMaxGapS, surface_dz_ + *mid);
   }
 
   Navigation& navigation() { return nav_; }
@@ -631,6 +680,27 @@ class CoatingMission {
     // without the take-off/landing transients.
     return s == Stage::kSearch || s == Stage::kApproach || s == Stage::kCoat || s == Stage::kReturn ||
            s == Stage::kHold;
+  }
+
+  // Surface tracking: one source's reading of the plane's vertical shift
+  // pulls the offset through a first-order filter (exact ZOH over the time
+  // since that source's last reading, at most max_gap_s: after a gap one
+  // reading moves it by at most 1 - exp(-max_gap_s / tau) of the
+  // difference), clamped; the compensator's panel follows.
+  Status pull_surface(double t_s, double& t_last_s, Scalar max_gap_s, Scalar target) {
+    const Scalar dt = t_last_s < 0.0 ? max_gap_s : Scalar(std::fmin(t_s - t_last_s, double(max_gap_s)));
+    const Scalar k = Scalar(1) - std::exp(-dt / opt_.surface_tau_s);
+    const Scalar lim = opt_.surface_offset_limit_m;
+    const Scalar dz = std::fmin(std::fmax(surface_dz_ + k * (target - surface_dz_), -lim), lim);
+    std::array<Vector3<Scalar>, 4> corners = planned_panel_.corners_w();
+    for (Vector3<Scalar>& c : corners) c.z() += dz;
+    Panel shifted;
+    const Status ps = shifted.from_corners(corners);
+    if (ps != Status::kOk) return ps;
+    surface_dz_ = dz;
+    t_last_s = t_s;
+    cascade_.compensation().surface() = shifted;
+    return Status::kOk;
   }
 
   void feed_mass(double t, bool use_thrust, Scalar ge_ratio) {
@@ -784,7 +854,7 @@ class CoatingMission {
     planned_panel_ = est;
     planned_ = true;
     surface_dz_ = Scalar(0);
-    surface_t_s_ = -1.0;
+    range_t_s_ = depth_t_s_ = -1.0;
     sweep_leg_ = valve_leg_ = -1;
     cascade_.compensation().surface() = est;
     cascade_.set_compensation_enabled(opt_.ground_effect_compensation);
@@ -838,13 +908,16 @@ class CoatingMission {
   int valve_leg_ = -1;
   std::uint8_t valve_phase_ = kValveBefore;
   double t_prev_s_ = 0.0, t0_s_ = 0.0;
-  // Surface tracking: vertical shift of the plan and the time of the last
-  // reading used (-1: none since the plan). A gap (the beam off the panel
-  // between sweeps) counts as kSurfaceMaxGapS, so one reading after it moves
-  // the shift by at most 1 - exp(-gap / tau) of its difference.
-  static constexpr Scalar kSurfaceMaxGapS = Scalar(0.1);
+  // Surface tracking: vertical shift of the plan and each source's time of
+  // its last reading used (-1: none since the plan). Gaps count at most a
+  // few of the source's periods (the beam off the panel between sweeps; the
+  // depth camera's 2 Hz frames), so one reading after a gap cannot take the
+  // whole difference.
+  static constexpr Scalar kRangeMaxGapS = Scalar(0.1);
+  static constexpr Scalar kDepthMaxGapS = Scalar(1);
   Scalar surface_dz_ = Scalar(0);
-  double surface_t_s_ = -1.0;
+  double range_t_s_ = -1.0, depth_t_s_ = -1.0;
+  std::array<Scalar, kSurfaceDepthPoints> depth_residual_{};
   bool configured_ = false, started_ = false, has_estimate_ = false, valve_ = false, path_failed_ = false,
        planned_ = false;
 };

@@ -139,6 +139,9 @@ struct CoatingScenario {
   NavigationSource navigation = NavigationSource::kVio;
   mission::MsckfNavigationOptions<double> vio{};
   bool keyframes = true;                   // keyframe window (false: sliding window)
+  /// Depth frames into surface tracking while flying the plan
+  /// (CoatingMission::observe_depth): the depth camera the paper's vehicle has.
+  bool surface_from_depth = true;
   double filter_noise_inflation = 1.2;     // the filter's IMU/pixel noise = datasheet * this
   /// Std of the filter's intrinsics error (fx, fy, cx, cy, each camera
   /// drawn independently): 0.1 px, the parameter uncertainty a Kalibr
@@ -330,6 +333,7 @@ class CoatingRun {
     mission_ = std::move(m);
     rng_ = Random(sc.seed * 2654435761u + 99);
     out_ = mission::MissionOutput<double>{};
+    surface_from_depth_ = sc.surface_from_depth;
     return Status::kOk;
   }
 
@@ -344,8 +348,13 @@ class CoatingRun {
   /// After a stereo event: the frame into the navigation (with the
   /// zero-velocity update the flight stack makes while disarmed).
   void fly_frame() { Feed::frame(mission_->navigation(), *world_, !out_.armed); }
-  /// After a depth event: the detector's box and the cloud into perception.
+  /// After a depth event: the cloud into surface tracking (surface_from_depth),
+  /// the detector's box and the cloud into perception.
   void fly_detection() {
+    if (surface_from_depth_ && world_->depth_cloud_available()) {
+      (void)mission_->observe_depth(world_->depth_time_s(), world_->depth_cloud().data(), CoatingWorld::Depth::kWidth,
+                                    CoatingWorld::Depth::kHeight);
+    }
     if (!world_->detection_available()) return;
     const DetectorBox& b = world_->detector_box();
     perception::DetectionReport<double> rep;
@@ -371,6 +380,7 @@ class CoatingRun {
   std::unique_ptr<Mission> mission_;
   Random rng_{1};
   mission::MissionOutput<double> out_{};
+  bool surface_from_depth_ = true;
 };
 
 /// Flies one mission. on_sample(const CoatingSample&) is called at every

@@ -259,7 +259,9 @@ class CoatingWorld {
       const bool off = now >= p_.detector_off_from_s && now < p_.detector_off_to_s;
       const Eigen::Matrix3d R_wc = R * p_.R_bc_depth;
       const Eigen::Vector3d p_wc = x.p_w + R * p_.p_bc_depth;
-      depth_ok_ = !off && depth_->render(p_.panel, R_wc, p_wc, *cloud_, box_) == Status::kOk;
+      const Status ds = off ? Status::kNotInitialized : depth_->render(p_.panel, R_wc, p_wc, *cloud_, box_);
+      depth_ok_ = ds == Status::kOk;
+      cloud_ok_ = ds == Status::kOk || ds == Status::kOutOfRange;  // a cloud without a whole panel in view
       t_depth_s_ = now;
       ev |= kEventDepth;
     }
@@ -285,6 +287,8 @@ class CoatingWorld {
   const Stereo::Frame& stereo_frame() const { return *frame_; }
   double depth_time_s() const { return t_depth_s_; }
   bool detection_available() const { return depth_ok_; }
+  /// The last depth frame has a cloud (with or without the detector's box).
+  bool depth_cloud_available() const { return cloud_ok_; }
   /// Last rangefinder reading (m along the body's -z from its mount; NaN: no
   /// return) and its time; valid after kEventRange.
   double range_m() const { return range_m_; }
@@ -360,7 +364,7 @@ class CoatingWorld {
   Eigen::Vector3d v_prev_imu_ = Eigen::Vector3d::Zero(), last_accel_w_ = Eigen::Vector3d::Zero();
   Eigen::Vector3d gyro_ = Eigen::Vector3d::Zero(), accel_ = Eigen::Vector3d::Zero();
   DetectorBox box_{};
-  bool depth_ok_ = false, on_ground_ = true;
+  bool depth_ok_ = false, cloud_ok_ = false, on_ground_ = true;
   double liquid0_m3_ = 0.0;
 };
 

@@ -14,7 +14,8 @@
 // "Intel RealSense stereoscopic depth cameras", CVPR-W 2017, eq. (1)). Here
 // sigma_z = sigma_depth_at_1m_m * z^2 with a floor, applied along the ray.
 // Outliers take a uniform random depth between 30 % and 120 % of the true one
-// (specular reflections that match a wrong disparity); dropouts are NaN.
+// (specular reflections that match a wrong disparity); dropouts, and points
+// nearer than min_range_m or beyond max_range_m, are NaN.
 // The simulator never sees the estimator's parameters: it renders the true
 // panel only.
 #pragma once
@@ -41,6 +42,10 @@ struct DepthCameraParams {
   double outlier_fraction = 0.02;
   double dropout_fraction = 0.02;
   double max_range_m = 6.0;
+  /// Nearest depth (along the optical axis) a stereo camera matches: the
+  /// disparity search range ends there. Intel's D400-series datasheet gives
+  /// the D455 a Min-Z of about 52 cm at full resolution.
+  double min_range_m = 0.52;
   double ground_z_m = 0.0;
   /// Detector: box margin around the panel's projected corners (px) and a
   /// uniform jitter of each box side (px).
@@ -110,7 +115,7 @@ class DepthCamera {
         const double noise = rng_.normal();
         const double outlier = rng_.uniform(0.3, 1.2);
         Eigen::Vector3d p(nan, nan, nan);
-        if (z < opt_.max_range_m && fate >= opt_.dropout_fraction) {
+        if (z < opt_.max_range_m && z >= opt_.min_range_m && fate >= opt_.dropout_fraction) {
           double zm = z;
           if (fate < opt_.dropout_fraction + opt_.outlier_fraction) {
             zm = outlier * z;
