@@ -115,7 +115,7 @@ void BM_MissionStageStep(benchmark::State& state) {
   pvcoat::mission::StageOutput<S> out;
   in.start_command = true;
   for (auto _ : state) {
-    in.t_s += S(0.01);
+    in.t_s += 0.01;
     benchmark::DoNotOptimize(sm.step(in, out));
   }
 }

@@ -468,7 +468,21 @@ TEST(CoatingMission, FloatMissionFliesTheLiquidAwarePlanKeyedToTheEstimate) {
   o.valve_trigger = mission::ValveTrigger::kEstimatedPosition;
   auto m = hand_mission<float>(o);
   const double dt = 0.002;
-  const HandFlight f = fly_by_hand<float>(*m, panel, o, dt);
+  // The path clock is double in a float mission too: after n steps along the
+  // path it reads n dt (a float sum of 2 ms steps is about 0.05 % off beyond
+  // 16 s: 8 ms per 16 s, far outside the bound).
+  long path_steps = 0;
+  double path_clock_s = -1.0;
+  const HandFlight f = fly_by_hand<float>(
+      *m, panel, o, dt, 0.0,
+      [&](double, const mission::MissionOutput<float>& out, const mission::NavigationEstimate<float>&) {
+        if (out.stage.follow_path && out.path_time_s >= 0.0) {
+          ++path_steps;
+          path_clock_s = out.path_time_s;
+        }
+      });
+  ASSERT_GT(double(path_steps) * dt, 16.0);
+  EXPECT_NEAR(path_clock_s, double(path_steps) * dt, 1e-6);
   EXPECT_EQ(f.stages, kWholeMission);
   EXPECT_EQ(f.allocations, 0u);
   EXPECT_EQ(f.non_finite, 0);

@@ -385,7 +385,7 @@ struct Driver {
   pvcoat::mission::StageInputs<S> in;
   pvcoat::mission::StageOutput<S> out;
   Status step(double dt = 0.1) {
-    in.t_s += S(dt);
+    in.t_s += dt;
     return sm.step(in, out);
   }
   /// Flies the nominal sequence until `target` is the current stage.
@@ -551,10 +551,10 @@ TYPED_TEST(PlanningTest, StageManagerBadInputAndAllocations) {
   EXPECT_EQ(d.sm.stage(), Stage::kSearch);
   EXPECT_EQ(d.out.stage, before.stage);
   d.in.p_w.x() = S(1);
-  d.in.t_s -= S(5);
+  d.in.t_s -= 5.0;
   EXPECT_EQ(d.sm.step(d.in, d.out), Status::kOutOfOrder);
   EXPECT_EQ(d.sm.stage(), Stage::kSearch);
-  d.in.t_s += S(10);
+  d.in.t_s += 10.0;
   std::size_t n = allocations_in([&] {
     for (int i = 0; i < 100; ++i) (void)d.step();
   });
@@ -678,12 +678,12 @@ TYPED_TEST(PlanningTest, StageManagerRefusesTimesAndStatesWhoseDifferencesOverfl
   pvcoat::mission::StageInputs<S> in;
   pvcoat::mission::StageOutput<S> out;
   const S mx = std::numeric_limits<S>::max();
-  in.t_s = -mx;
+  in.t_s = -std::numeric_limits<double>::max();
   EXPECT_EQ(sm.step(in, out), Status::kOutOfRange);
-  in.t_s = mx;
+  in.t_s = std::numeric_limits<double>::max();
   EXPECT_EQ(sm.step(in, out), Status::kOutOfRange);
   EXPECT_EQ(out.time_in_stage_s, S(0));
-  in.t_s = S(0);
+  in.t_s = 0.0;
   in.v_w.x() = mx;  // |v| was inf
   EXPECT_EQ(sm.step(in, out), Status::kOutOfRange);
   in.v_w.setZero();
@@ -692,15 +692,30 @@ TYPED_TEST(PlanningTest, StageManagerRefusesTimesAndStatesWhoseDifferencesOverfl
   EXPECT_EQ(sm.stage(), Stage::kIdle);
   // Inside the range: time in stage is the elapsed time since the stage began.
   in.p_w.setZero();
-  in.t_s = S(-1e6);
+  in.t_s = -1e6;
   ASSERT_EQ(sm.step(in, out), Status::kOk);
-  in.t_s = S(1e6);
+  in.t_s = 1e6;
   ASSERT_EQ(sm.step(in, out), Status::kOk);
   EXPECT_EQ(out.time_in_stage_s, S(2e6));
-  // Float resolves timeouts only up to 2^20 s (ulp 0.06 s); double goes on.
-  in.t_s = S(4e6);
-  const Status expect = std::is_same<S, float>::value ? Status::kOutOfRange : Status::kOk;
-  EXPECT_EQ(sm.step(in, out), expect);
+  in.t_s = 2e12;  // beyond kMaxTime
+  EXPECT_EQ(sm.step(in, out), Status::kOutOfRange);
+}
+
+// Time is double for every Scalar: on a Unix-time clock (1.8e9 s, where a
+// float's ulp is 128 s) a float stage manager still resolves a 1 ms step.
+TYPED_TEST(PlanningTest, StageManagerResolvesMillisecondsOnAUnixClockInEveryScalar) {
+  using S = TypeParam;
+  pvcoat::mission::StageManager<S> sm;
+  pvcoat::mission::StageInputs<S> in;
+  pvcoat::mission::StageOutput<S> out;
+  in.t_s = 1.8e9;
+  ASSERT_EQ(sm.step(in, out), Status::kOk);
+  in.t_s = 1.8e9 + 0.001;
+  ASSERT_EQ(sm.step(in, out), Status::kOk);
+  // The double difference carries 2.4e-7 s of rounding at 1.8e9 s.
+  EXPECT_NEAR(double(out.time_in_stage_s), 0.001, 1e-6);
+  in.t_s = 1.8e9;  // back by 1 ms
+  EXPECT_EQ(sm.step(in, out), Status::kOutOfOrder);
 }
 
 }  // namespace

@@ -33,11 +33,10 @@
 // in the body is R_bc, p_bc.
 //
 // Clock: t_s is double seconds on the caller's clock (may be Unix time). The
-// mass estimator (payload clocks are double for every Scalar) gets double
-// time since the first step; the stage manager's timeouts and the path's
-// clock are Scalar time since the first step and since the plan (1 ulp of
-// 2^20 s is 0.06 s in float; from the first step a float mission keeps 1 ms
-// resolution for 2.3 h).
+// mission's clocks are double for every Scalar: the mass estimator and the
+// stage manager get time since the first step, the path is sampled at its
+// own double clock since the plan (converted to Scalar only to sample a
+// path of bounded length).
 //
 // Timing: step() at the cascade's rate-loop rate (500 Hz by default, one
 // call per IMU sample); detect() at the detector's rate (2 Hz in the paper)
@@ -239,7 +238,7 @@ struct MissionOutput {
   Status cascade_status = Status::kOk;
   bool estimate_healthy = false;
   /// Seconds along the coverage path (paused while holding); -1 before a plan.
-  Scalar path_time_s = Scalar(-1);
+  double path_time_s = -1.0;
   /// Estimated outside force (N, world; options.force_observer) and the
   /// acceleration fed forward for it (m/s^2, zero without force_feedforward);
   /// `setpoint` is the plan's, without it.
@@ -292,12 +291,12 @@ struct MoveQueue {
   };
   Move moves[2];
   int n = 0;
-  Scalar t_s = Scalar(0);  // time since the first move started
+  double t_s = 0.0;  // time since the first move started
   Vector3<Scalar> end = Vector3<Scalar>::Zero();
 
   void hold(const Vector3<Scalar>& p) {
     n = 0;
-    t_s = Scalar(0);
+    t_s = 0.0;
     end = p;
   }
   /// Appends a move from the current end to `to`; a zero-length move is skipped.
@@ -319,18 +318,18 @@ struct MoveQueue {
     control::PositionSetpoint<Scalar> sp;
     sp.p_w = end;
     sp.yaw_rad = yaw;
-    Scalar t = t_s;
+    double t = t_s;
     for (int i = 0; i < n; ++i) {
       const Move& m = moves[i];
-      if (t < m.profile.duration_s) {
+      if (t < double(m.profile.duration_s)) {
         Scalar s, sd, sdd;
-        m.profile.sample(t, s, sd, sdd);
+        m.profile.sample(Scalar(t), s, sd, sdd);
         sp.p_w = m.from + s * m.dir;
         sp.v_w = sd * m.dir;
         sp.a_w = sdd * m.dir;
         return sp;
       }
-      t -= m.profile.duration_s;
+      t -= double(m.profile.duration_s);
     }
     return sp;
   }
@@ -400,7 +399,7 @@ class CoatingMission {
     range_t_s_ = depth_t_s_ = -1.0;
     sweep_leg_ = valve_leg_ = -1;
     liquid_status_ = Status::kNotInitialized;
-    path_time_s_ = Scalar(-1);
+    path_time_s_ = -1.0;
     moves_.hold(Vector3<Scalar>::Zero());
     valve_ = false;
     started_ = false;
@@ -430,9 +429,11 @@ class CoatingMission {
       return Status::kOutOfOrder;
     }
     if (!started_) t0_s_ = t_s;
-    const Scalar dt = started_ ? Scalar(t_s - t_prev_s_) : Scalar(1) / opt_.cascade.rate_rate_hz;
-    const Scalar t = Scalar(t_s - t0_s_);
-    const double t_mass = t_s - t0_s_;  // payload clocks are double for every Scalar
+    // Clocks in double for every Scalar: a float clock summing 2 ms steps
+    // runs 0.7 % fast between 512 and 1024 s. dt enters the loops in Scalar.
+    const double dt_s = started_ ? t_s - t_prev_s_ : 1.0 / double(opt_.cascade.rate_rate_hz);
+    const Scalar dt = Scalar(dt_s);
+    const double t_run = t_s - t0_s_;
 
     // Navigation: the newest valid estimate; unhealthy when missing or stale.
     NavigationEstimate<Scalar> e;
@@ -453,15 +454,15 @@ class CoatingMission {
 
     // Stage manager.
     StageInputs<Scalar> in;
-    in.t_s = t;
+    in.t_s = t_run;
     in.p_w = est_.p_w;
     in.v_w = est_.v_w;
     in.estimator_healthy = healthy;
     in.panel_available = perception_.fusion().has_estimate();
     in.panel_converged = perception_.converged();
     in.path_failed = path_failed_;
-    in.approach_finished = path_time_s_ >= Scalar(0) && path_.valid() && path_time_s_ >= path_.approach_end_s();
-    in.path_finished = path_time_s_ >= Scalar(0) && path_.valid() && path_time_s_ >= path_.duration_s();
+    in.approach_finished = path_time_s_ >= 0.0 && path_.valid() && path_time_s_ >= double(path_.approach_end_s());
+    in.path_finished = path_time_s_ >= 0.0 && path_.valid() && path_time_s_ >= double(path_.duration_s());
     in.tank_empty = cascade_.mass_policy().empty();
     in.start_command = cmd.start;
     in.hold_command = cmd.hold;
@@ -484,10 +485,10 @@ class CoatingMission {
 
     // Setpoint.
     control::PositionSetpoint<Scalar> sp;
-    if (so.follow_path && path_time_s_ >= Scalar(0)) {
-      path_time_s_ += dt;
+    if (so.follow_path && path_time_s_ >= 0.0) {
+      path_time_s_ += dt_s;
       planning::CoverageSample<Scalar> smp;
-      if (path_.sample(path_time_s_, smp) == Status::kOk) {
+      if (path_.sample(Scalar(path_time_s_), smp) == Status::kOk) {
         sp = planning::to_position_setpoint(smp);
         sp.p_w.z() += surface_dz_;
         if (smp.kind == planning::LegKind::kSweep) sweep_leg_ = smp.leg;
@@ -495,7 +496,7 @@ class CoatingMission {
         sp = last_.setpoint;
       }
     } else {
-      if (so.stage != Stage::kHold) moves_.t_s += dt;
+      if (so.stage != Stage::kHold) moves_.t_s += dt_s;
       sp = moves_.sample(yaw);
     }
     o.setpoint = sp;
@@ -504,11 +505,11 @@ class CoatingMission {
 
     // Valve: open only while coating, inside a sweep's valve window by path
     // time or over the panel's part of the sweep by the estimate.
-    const bool valve = so.stage == Stage::kCoat && path_time_s_ >= Scalar(0) &&
-                       (opt_.valve_trigger == ValveTrigger::kPlanTime ? path_.valve_open(path_time_s_)
+    const bool valve = so.stage == Stage::kCoat && path_time_s_ >= 0.0 &&
+                       (opt_.valve_trigger == ValveTrigger::kPlanTime ? path_.valve_open(Scalar(path_time_s_))
                                                                       : valve_at_estimate());
     if (valve != valve_) {
-      (void)cascade_.mass_policy().command_valve(t_mass, valve);
+      (void)cascade_.mass_policy().command_valve(t_run, valve);
       valve_ = valve;
     }
     o.valve_open = valve_;
@@ -517,7 +518,7 @@ class CoatingMission {
     if (so.stage == Stage::kIdle) {
       o.armed = false;
       o.omega_rad_s.setZero();
-      feed_mass(t_mass, false, Scalar(1));
+      feed_mass(t_run, false, Scalar(1));
       force_obs_.reset();
     } else {
       model::QuadrotorState<Scalar> x;
@@ -528,7 +529,7 @@ class CoatingMission {
       // The compensator's belief of T_out / T_in over the panel, once per
       // step: both the mass estimator and the force observer read thrust.
       const Scalar ge = believed_ge_ratio(last_.cascade.force_n);
-      feed_mass(t_mass, airborne_for_mass(so.stage), ge);
+      feed_mass(t_run, airborne_for_mass(so.stage), ge);
       feed_force(dt, ge, o);
       sp.a_w += o.force_feedforward_m_s2;
       typename Cascade::Output co;
@@ -759,14 +760,14 @@ class CoatingMission {
     switch (so.stage) {
       case Stage::kIdle:
         moves_.hold(est_.p_w);
-        path_time_s_ = Scalar(-1);
+        path_time_s_ = -1.0;
         break;
       case Stage::kTakeoff: {
         cascade_.reset();
         cascade_.set_compensation_enabled(false);
         path_failed_ = false;
         planned_ = false;
-        path_time_s_ = Scalar(-1);
+        path_time_s_ = -1.0;
         perception_.reset();
         moves_.hold(est_.p_w);
         (void)moves_.add(so.home_w + Vector3<Scalar>(Scalar(0), Scalar(0), opt_.stages.takeoff_height_m), vv, a);
@@ -785,7 +786,7 @@ class CoatingMission {
       case Stage::kCoat:
         break;
       case Stage::kReturn: {
-        path_time_s_ = Scalar(-1);
+        path_time_s_ = -1.0;
         const Scalar z_ret = std::fmax(here.z(), so.home_w.z() + opt_.return_height_m);
         moves_.hold(here);
         (void)moves_.add(Vector3<Scalar>(here.x(), here.y(), z_ret), vv, a);
@@ -794,7 +795,7 @@ class CoatingMission {
       }
       case Stage::kLand:
       case Stage::kAbort: {
-        if (so.stage == Stage::kAbort) path_time_s_ = Scalar(-1);
+        if (so.stage == Stage::kAbort) path_time_s_ = -1.0;
         moves_.hold(here);
         (void)moves_.add(Vector3<Scalar>(here.x(), here.y(), so.home_w.z() - opt_.land_below_home_m), vv, a);
         break;
@@ -847,7 +848,7 @@ class CoatingMission {
     Panel est;
     if (perception_.panel(est) != Status::kOk || plan_path(est, start) != Status::kOk) {
       path_failed_ = true;
-      path_time_s_ = Scalar(-1);
+      path_time_s_ = -1.0;
       moves_.hold(start);
       return;
     }
@@ -858,7 +859,7 @@ class CoatingMission {
     sweep_leg_ = valve_leg_ = -1;
     cascade_.compensation().surface() = est;
     cascade_.set_compensation_enabled(opt_.ground_effect_compensation);
-    path_time_s_ = Scalar(0);
+    path_time_s_ = 0.0;
   }
 
   /// The coverage path over `est`: at one speed, or (liquid_aware) first the
@@ -901,7 +902,7 @@ class CoatingMission {
   detail::MoveQueue<Scalar> moves_{};
   NavigationEstimate<Scalar> est_{};
   Output last_{};
-  Scalar path_time_s_ = Scalar(-1);
+  double path_time_s_ = -1.0;
   int sweep_leg_ = -1;  // path leg of the last sweep the path clock entered
   // kEstimatedPosition: where the valve is in the sweep of leg valve_leg_.
   enum : std::uint8_t { kValveBefore, kValveOpen, kValveDone };

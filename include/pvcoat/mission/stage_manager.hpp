@@ -139,7 +139,7 @@ struct StageManagerOptions {
 /// Everything a step depends on; the booleans come from the other components.
 template <typename Scalar>
 struct StageInputs {
-  Scalar t_s = Scalar(0);
+  double t_s = 0.0;  // s, any clock that only goes forward (double for every Scalar)
   Vector3<Scalar> p_w = Vector3<Scalar>::Zero();  // estimated position
   Vector3<Scalar> v_w = Vector3<Scalar>::Zero();  // estimated velocity
   bool estimator_healthy = true;   // state estimate usable (VIO health)
@@ -183,18 +183,16 @@ class StageManager {
   void reset() {
     out_ = StageOutput<Scalar>{};
     resume_to_ = Stage::kIdle;
-    entered_s_ = Scalar(0);
-    last_t_s_ = Scalar(0);
+    entered_s_ = 0.0;
+    last_t_s_ = 0.0;
     started_ = false;
   }
 
-  /// Accepted input ranges: |t_s| <= 2^20 s (12 days, ulp 0.06 s) in float and
-  /// 1e12 s in double, |p_w| <= 1e7 m and |v_w| <= 1e4 m/s per axis, so that
-  /// time in stage, heights and speeds stay finite (with t_s near -max then
-  /// +max the time in stage was inf) and float still resolves the timeouts.
-  /// Pass mission time in float, not a wall clock.
-  static constexpr Scalar kMaxTime =
-      Scalar(std::numeric_limits<Scalar>::digits == 24 ? 1048576.0 : 1e12);
+  /// Accepted input ranges: |t_s| <= 1e12 s (time is double for every
+  /// Scalar: Unix time keeps 0.2 us resolution), |p_w| <= 1e7 m and |v_w| <=
+  /// 1e4 m/s per axis, so that time in stage, heights and speeds stay finite
+  /// (with t_s near -max then +max the time in stage was inf).
+  static constexpr double kMaxTime = 1e12;
   static constexpr Scalar kMaxPosition = Scalar(1e7);
   static constexpr Scalar kMaxVelocity = Scalar(1e4);
 
@@ -219,7 +217,7 @@ class StageManager {
     started_ = true;
     last_t_s_ = in.t_s;
     out_.changed = false;
-    const Scalar dwell = in.t_s - entered_s_;
+    const double dwell = in.t_s - entered_s_;
     const Scalar speed = in.v_w.norm();
     const bool still = speed <= cfg_.speed_tolerance_m_s;
     const Scalar height = in.p_w.z() - out_.home_w.z();
@@ -245,13 +243,13 @@ class StageManager {
     } else if (s == Stage::kTakeoff) {
       if (height >= cfg_.takeoff_height_m - cfg_.position_tolerance_m && still) {
         go(Stage::kSearch, Reason::kTakeoffReached, in);
-      } else if (dwell > cfg_.takeoff_timeout_s) {
+      } else if (dwell > double(cfg_.takeoff_timeout_s)) {
         go(Stage::kAbort, Reason::kTimeout, in);
       }
     } else if (s == Stage::kSearch) {
       if (in.panel_converged) {
         go(Stage::kApproach, Reason::kPanelConverged, in);
-      } else if (dwell > cfg_.search_timeout_s) {
+      } else if (dwell > double(cfg_.search_timeout_s)) {
         go(Stage::kReturn, Reason::kTimeout, in);
       }
     } else if ((s == Stage::kApproach || s == Stage::kCoat) && in.path_failed) {
@@ -259,7 +257,7 @@ class StageManager {
     } else if (s == Stage::kApproach) {
       if (in.approach_finished) {
         go(Stage::kCoat, Reason::kApproachFinished, in);
-      } else if (dwell > cfg_.approach_timeout_s) {
+      } else if (dwell > double(cfg_.approach_timeout_s)) {
         go(Stage::kReturn, Reason::kTimeout, in);
       }
     } else if (s == Stage::kCoat) {
@@ -267,7 +265,7 @@ class StageManager {
         go(Stage::kReturn, Reason::kTankEmpty, in);
       } else if (in.path_finished) {
         go(Stage::kReturn, Reason::kPathFinished, in);
-      } else if (dwell > cfg_.coat_timeout_s) {
+      } else if (dwell > double(cfg_.coat_timeout_s)) {
         go(Stage::kReturn, Reason::kTimeout, in);
       }
     } else if (s == Stage::kReturn) {
@@ -276,7 +274,7 @@ class StageManager {
     } else if (s == Stage::kLand || s == Stage::kAbort) {
       if (height <= cfg_.landed_height_m && still) go(Stage::kIdle, Reason::kLanded, in);
     }
-    out_.time_in_stage_s = in.t_s - entered_s_;
+    out_.time_in_stage_s = Scalar(in.t_s - entered_s_);
     out_.spray_enabled = out_.stage == Stage::kCoat;
     out_.follow_path = out_.stage == Stage::kApproach || out_.stage == Stage::kCoat;
     out = out_;
@@ -299,8 +297,7 @@ class StageManager {
   StageManagerOptions<Scalar> cfg_{};
   StageOutput<Scalar> out_{};
   Stage resume_to_ = Stage::kIdle;
-  Scalar entered_s_ = Scalar(0);
-  Scalar last_t_s_ = Scalar(0);
+  double entered_s_ = 0.0, last_t_s_ = 0.0;
   bool started_ = false;
 };
 
