@@ -277,6 +277,11 @@ TEST(ChiSquared, TableAndWilsonHilfertyAgreeWithReferenceQuantiles) {
   EXPECT_NEAR(chi2_95<double>(30) / 43.773, 1.0, 1e-3);
   EXPECT_NEAR(chi2_95<double>(40) / 55.758, 1.0, 1e-3);
   EXPECT_EQ(chi2_95<double>(0), 0.0);
+  // Float computes in float (a Cortex-M4F has a single-precision FPU only):
+  // a few float roundings of a value near 1, i.e. within 1e-6 relative.
+  for (int k = 1; k <= 400; ++k) {
+    EXPECT_NEAR(double(chi2_95<float>(k)) / chi2_95<double>(k), 1.0, 1e-6) << k;
+  }
 }
 
 TEST(TrackTable, MatchesStdMapUnderRandomInsertEraseFind) {

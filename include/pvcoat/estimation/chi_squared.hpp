@@ -11,16 +11,20 @@
 
 namespace pvcoat::estimation {
 
+/// In Scalar arithmetic throughout: a float build (a Cortex-M4 without a
+/// double FPU) pays no soft-double call; float's 6e-8 relative rounding is far
+/// below the approximation's 1e-3.
 template <typename Scalar>
 inline Scalar chi2_95(int dof) {
-  constexpr double kTable[10] = {3.841459, 5.991465, 7.814728, 9.487729, 11.070498,
-                                 12.591587, 14.067140, 15.507313, 16.918978, 18.307038};
+  static constexpr Scalar kTable[10] = {Scalar(3.841459),  Scalar(5.991465),  Scalar(7.814728),  Scalar(9.487729),
+                                        Scalar(11.070498), Scalar(12.591587), Scalar(14.067140), Scalar(15.507313),
+                                        Scalar(16.918978), Scalar(18.307038)};
   if (dof <= 0) return Scalar(0);
-  if (dof <= 10) return Scalar(kTable[dof - 1]);
-  const double k = double(dof);
-  const double c = 2.0 / (9.0 * k);
-  const double t = 1.0 - c + 1.6448536269514722 * std::sqrt(c);
-  return Scalar(k * t * t * t);
+  if (dof <= 10) return kTable[dof - 1];
+  const Scalar k = Scalar(dof);
+  const Scalar c = Scalar(2) / (Scalar(9) * k);
+  const Scalar t = Scalar(1) - c + Scalar(1.6448536269514722) * std::sqrt(c);
+  return k * t * t * t;
 }
 
 }  // namespace pvcoat::estimation
