@@ -41,6 +41,11 @@ template class pvcoat::perception::PanelFusion<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::perception::PanelEstimator<PVCOAT_NOEXCEPT_SCALAR, 1024>;
 template class pvcoat::planning::CoveragePath<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::mission::StageManager<PVCOAT_NOEXCEPT_SCALAR>;
+// The flight side as a flight stack composes it: every member, including
+// detect / observe_depth / observe_range.
+template class pvcoat::mission::CoatingMission<PVCOAT_NOEXCEPT_SCALAR,
+    pvcoat::mission::ExternalNavigation<PVCOAT_NOEXCEPT_SCALAR>,
+    pvcoat::payload::ThrustCorrectedMassEstimator<PVCOAT_NOEXCEPT_SCALAR>>;
 template class pvcoat::sim::DepthCamera<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::sim::SprayDeposit<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::sim::SprayDeposit<PVCOAT_NOEXCEPT_SCALAR, pvcoat::payload::NozzleBar<PVCOAT_NOEXCEPT_SCALAR>>;

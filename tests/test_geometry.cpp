@@ -647,6 +647,33 @@ TEST(Panel, FromCentreBuildsTheSurveyedRectangle) {
   for (std::size_t i = 0; i < 4; ++i) EXPECT_EQ(p.corners_w()[i], before[i]);
 }
 
+// Moving a panel up by dz is a panel fitted to its corners moved up by dz
+// (an independent computation through the plane fit), and every point's
+// height above it drops by dz.
+TEST(Panel, TranslatedUpIsTheRefitOfTheMovedCorners) {
+  Panel<double> p;
+  ASSERT_EQ(p.from_centre(V3(3.0, -1.0, 0.8), 1.1, 2.3, 12.4 * kPiD / 180.0, 0.7), Status::kOk);
+  for (double dz : {0.08, -0.03, 0.0}) {
+    Panel<double> moved, refit;
+    ASSERT_EQ(p.translated_up(dz, moved), Status::kOk);
+    std::array<V3, 4> k = p.corners_w();
+    for (V3& c : k) c.z() += dz;
+    ASSERT_EQ(refit.from_corners(k), Status::kOk);
+    EXPECT_LT((moved.plane().normal_w - refit.plane().normal_w).norm(), 1e-12);
+    EXPECT_NEAR(moved.plane().offset_m, refit.plane().offset_m, 1e-12);
+    for (std::size_t i = 0; i < 4; ++i) EXPECT_LT((moved.corners_w()[i] - refit.corners_w()[i]).norm(), 1e-12);
+    const V3 q(3.2, -0.9, 1.3);
+    EXPECT_NEAR(moved.height_above_m(q), p.height_above_m(q) - dz, 1e-12);
+  }
+  Panel<double> out, empty;
+  const double inf = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(empty.translated_up(0.1, out), Status::kNotInitialized);
+  EXPECT_EQ(p.translated_up(std::nan(""), out), Status::kNonFinite);
+  EXPECT_EQ(p.translated_up(inf, out), Status::kNonFinite);
+  EXPECT_EQ(p.translated_up(2e6, out), Status::kOutOfRange);
+  EXPECT_FALSE(out.valid());  // unchanged by the refusals
+}
+
 TEST(Panel, BadInputGivesStatusAndLeavesPanel) {
   Panel<double> p;
   pvcoat::geometry::RotorView<double> v;

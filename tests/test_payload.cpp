@@ -348,10 +348,10 @@ TYPED_TEST(PayloadTest, EstimatorsClampAtDryMassAndReportEmpty) {
   EXPECT_GT(blow.remaining_liquid_m3(), paper.remaining_liquid_m3());
   // Filter prediction with k = 1 is the blowdown model itself.
   EXPECT_NEAR(corr.remaining_liquid_m3(), blow.remaining_liquid_m3(), kIsFloat<S> ? S(2e-9) : S(1e-12));
-  for (S t : {S(100), S(500), S(1000)}) {
-    ASSERT_EQ(paper.update(double(t)), Status::kOk);
-    ASSERT_EQ(blow.update(double(t)), Status::kOk);
-    ASSERT_EQ(corr.predict(double(t)), Status::kOk);
+  for (double t : {100.0, 500.0, 1000.0}) {
+    ASSERT_EQ(paper.update(t), Status::kOk);
+    ASSERT_EQ(blow.update(t), Status::kOk);
+    ASSERT_EQ(corr.predict(t), Status::kOk);
     EXPECT_EQ(paper.mass_kg(), tank.dry_mass_kg);
     EXPECT_EQ(blow.mass_kg(), tank.dry_mass_kg);
     EXPECT_EQ(corr.mass_kg(), tank.dry_mass_kg);
@@ -364,7 +364,7 @@ TYPED_TEST(PayloadTest, EstimatorsClampAtDryMassAndReportEmpty) {
 
 TYPED_TEST(PayloadTest, BadInputLeavesStateUnchanged) {
   using S = TypeParam;
-  const S nan = std::numeric_limits<S>::quiet_NaN(), inf = std::numeric_limits<S>::infinity();
+  const S nan = std::numeric_limits<S>::quiet_NaN();
   payload::ConstantFlowMassEstimator<S> paper;
   payload::BlowdownMassEstimator<S> blow;
   payload::ThrustCorrectedMassEstimator<S> corr;
@@ -380,13 +380,13 @@ TYPED_TEST(PayloadTest, BadInputLeavesStateUnchanged) {
   const auto x_corr = corr.state();
   const auto P_corr = corr.covariance();
 
-  for (S t : {nan, inf}) {
-    EXPECT_EQ(paper.update(double(t)), Status::kNonFinite);
-    EXPECT_EQ(blow.update(double(t)), Status::kNonFinite);
-    EXPECT_EQ(corr.update(double(t), z), Status::kNonFinite);
-    EXPECT_EQ(paper.command_valve(double(t), false), Status::kNonFinite);
-    EXPECT_EQ(blow.command_valve(double(t), false), Status::kNonFinite);
-    EXPECT_EQ(corr.command_valve(double(t), false), Status::kNonFinite);
+  for (double t : {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity()}) {
+    EXPECT_EQ(paper.update(t), Status::kNonFinite);
+    EXPECT_EQ(blow.update(t), Status::kNonFinite);
+    EXPECT_EQ(corr.update(t, z), Status::kNonFinite);
+    EXPECT_EQ(paper.command_valve(t, false), Status::kNonFinite);
+    EXPECT_EQ(blow.command_valve(t, false), Status::kNonFinite);
+    EXPECT_EQ(corr.command_valve(t, false), Status::kNonFinite);
   }
   EXPECT_EQ(paper.update(9.0), Status::kOutOfOrder);
   EXPECT_EQ(blow.update(9.0), Status::kOutOfOrder);
@@ -747,7 +747,8 @@ void fly(Flight<S>& f) {
   allocation::MixerOutput<S> out;
   const int n_ctrl = static_cast<int>(f.duration / dt_ctrl);
   for (int k = 0; k < n_ctrl; ++k) {
-    const S t = S(k) * dt_ctrl;
+    const double t_s = double(k) * double(dt_ctrl);  // the estimators' clock, double for every S
+    const S t = S(t_s);
     const auto& xs = plant.state();
     const S z_ref = f.z0 + (f.step_time >= S(0) && t >= f.step_time ? f.step_m : S(0));
     const S e = z_ref - xs.p_w.z();
@@ -772,9 +773,9 @@ void fly(Flight<S>& f) {
     z.ge_ratio = f.hide_ge ? S(1) : gamma_belief;
     z.q_wb = xs.q_wb;
     z.accel_z_w_m_s2 = f.hide_accel ? S(0) : az;
-    ASSERT_EQ(corr.update(double(t), z), Status::kOk);
-    ASSERT_EQ(paper.update(double(t)), Status::kOk);
-    ASSERT_EQ(blow.update(double(t)), Status::kOk);
+    ASSERT_EQ(corr.update(t_s, z), Status::kOk);
+    ASSERT_EQ(paper.update(t_s), Status::kOk);
+    ASSERT_EQ(blow.update(t_s), Status::kOk);
     // Valve schedule: sweeps, until the planner's (blowdown) model says empty.
     if (!spraying && t >= f.spray_start && t < f.spray_stop && !blow.empty()) spraying = true;
     if (spraying && (t >= f.spray_stop || blow.empty())) spraying = false;
@@ -783,11 +784,11 @@ void fly(Flight<S>& f) {
     if (want != valve) {
       valve = want;
       plant.effect().template get<0>().command_valve(valve);
-      ASSERT_EQ(paper.command_valve(double(t), valve), Status::kOk);
-      ASSERT_EQ(blow.command_valve(double(t), valve), Status::kOk);
-      ASSERT_EQ(corr.command_valve(double(t), valve), Status::kOk);
+      ASSERT_EQ(paper.command_valve(t_s, valve), Status::kOk);
+      ASSERT_EQ(blow.command_valve(t_s, valve), Status::kOk);
+      ASSERT_EQ(corr.command_valve(t_s, valve), Status::kOk);
     }
-    f.t.push_back(double(t));
+    f.t.push_back(t_s);
     f.m_true.push_back(double(plant.effect().template get<0>().mass_kg()));
     f.m_paper.push_back(double(paper.mass_kg()));
     f.m_blow.push_back(double(blow.mass_kg()));

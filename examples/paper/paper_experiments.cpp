@@ -608,12 +608,12 @@ std::vector<Row> run_e4(const Options& o) {
   // frame drifts (mission surface tracking); the liquid-aware conditions fly
   // with it too.
   double film_rmse_y_m = 0.0;  // across-track RMSE the single jet flew with in comp_on_film
+  const char* const names[] = {"comp_on", "comp_off", "comp_on_range", "comp_on_film", "comp_on_bar"};
   for (int cond = 0; cond < 5; ++cond) {
     const bool comp = cond != 1, bar = cond == 4, liquid = cond >= 3, range = cond >= 2;
     double sx = 0, sy = 0, sz = 0, sh = 0, ex = 0, ey = 0, ez = 0, cov = 0, used = 0, cvs = 0, over = 0, film = 0;
     long n = 0;
     int landed = 0, collided = 0;
-    const char* const names[] = {"comp_on", "comp_off", "comp_on_range", "comp_on_film", "comp_on_bar"};
     for (int r = 0; r < o.runs; ++r) {
       sim::CoatingScenario sc = base;
       sc.seed = sc.world.seed = static_cast<std::uint64_t>(r + 1);

@@ -108,6 +108,22 @@ class Panel {
     return from_corners({c - hw * a - hl * b, c + hw * a - hl * b, c + hw * a + hl * b, c - hw * a + hl * b});
   }
 
+  /// This panel moved up by dz_m (m; down for dz < 0): the same footprint,
+  /// tilt and fit; the plane's offset grows by n_z dz, since
+  /// n . (x + dz e_z) = offset + n_z dz. kNotInitialized before from_corners,
+  /// kNonFinite for a non-finite dz, kOutOfRange for |dz| > 1e6 m; `out` is
+  /// unchanged unless kOk.
+  Status translated_up(Scalar dz_m, Panel& out) const {
+    if (!valid_) return Status::kNotInitialized;
+    if (!is_finite(dz_m)) return Status::kNonFinite;
+    if (!(std::abs(dz_m) <= Scalar(1e6))) return Status::kOutOfRange;
+    Panel p = *this;
+    p.plane_.offset_m += plane_.normal_w.z() * dz_m;
+    for (Vector3<Scalar>& c : p.corners_w_) c.z() += dz_m;
+    out = p;
+    return Status::kOk;
+  }
+
   bool valid() const { return valid_; }
   const Plane<Scalar>& plane() const { return plane_; }
   const Footprint& footprint() const { return footprint_; }

@@ -42,8 +42,7 @@
 // call per IMU sample); detect() at the detector's rate (2 Hz in the paper)
 // and only while searching; observe_depth() at the depth camera's rate
 // (reads at most kSurfaceDepthPoints pixels) and observe_range() at the
-// rangefinder's rate (tens of Hz); a reading used costs a refit of the
-// panel's 4 corners. No heap
+// rangefinder's rate (tens of Hz). No heap
 // allocation; the object is large (the panel estimator's point buffer and
 // the coverage path), keep it in static storage or allocate it once at
 // start-up.
@@ -631,10 +630,10 @@ class CoatingMission {
     const Vector3<Scalar> p_wc = est_.p_w + R_wb * opt_.p_bc;
     const geometry::Plane<Scalar>& pl = planned_panel_.plane();
     const Scalar nz = pl.normal_w.z();
-    const long n_px = long(width) * long(height);
-    const long stride = (n_px + kSurfaceDepthPoints - 1) / kSurfaceDepthPoints;
+    const std::int64_t n_px = std::int64_t(width) * std::int64_t(height);  // long is 32 bits on some targets
+    const std::int64_t stride = (n_px + kSurfaceDepthPoints - 1) / kSurfaceDepthPoints;
     int n = 0;
-    for (long i = 0; i < n_px && n < kSurfaceDepthPoints; i += stride) {
+    for (std::int64_t i = 0; i < n_px && n < kSurfaceDepthPoints; i += stride) {
       const Vector3<Scalar>& p_c = organised[i];
       if (!all_finite(p_c)) continue;
       const Vector3<Scalar> p_w = R_wc * p_c + p_wc;
@@ -693,10 +692,8 @@ class CoatingMission {
     const Scalar k = Scalar(1) - std::exp(-dt / opt_.surface_tau_s);
     const Scalar lim = opt_.surface_offset_limit_m;
     const Scalar dz = std::fmin(std::fmax(surface_dz_ + k * (target - surface_dz_), -lim), lim);
-    std::array<Vector3<Scalar>, 4> corners = planned_panel_.corners_w();
-    for (Vector3<Scalar>& c : corners) c.z() += dz;
     Panel shifted;
-    const Status ps = shifted.from_corners(corners);
+    const Status ps = planned_panel_.translated_up(dz, shifted);
     if (ps != Status::kOk) return ps;
     surface_dz_ = dz;
     t_last_s = t_s;
