@@ -172,6 +172,26 @@ TEST(Rangefinder, BeamMeetsTheTiltedPanelOrTheGroundWhereTheGeometrySays) {
   EXPECT_FALSE(std::isfinite(sim::true_range_m(panel, 0.0, o, -down)));
 }
 
+
+TEST(SceneRay, HitScalesWithTheRayAndAgreesForAFloatPanel) {
+  geometry::Panel<double> panel;
+  ASSERT_EQ(panel.from_centre(Eigen::Vector3d(1.0, 0.0, 0.6), 1.0, 2.0, 0.3), Status::kOk);
+  geometry::Panel<float> panel_f;
+  ASSERT_EQ(panel_f.from_centre(Eigen::Vector3f(1.0f, 0.0f, 0.6f), 1.0f, 2.0f, 0.3f), Status::kOk);
+  const Eigen::Vector3d o(1.1, 0.2, 0.95);
+  const Eigen::Vector3d u = Eigen::Vector3d(0.2, -0.1, -1.0).normalized();
+  const double lam = sim::first_scene_hit(panel, 0.0, o, u);
+  ASSERT_TRUE(std::isfinite(lam));
+  // o + lambda d is the same point for any length of d: a depth pixel's ray
+  // (z_c = 1) gets its depth, a unit beam its range.
+  EXPECT_NEAR(sim::first_scene_hit(panel, 0.0, o, 2.5 * u), lam / 2.5, 1e-12);
+  // The float panel's plane is the double one's to float rounding: the hit
+  // moves by about 1e-7 of the distance.
+  EXPECT_NEAR(sim::first_scene_hit(panel_f, 0.0, o, u), lam, 1e-5);
+  // A ray parallel to the ground and to the plane meets neither.
+  const Eigen::Vector3d along_edge = panel.plane().normal_w.cross(Eigen::Vector3d::UnitZ()).normalized();
+  EXPECT_FALSE(std::isfinite(sim::first_scene_hit(panel, 0.0, o, along_edge)));
+}
 TEST(Rangefinder, ReadingsHaveTheirSigmaDropoutsAndRange) {
   geometry::Panel<double> panel;
   ASSERT_EQ(panel.from_centre(Eigen::Vector3d(0.0, 0.0, 0.5), 1.0, 2.0, 0.0), Status::kOk);

@@ -15,6 +15,7 @@
 #include "pvcoat/sim/random.hpp"
 #include "pvcoat/sim/rangefinder.hpp"
 #include "pvcoat/sim/rate_divider.hpp"
+#include "pvcoat/sim/scene_ray.hpp"
 #include "pvcoat/sim/smooth_trajectory.hpp"
 #include "pvcoat/sim/spray_card_test.hpp"
 #include "pvcoat/sim/spray_deposit.hpp"

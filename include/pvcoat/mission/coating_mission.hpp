@@ -555,11 +555,7 @@ class CoatingMission {
       return Status::kNotInitialized;
     }
     if (!(est_.v_w.norm() <= opt_.detection_max_speed_m_s)) return Status::kNotInitialized;
-    perception::CameraPose<Scalar> T_wc;
-    const Matrix3<Scalar> R_wb = est_.q_wb.normalized().toRotationMatrix();
-    T_wc.R_wc = R_wb * opt_.R_bc;
-    T_wc.p_wc = est_.p_w + R_wb * opt_.p_bc;
-    return perception_.update(organised, width, height, box, T_wc, report);
+    return perception_.update(organised, width, height, box, camera_pose_w(), report);
   }
 
   /// One downward rangefinder reading taken at t_s (the step clock, double
@@ -577,8 +573,7 @@ class CoatingMission {
   Status observe_range(double t_s, Scalar range_m) {
     if (!is_finite(t_s) || !is_finite(range_m)) return Status::kNonFinite;
     if (!(range_m > Scalar(0))) return Status::kInvalidParameter;
-    if (!configured_ || !has_estimate_ || !planned_ || !last_.estimate_healthy) return Status::kNotInitialized;
-    if (stages_.stage() != Stage::kApproach && stages_.stage() != Stage::kCoat) return Status::kNotInitialized;
+    if (!surface_tracking_ready()) return Status::kNotInitialized;
     if (range_t_s_ >= 0.0 && !(t_s > range_t_s_)) return Status::kOutOfOrder;
     const Matrix3<Scalar> R = est_.q_wb.normalized().toRotationMatrix();
     const Vector3<Scalar> o = est_.p_w + R * opt_.rangefinder_p_b;
@@ -622,12 +617,9 @@ class CoatingMission {
   Status observe_depth(double t_s, const Vector3<Scalar>* organised, int width, int height) {
     if (!is_finite(t_s)) return Status::kNonFinite;
     if (organised == nullptr || width <= 0 || height <= 0) return Status::kInvalidParameter;
-    if (!configured_ || !has_estimate_ || !planned_ || !last_.estimate_healthy) return Status::kNotInitialized;
-    if (stages_.stage() != Stage::kApproach && stages_.stage() != Stage::kCoat) return Status::kNotInitialized;
+    if (!surface_tracking_ready()) return Status::kNotInitialized;
     if (depth_t_s_ >= 0.0 && !(t_s > depth_t_s_)) return Status::kOutOfOrder;
-    const Matrix3<Scalar> R_wb = est_.q_wb.normalized().toRotationMatrix();
-    const Matrix3<Scalar> R_wc = R_wb * opt_.R_bc;
-    const Vector3<Scalar> p_wc = est_.p_w + R_wb * opt_.p_bc;
+    const perception::CameraPose<Scalar> T_wc = camera_pose_w();
     const geometry::Plane<Scalar>& pl = planned_panel_.plane();
     const Scalar nz = pl.normal_w.z();
     const std::int64_t n_px = std::int64_t(width) * std::int64_t(height);  // long is 32 bits on some targets
@@ -636,7 +628,7 @@ class CoatingMission {
     for (std::int64_t i = 0; i < n_px && n < kSurfaceDepthPoints; i += stride) {
       const Vector3<Scalar>& p_c = organised[i];
       if (!all_finite(p_c)) continue;
-      const Vector3<Scalar> p_w = R_wc * p_c + p_wc;
+      const Vector3<Scalar> p_w = T_wc.R_wc * p_c + T_wc.p_wc;
       const Vector2<Scalar> xy = p_w.template head<2>();
       if (!(planned_panel_.footprint().max_edge_distance(xy) <= -opt_.surface_edge_margin_m)) continue;
       // Height above the plane shifted up by dz (offset + n_z dz), vertically.
@@ -680,6 +672,23 @@ class CoatingMission {
     // without the take-off/landing transients.
     return s == Stage::kSearch || s == Stage::kApproach || s == Stage::kCoat || s == Stage::kReturn ||
            s == Stage::kHold;
+  }
+
+  // The camera's pose in the navigation frame from the current ESTIMATE
+  // (options R_bc, p_bc): what the vehicle believes, as on the real one.
+  perception::CameraPose<Scalar> camera_pose_w() const {
+    perception::CameraPose<Scalar> T_wc;
+    const Matrix3<Scalar> R_wb = est_.q_wb.normalized().toRotationMatrix();
+    T_wc.R_wc = R_wb * opt_.R_bc;
+    T_wc.p_wc = est_.p_w + R_wb * opt_.p_bc;
+    return T_wc;
+  }
+
+  // Range and depth readings re-anchor the plan only while it is flown
+  // (Approach, Coat) on a healthy estimate.
+  bool surface_tracking_ready() const {
+    if (!configured_ || !has_estimate_ || !planned_ || !last_.estimate_healthy) return false;
+    return stages_.stage() == Stage::kApproach || stages_.stage() == Stage::kCoat;
   }
 
   // Surface tracking: one source's reading of the plane's vertical shift

@@ -32,6 +32,7 @@
 #include "pvcoat/core/types.hpp"
 #include "pvcoat/geometry/panel.hpp"
 #include "pvcoat/sim/random.hpp"
+#include "pvcoat/sim/scene_ray.hpp"
 
 namespace pvcoat::sim {
 
@@ -86,29 +87,13 @@ class DepthCamera {
     if (!all_finite(R_wc) || !all_finite(p_wc)) return Status::kNonFinite;
     const Eigen::Matrix3d R = R_wc.template cast<double>();
     const Eigen::Vector3d o = p_wc.template cast<double>();
-    const Eigen::Vector3d n = panel.plane().normal_w.template cast<double>();
-    const double d_plane = static_cast<double>(panel.plane().offset_m);
     const double nan = std::numeric_limits<double>::quiet_NaN();
     for (int v = 0; v < Height; ++v) {
       for (int u = 0; u < Width; ++u) {
         const Eigen::Vector3d ray_c((static_cast<double>(u) + 0.5 - cx_) / fx_,
                                     (static_cast<double>(v) + 0.5 - cy_) / fx_, 1.0);
         const Eigen::Vector3d ray_w = R * ray_c;  // z_c = 1 along this ray
-        double z = std::numeric_limits<double>::infinity();
-        // Panel: ray-plane intersection inside the footprint.
-        const double den = n.dot(ray_w);
-        if (std::abs(den) > 1e-9) {
-          const double lam = (d_plane - n.dot(o)) / den;
-          if (lam > 0.0) {
-            const Eigen::Vector3d hit = o + lam * ray_w;
-            const Vector2<Scalar> xy(static_cast<Scalar>(hit.x()), static_cast<Scalar>(hit.y()));
-            if (panel.footprint().contains(xy)) z = lam;
-          }
-        }
-        if (std::abs(ray_w.z()) > 1e-9) {
-          const double lam = (opt_.ground_z_m - o.z()) / ray_w.z();
-          if (lam > 0.0 && lam < z) z = lam;
-        }
+        const double z = first_scene_hit(panel, opt_.ground_z_m, o, ray_w);
         // Draws in a fixed order per pixel (one uniform for the pixel's fate,
         // one normal, one uniform for an outlier depth).
         const double fate = rng_.uniform();

@@ -19,6 +19,7 @@
 #include "pvcoat/core/types.hpp"
 #include "pvcoat/geometry/panel.hpp"
 #include "pvcoat/sim/random.hpp"
+#include "pvcoat/sim/scene_ray.hpp"
 
 namespace pvcoat::sim {
 
@@ -50,18 +51,7 @@ struct RangefinderParams {
 /// z = ground_z_m; +infinity when the ray meets neither.
 inline double true_range_m(const geometry::Panel<double>& panel, double ground_z_m, const Eigen::Vector3d& o,
                            const Eigen::Vector3d& u) {
-  double r = std::numeric_limits<double>::infinity();
-  const Eigen::Vector3d n = panel.plane().normal_w;
-  const double den = n.dot(u);
-  if (std::abs(den) > 1e-12) {
-    const double lam = (panel.plane().offset_m - n.dot(o)) / den;
-    if (lam > 0.0 && panel.footprint().contains((o + lam * u).head<2>())) r = lam;
-  }
-  if (std::abs(u.z()) > 1e-12) {
-    const double lam = (ground_z_m - o.z()) / u.z();
-    if (lam > 0.0 && lam < r) r = lam;
-  }
-  return r;
+  return first_scene_hit(panel, ground_z_m, o, u);
 }
 
 /// One reading from the body pose (R_wb, p_w): the true range with the
