@@ -674,6 +674,37 @@ TEST(Panel, TranslatedUpIsTheRefitOfTheMovedCorners) {
   EXPECT_FALSE(out.valid());  // unchanged by the refusals
 }
 
+TEST(Panel, TranslatedIsTheRefitOfTheMovedCorners) {
+  Panel<double> p;
+  ASSERT_EQ(p.from_centre(V3(3.0, -1.0, 0.8), 1.1, 2.3, 12.4 * kPiD / 180.0, 0.7), Status::kOk);
+  for (const V3& d : {V3(0.06, -0.02, 0.01), V3(-0.3, 0.4, 0.0), V3(0.0, 0.0, -0.05)}) {
+    Panel<double> moved, refit;
+    ASSERT_EQ(p.translated(d, moved), Status::kOk);
+    std::array<V3, 4> k = p.corners_w();
+    for (V3& c : k) c += d;
+    ASSERT_EQ(refit.from_corners(k), Status::kOk);
+    EXPECT_LT((moved.plane().normal_w - refit.plane().normal_w).norm(), 1e-12);
+    EXPECT_NEAR(moved.plane().offset_m, refit.plane().offset_m, 1e-12);
+    // The refit may start its corners elsewhere: each moved corner is one of them.
+    for (const V3& c : moved.corners_w()) {
+      double best = 1e9;
+      for (const V3& r : refit.corners_w()) best = std::min(best, (c - r).norm());
+      EXPECT_LT(best, 1e-12);
+    }
+    // The footprint moved with the corners: a point moved with them is as
+    // far inside as before.
+    const Eigen::Vector2d q(3.1, -0.7);
+    EXPECT_NEAR(moved.footprint().max_edge_distance(q + d.head<2>()), p.footprint().max_edge_distance(q), 1e-12);
+    const V3 q3(3.2, -0.9, 1.3);
+    EXPECT_NEAR(moved.height_above_m(q3 + d), p.height_above_m(q3), 1e-12);
+  }
+  Panel<double> out, empty;
+  EXPECT_EQ(empty.translated(V3(0.1, 0, 0), out), Status::kNotInitialized);
+  EXPECT_EQ(p.translated(V3(std::nan(""), 0, 0), out), Status::kNonFinite);
+  EXPECT_EQ(p.translated(V3(0, 2e6, 0), out), Status::kOutOfRange);
+  EXPECT_FALSE(out.valid());  // unchanged by the refusals
+}
+
 TEST(Panel, BadInputGivesStatusAndLeavesPanel) {
   Panel<double> p;
   pvcoat::geometry::RotorView<double> v;

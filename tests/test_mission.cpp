@@ -328,6 +328,70 @@ TEST(CoatingMission, RangefinderMovesThePlanWithTheNavigationFramesDriftAndRefus
   EXPECT_NEAR(f.valve_s, q.valve_s, 0.02 * q.valve_s);
 }
 
+TEST(CoatingMission, RangefinderEdgeCrossingsMoveThePlanAlongTheSweepsWithTheFramesDrift) {
+  // The navigation frame jumps dx_frame along the sweeps when Coat begins:
+  // the vehicle, perfect in its own frame, is truly dx_frame behind where it
+  // believes along the path's sweep axis. The beam reads the panel the plan
+  // was made on, or the ground beside it (sim::true_range_m), from the TRUE
+  // mount. Each sweep's two edge crossings then lie dx_frame from the
+  // planned edges in the frame: edge tracking must move the plan by
+  // dx_frame, so the valve keyed to the estimate opens over the true panel.
+  const auto panel = panel_at(V3(2.0, 0.0, 0.6), 1.0, 0.6, 0.2);
+  auto o = hand_options();
+  o.valve_trigger = mission::ValveTrigger::kEstimatedPosition;
+  const double dx_frame = 0.06, dt = 0.002, reading_dt = 0.02;
+  ASSERT_LT(dx_frame, o.edge_gate_m);
+  const auto fly = [&](bool tracking, double& last_du, long& crossings) {
+    auto opt = o;
+    opt.edge_tracking = tracking;
+    auto m = hand_mission(opt);
+    pvcoat::geometry::Panel<double> planned;
+    V3 stepped = V3::Zero();
+    double off_panel_s = 0.0, du_prev = 0.0;
+    crossings = 0;
+    const HandFlight f = fly_by_hand(*m, panel, opt, dt, 0.0, [&](double t, const mission::MissionOutput<double>& out,
+                                                                  const mission::NavigationEstimate<double>& e) {
+      const V3 at = stepped;
+      stepped = e.p_w;
+      if (out.stage.stage != Stage::kCoat || m->planned_panel(planned) != Status::kOk) return;
+      const V3 shift = dx_frame * m->path().sweep_axis_w();
+      // The valve open with the true vehicle (the jet straight below it) off
+      // the panel by more than its open lead at the sweep speed (1.5 cm) and
+      // the reading spacing: liquid on the ground.
+      const V3 truth = at - shift;
+      if (out.valve_open && planned.footprint().max_edge_distance(truth.head<2>()) > 0.02) off_panel_s += dt;
+      const long k = std::lround((t - 100.0) / dt);
+      if (k % 10 != 0) return;  // 50 Hz
+      const double r = sim::true_range_m(planned, 0.0, truth + o.rangefinder_p_b, V3(0, 0, -1));
+      if (!std::isfinite(r)) return;
+      (void)m->observe_range(t, r);
+      // A second reading at the same time is not a crossing.
+      (void)m->observe_range(t, r + 0.5);
+      if (out.along_track_offset_m != du_prev) ++crossings;
+      du_prev = out.along_track_offset_m;
+    });
+    EXPECT_EQ(f.stages, kWholeMission);
+    EXPECT_EQ(f.allocations, 0u);
+    last_du = du_prev;
+    return off_panel_s;
+  };
+  double du = 0.0, du_off = 1.0;
+  long crossings = 0, crossings_off = 0;
+  const double off_tracked = fly(true, du, crossings);
+  const double off_untracked = fly(false, du_off, crossings_off);
+  EXPECT_EQ(du_off, 0.0);
+  EXPECT_EQ(crossings_off, 0);
+  // Two crossings per sweep; the gain halves the error at each.
+  EXPECT_GE(crossings, 8);
+  // Each crossing is known to half the distance between readings (3 mm at
+  // the 0.3 m/s sweep speed and 50 Hz).
+  EXPECT_NEAR(du, dx_frame, 0.5 * o.coverage.sweep_speed_m_s * reading_dt + 1e-4);
+  // Without tracking the valve opens (dx_frame - 2 cm) / v = 0.13 s early at
+  // every sweep's lower end; with it only until the first crossings.
+  ASSERT_GT(off_untracked, 0.5);
+  EXPECT_LT(off_tracked, 0.25 * off_untracked);
+}
+
 TEST(CoatingMission, DepthFramesReanchorThePlanInTheDriftedFrameAndRefuseWhatTheyCannotUse) {
   // The navigation frame jumps dz_frame up when Approach begins (the VIO
   // drift of the descent). The depth camera, at the TRUE pose (dz_frame below

@@ -108,18 +108,31 @@ class Panel {
     return from_corners({c - hw * a - hl * b, c + hw * a - hl * b, c + hw * a + hl * b, c - hw * a + hl * b});
   }
 
-  /// This panel moved up by dz_m (m; down for dz < 0): the same footprint,
-  /// tilt and fit; the plane's offset grows by n_z dz, since
-  /// n . (x + dz e_z) = offset + n_z dz. kNotInitialized before from_corners,
-  /// kNonFinite for a non-finite dz, kOutOfRange for |dz| > 1e6 m; `out` is
-  /// unchanged unless kOk.
+  /// This panel moved up by dz_m (m; down for dz < 0): translated by dz e_z.
   Status translated_up(Scalar dz_m, Panel& out) const {
+    return translated(Vector3<Scalar>(Scalar(0), Scalar(0), dz_m), out);
+  }
+
+  /// This panel moved by d_w (m, world): the same footprint shape, tilt and
+  /// fit; the plane's offset grows by n . d, since n . (x + d) = offset + n . d
+  /// (for d = dz e_z that is n_z dz, exactly in floating point). kNotInitialized
+  /// before from_corners, kNonFinite for a non-finite d, kOutOfRange for a
+  /// component beyond 1e6 m; `out` is unchanged unless kOk.
+  Status translated(const Vector3<Scalar>& d_w, Panel& out) const {
     if (!valid_) return Status::kNotInitialized;
-    if (!is_finite(dz_m)) return Status::kNonFinite;
-    if (!(std::abs(dz_m) <= Scalar(1e6))) return Status::kOutOfRange;
+    if (!all_finite(d_w)) return Status::kNonFinite;
+    if (!(d_w.cwiseAbs().maxCoeff() <= Scalar(1e6))) return Status::kOutOfRange;
     Panel p = *this;
-    p.plane_.offset_m += plane_.normal_w.z() * dz_m;
-    for (Vector3<Scalar>& c : p.corners_w_) c.z() += dz_m;
+    p.plane_.offset_m += plane_.normal_w.dot(d_w);
+    for (Vector3<Scalar>& c : p.corners_w_) c += d_w;
+    const Vector2<Scalar> d_xy = d_w.template head<2>();
+    if (d_xy.cwiseAbs().maxCoeff() > Scalar(0)) {  // a vertical move keeps the footprint as it is
+      std::array<Vector2<Scalar>, 4> xy;
+      for (std::size_t i = 0; i < 4; ++i) xy[i] = p.corners_w_[i].template head<2>();
+      Footprint fp;
+      if (fp.assign(xy) != Status::kOk || fp.size() != 4) return Status::kDegenerate;
+      p.footprint_ = fp;
+    }
     out = p;
     return Status::kOk;
   }

@@ -52,6 +52,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <type_traits>
 #include <utility>
 
@@ -173,6 +174,21 @@ struct CoatingMissionOptions {
   /// Surface tracking from depth frames (observe_depth): the fewest points
   /// over the planned panel, inside the gate, that a frame must give.
   int surface_depth_min_points = 50;
+  /// Edge tracking (observe_range, while coating): at both ends of every
+  /// sweep the beam crosses an edge of the panel that runs across the
+  /// sweeps. A reading on the panel (within surface_gate_m of the
+  /// prediction) next to one past it (longer by more than the gate: the
+  /// ground below) puts that edge between their beam hits, in the navigation
+  /// frame now. The plan, the valve windows and the compensator's panel move
+  /// along the sweeps (the path's sweep_axis_w) by edge_gain times each
+  /// crossing's difference from the moved plan's edge; crossings farther
+  /// than edge_gate_m from it are refused; the shift is at most
+  /// surface_offset_limit_m either way. This is the VIO frame's drift along
+  /// the sweeps, which a valve keyed to the estimate would lay on the panel
+  /// as a bare strip at one end and overspray at the other.
+  bool edge_tracking = true;
+  Scalar edge_gain = Scalar(0.5);
+  Scalar edge_gate_m = Scalar(0.15);
 
   Status validate() const {
     Status s = stages.validate();
@@ -188,7 +204,8 @@ struct CoatingMissionOptions {
     const Scalar v[] = {transit_speed_m_s, vertical_speed_m_s, max_accel_m_s2, return_height_m,
                         land_below_home_m, detection_max_speed_m_s, max_estimate_age_s,
                         search_climb_m, search_climb_speed_m_s, force_feedforward_limit_m_s2,
-                        surface_tau_s, surface_gate_m, surface_offset_limit_m, surface_edge_margin_m};
+                        surface_tau_s, surface_gate_m, surface_offset_limit_m, surface_edge_margin_m,
+                        edge_gain, edge_gate_m};
     for (Scalar x : v) {
       if (!is_finite(x)) return Status::kNonFinite;
     }
@@ -206,7 +223,8 @@ struct CoatingMissionOptions {
         !within(surface_tau_s, Scalar(1e-2), Scalar(100)) || !within(surface_gate_m, Scalar(1e-3), Scalar(10)) ||
         !within(surface_offset_limit_m, Scalar(0), Scalar(10)) ||
         !within(surface_edge_margin_m, Scalar(0), Scalar(10)) || !all_within(rangefinder_p_b, Scalar(10)) ||
-        !(surface_depth_min_points >= 1 && surface_depth_min_points <= kSurfaceDepthPoints)) {
+        !(surface_depth_min_points >= 1 && surface_depth_min_points <= kSurfaceDepthPoints) ||
+        !within(edge_gain, Scalar(0), Scalar(1)) || !within(edge_gate_m, Scalar(1e-3), Scalar(10))) {
       return Status::kInvalidParameter;
     }
     const Matrix3<Scalar> e = R_bc.transpose() * R_bc - Matrix3<Scalar>::Identity();
@@ -246,6 +264,9 @@ struct MissionOutput {
   /// Vertical shift (m, up) of the plan and the compensator's panel from
   /// surface tracking (observe_range); included in `setpoint`.
   Scalar surface_offset_m = Scalar(0);
+  /// Shift (m) of the plan and the compensator's panel along the sweeps (the
+  /// path's sweep_axis_w) from edge tracking; included in `setpoint`.
+  Scalar along_track_offset_m = Scalar(0);
 };
 
 namespace detail {
@@ -394,8 +415,8 @@ class CoatingMission {
     perception_.reset();
     path_failed_ = false;
     planned_ = false;
-    surface_dz_ = Scalar(0);
-    range_t_s_ = depth_t_s_ = -1.0;
+    surface_dz_ = surface_du_ = Scalar(0);
+    range_t_s_ = depth_t_s_ = edge_t_s_ = -1.0;
     sweep_leg_ = valve_leg_ = -1;
     liquid_status_ = Status::kNotInitialized;
     path_time_s_ = -1.0;
@@ -490,6 +511,7 @@ class CoatingMission {
       if (path_.sample(Scalar(path_time_s_), smp) == Status::kOk) {
         sp = planning::to_position_setpoint(smp);
         sp.p_w.z() += surface_dz_;
+        sp.p_w += surface_du_ * path_.sweep_axis_w();
         if (smp.kind == planning::LegKind::kSweep) sweep_leg_ = smp.leg;
       } else {
         sp = last_.setpoint;
@@ -501,6 +523,7 @@ class CoatingMission {
     o.setpoint = sp;
     o.path_time_s = path_time_s_;
     o.surface_offset_m = surface_dz_;
+    o.along_track_offset_m = surface_du_;
 
     // Valve: open only while coating, inside a sweep's valve window by path
     // time or over the panel's part of the sweep by the estimate.
@@ -569,7 +592,10 @@ class CoatingMission {
   /// used, kNotInitialized outside Approach/Coat or without a plan, kOutOfRange
   /// when the beam is more than 60 deg off the panel's normal, would meet it
   /// within surface_edge_margin_m of an edge or off it, or the reading is
-  /// outside surface_gate_m of the prediction. Nothing changes unless kOk.
+  /// outside surface_gate_m of the prediction. Nothing changes unless kOk,
+  /// except edge tracking's memory of the last reading (options): a reading
+  /// in Coat that completes an edge crossing moves the plan along the sweeps
+  /// and returns kOk even where the height test refuses it.
   Status observe_range(double t_s, Scalar range_m) {
     if (!is_finite(t_s) || !is_finite(range_m)) return Status::kNonFinite;
     if (!(range_m > Scalar(0))) return Status::kInvalidParameter;
@@ -586,11 +612,13 @@ class CoatingMission {
     const Scalar r_pred = s_pred / cos_incidence;
     if (!(r_pred > Scalar(0))) return Status::kOutOfRange;
     const Vector3<Scalar> hit = o + r_pred * u;
+    // An edge crossing is a pair of readings at an edge, where the height
+    // test below refuses them.
+    const Status near_edge =
+        opt_.edge_tracking && track_edge(t_s, hit, range_m - r_pred) ? Status::kOk : Status::kOutOfRange;
     const Vector2<Scalar> hit_xy = hit.template head<2>();
-    if (!(planned_panel_.footprint().max_edge_distance(hit_xy) <= -opt_.surface_edge_margin_m)) {
-      return Status::kOutOfRange;
-    }
-    if (!(std::abs(range_m - r_pred) <= opt_.surface_gate_m)) return Status::kOutOfRange;
+    if (!(tracked_panel_.footprint().max_edge_distance(hit_xy) <= -opt_.surface_edge_margin_m)) return near_edge;
+    if (!(std::abs(range_m - r_pred) <= opt_.surface_gate_m)) return near_edge;
     // Measured normal distance r cos(incidence); its difference from the
     // predicted one, over n_z, is the vertical shift of the plane.
     const Scalar target = surface_dz_ + (s_pred - range_m * cos_incidence) / pl.normal_w.z();
@@ -630,7 +658,7 @@ class CoatingMission {
       if (!all_finite(p_c)) continue;
       const Vector3<Scalar> p_w = T_wc.R_wc * p_c + T_wc.p_wc;
       const Vector2<Scalar> xy = p_w.template head<2>();
-      if (!(planned_panel_.footprint().max_edge_distance(xy) <= -opt_.surface_edge_margin_m)) continue;
+      if (!(tracked_panel_.footprint().max_edge_distance(xy) <= -opt_.surface_edge_margin_m)) continue;
       // Height above the plane shifted up by dz (offset + n_z dz), vertically.
       const Scalar r = (pl.signed_distance_m(p_w) - nz * surface_dz_) / nz;
       if (!(std::abs(r) <= opt_.surface_gate_m)) continue;
@@ -701,13 +729,93 @@ class CoatingMission {
     const Scalar k = Scalar(1) - std::exp(-dt / opt_.surface_tau_s);
     const Scalar lim = opt_.surface_offset_limit_m;
     const Scalar dz = std::fmin(std::fmax(surface_dz_ + k * (target - surface_dz_), -lim), lim);
-    Panel shifted;
-    const Status ps = planned_panel_.translated_up(dz, shifted);
+    const Status ps = move_plan(dz, surface_du_);
+    if (ps != Status::kOk) return ps;
+    t_last_s = t_s;
+    return Status::kOk;
+  }
+
+  // The plan and the compensator's panel moved up by dz and along the sweeps
+  // by du from where they were planned.
+  Status move_plan(Scalar dz, Scalar du) {
+    Panel moved;
+    const Vector3<Scalar> d = Vector3<Scalar>(Scalar(0), Scalar(0), dz) + du * path_.sweep_axis_w();
+    const Status ps = planned_panel_.translated(d, moved);
     if (ps != Status::kOk) return ps;
     surface_dz_ = dz;
-    t_last_s = t_s;
-    cascade_.compensation().surface() = shifted;
+    surface_du_ = du;
+    tracked_panel_ = moved;
+    cascade_.compensation().surface() = moved;
     return Status::kOk;
+  }
+
+  // Edge tracking (options): remembers this reading's beam hit (on the
+  // planned plane moved up by dz) in the planned panel's coordinates, and
+  // when it and the previous one straddle an edge across the sweeps, pulls
+  // the along-track shift toward that crossing. Readings at one time after
+  // the first, and every reading outside a sweep of Coat, are not used.
+  bool track_edge(double t_s, const Vector3<Scalar>& hit_w, Scalar excess_m) {
+    if (stages_.stage() != Stage::kCoat || sweep_leg_ < 0) {
+      edge_t_s_ = -1.0;
+      return false;
+    }
+    if (edge_t_s_ >= 0.0 && !(t_s > edge_t_s_)) return false;
+    const bool on = std::abs(excess_m) <= opt_.surface_gate_m;
+    const bool off = excess_m > opt_.surface_gate_m;
+    const bool have_prev = edge_t_s_ >= 0.0 && t_s - edge_t_s_ <= double(kRangeMaxGapS);
+    const Scalar u_prev = edge_u_m_, v_prev = edge_v_m_;
+    const bool on_prev = edge_on_;
+    if (!on && !off) {
+      edge_t_s_ = -1.0;
+      return false;
+    }
+    const Vector3<Scalar> d = hit_w - Vector3<Scalar>(Scalar(0), Scalar(0), surface_dz_) - planned_panel_.corners_w()[0];
+    const Scalar uc = d.dot(path_.sweep_axis_w()), vc = d.dot(path_.step_axis_w());
+    edge_t_s_ = t_s;
+    edge_u_m_ = uc;
+    edge_v_m_ = vc;
+    edge_on_ = on;
+    if (!have_prev || on_prev == on) return false;
+    const Scalar u_on = on ? uc : u_prev, u_off = on ? u_prev : uc;
+    const Scalar step = std::abs(u_on - u_off);
+    if (!(step > Scalar(0)) || !(step <= kEdgeMaxStepM)) return false;
+    Scalar u_lo = Scalar(0), u_hi = Scalar(0);
+    if (!planned_u_extent(Scalar(0.5) * (vc + v_prev), u_lo, u_hi)) return false;
+    // The panel lies on the on-reading's side of the edge it crossed.
+    const Scalar edge = (u_on > u_off ? u_lo : u_hi) + surface_du_;
+    const Scalar e = Scalar(0.5) * (u_on + u_off) - edge;
+    if (!(std::abs(e) <= opt_.edge_gate_m)) return false;
+    const Scalar lim = opt_.surface_offset_limit_m;
+    const Scalar du = std::fmin(std::fmax(surface_du_ + opt_.edge_gain * e, -lim), lim);
+    return move_plan(surface_dz_, du) == Status::kOk;
+  }
+
+  // The planned panel's extent along the sweeps on the line across them at v
+  // (coordinates from its corner 0 along the path's axes); false unless v is
+  // inside the panel by surface_edge_margin_m across the sweeps, so the
+  // crossing is through an edge across the sweeps, not a corner.
+  bool planned_u_extent(Scalar v, Scalar& u_lo, Scalar& u_hi) const {
+    std::array<Vector2<Scalar>, 4> c;
+    Scalar v_lo = std::numeric_limits<Scalar>::infinity(), v_hi = -v_lo;
+    for (std::size_t i = 0; i < 4; ++i) {
+      const Vector3<Scalar> d = planned_panel_.corners_w()[i] - planned_panel_.corners_w()[0];
+      c[i] = Vector2<Scalar>(d.dot(path_.sweep_axis_w()), d.dot(path_.step_axis_w()));
+      v_lo = std::fmin(v_lo, c[i].y());
+      v_hi = std::fmax(v_hi, c[i].y());
+    }
+    if (!(v >= v_lo + opt_.surface_edge_margin_m && v <= v_hi - opt_.surface_edge_margin_m)) return false;
+    u_lo = std::numeric_limits<Scalar>::infinity();
+    u_hi = -u_lo;
+    for (std::size_t i = 0; i < 4; ++i) {
+      const Vector2<Scalar>& a = c[i];
+      const Vector2<Scalar>& b = c[(i + 1) % 4];
+      const Scalar dv = b.y() - a.y();
+      if (!((a.y() - v) * (b.y() - v) <= Scalar(0)) || !(std::abs(dv) > Scalar(1e-6))) continue;
+      const Scalar uu = a.x() + (v - a.y()) / dv * (b.x() - a.x());
+      u_lo = std::fmin(u_lo, uu);
+      u_hi = std::fmax(u_hi, uu);
+    }
+    return u_lo < u_hi;
   }
 
   void feed_mass(double t, bool use_thrust, Scalar ge_ratio) {
@@ -837,7 +945,8 @@ class CoatingMission {
     const Scalar s_on = opt_.coverage.overrun_m;
     const Scalar s_off = s_on + path_.valve_window(w).on_panel_m;
     // The leg as flown: moved up by surface tracking's shift.
-    const Vector3<Scalar> r = est_.p_w - (leg.start_w + Vector3<Scalar>(Scalar(0), Scalar(0), surface_dz_));
+    const Vector3<Scalar> r =
+        est_.p_w - (leg.start_w + Vector3<Scalar>(Scalar(0), Scalar(0), surface_dz_) + surface_du_ * path_.sweep_axis_w());
     const Scalar s = r.dot(leg.dir_w);
     const Scalar v = est_.v_w.dot(leg.dir_w);
     const bool on_line = (r - s * leg.dir_w).norm() <= path_.sweep_spacing_m();
@@ -860,9 +969,10 @@ class CoatingMission {
     }
     planned_panel_ = est;
     planned_ = true;
-    surface_dz_ = Scalar(0);
-    range_t_s_ = depth_t_s_ = -1.0;
+    surface_dz_ = surface_du_ = Scalar(0);
+    range_t_s_ = depth_t_s_ = edge_t_s_ = -1.0;
     sweep_leg_ = valve_leg_ = -1;
+    tracked_panel_ = est;
     cascade_.compensation().surface() = est;
     cascade_.set_compensation_enabled(opt_.ground_effect_compensation);
     path_time_s_ = 0.0;
@@ -924,6 +1034,13 @@ class CoatingMission {
   static constexpr Scalar kDepthMaxGapS = Scalar(1);
   Scalar surface_dz_ = Scalar(0);
   double range_t_s_ = -1.0, depth_t_s_ = -1.0;
+  // Edge tracking: the shift along the sweeps and the last reading's time,
+  // beam hit (panel coordinates) and side of the edge (-1: none).
+  static constexpr Scalar kEdgeMaxStepM = Scalar(0.05);  // readings 20 ms apart at up to 2.5 m/s
+  Scalar surface_du_ = Scalar(0), edge_u_m_ = Scalar(0), edge_v_m_ = Scalar(0);
+  double edge_t_s_ = -1.0;
+  bool edge_on_ = false;
+  Panel tracked_panel_{};  // planned_panel_ moved by the two shifts
   std::array<Scalar, kSurfaceDepthPoints> depth_residual_{};
   bool configured_ = false, started_ = false, has_estimate_ = false, valve_ = false, path_failed_ = false,
        planned_ = false;
