@@ -47,6 +47,7 @@ struct Options {
   bool comp = true;
   bool vio = true;
   std::string nozzle = "single";
+  bool size_nozzles = false;
   double film_um = 40.0;  // > 0: liquid-aware sweep speeds for this film
   bool valve_by_position = true;
   bool wind_ff = true;
@@ -72,6 +73,9 @@ int usage(FILE* f, int status) {
                "  --comp on|off          ground-effect and mass compensation (on)\n"
                "  --estimator vio|mocap  state estimate from the MSCKF or from motion capture (vio)\n"
                "  --nozzle single|bar    spray nozzle layout (single)\n"
+               "  --size-nozzles on|off  fit nozzles of 0.9 times the flow at which the liquid-aware plan\n"
+               "                         holds no sweep at the speed limit, and identify the vehicle again\n"
+               "                         with them (bench test); needs --film-um > 0 (off)\n"
                "  --film-um F            target wet film (um = ml/m^2): sweep speeds follow the tank's predicted\n"
                "                         flow, thinned to what the tank holds; 0: the paper's fixed 0.3 m/s (40)\n"
                "  --valve position|plan  valve keyed to the estimated position along the sweep, or to the\n"
@@ -145,6 +149,10 @@ Options parse(int argc, char** argv) {
       const std::string s = v;
       if (s != "vio" && s != "mocap") fail("--estimator must be vio or mocap");
       o.vio = s == "vio";
+    } else if (a == "--size-nozzles") {
+      const std::string s = v;
+      if (s != "on" && s != "off") fail("--size-nozzles must be on or off");
+      o.size_nozzles = s == "on";
     } else if (a == "--nozzle") {
       const std::string s = v;
       if (s != "single" && s != "bar") fail("--nozzle must be single or bar");
@@ -268,6 +276,11 @@ void print_table(const sim::CoatingReport& r, const Options& o) {
                 "%d of %d sweeps fed, %d at the speed limit (thicker film), %d tank load(s) for the asked film\n",
                 pvcoat::to_string(r.liquid_status), r.planned_film_um, o.film_um, r.max_film_um, r.sweeps_fed,
                 r.sweeps, r.speed_limited, r.liquid_loads);
+    if (r.speed_limited > 0 && r.max_flow_ratio > 0.0) {
+      std::printf("  nozzles: with at most %.2f times their flow no sweep would fly at the speed limit "
+                  "(--size-nozzles on)\n",
+                  r.max_flow_ratio);
+    }
   }
   std::printf("  navigation error while airborne: %.2f cm, %.2f deg\n", r.vio_rmse_pos_cm, r.vio_rmse_att_deg);
   std::printf("  wind force while coating: estimate vs world rmse %.3f N, world's force rms %.3f N (feed-forward %s)\n",
@@ -321,7 +334,7 @@ double quantile(std::vector<double> v, double q) {
   return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
 }
 
-int monte_carlo(const Options& o, const sim::VehicleIdentification& id_nominal) {
+int monte_carlo(const Options& o, const sim::VehicleIdentification& id_nominal, double nozzle_area_scale) {
   const int n = o.monte_carlo;
   std::vector<sim::CoatingReport> reports(static_cast<std::size_t>(n));
   std::atomic<int> next{0}, done{0};
@@ -340,7 +353,7 @@ int monte_carlo(const Options& o, const sim::VehicleIdentification& id_nominal) 
                              Eigen::Vector3d(oi.wind_m_s, 0, 0);
       sim::VehicleIdentification id = id_nominal;
       id.rho.rho *= rng.uniform(0.7, 1.3);
-      sc.world.tank.nozzle_cd_area_m2 *= rng.uniform(0.7, 1.3);
+      sc.world.tank.nozzle_cd_area_m2 *= nozzle_area_scale * rng.uniform(0.7, 1.3);
       sc.world.vehicle.motor_time_constant_s *= rng.uniform(0.7, 1.3);
       reports[static_cast<std::size_t>(i)] = coating_run::fly_any(sc, id, nullptr);
       const int d = ++done;
@@ -420,10 +433,18 @@ int main(int argc, char** argv) {
   cli::program = "coat_panel";
   const Options o = parse(argc, argv);
   sim::CoatingScenario sc = make_scenario(o);
-  const sim::VehicleIdentification id = sim::identify_vehicle(sc.world);
+  sim::VehicleIdentification id = sim::identify_vehicle(sc.world);
   if (id.status != Status::kOk) fail(std::string("identification failed: ") + pvcoat::to_string(id.status));
   coating_run::bar_spacing(sc, id, 0.01 * o.tracking_sigma_cm);
-  if (o.monte_carlo > 0) return monte_carlo(o, id);
+  double area_scale = 1.0;
+  if (o.size_nozzles) {
+    if (!(o.film_um > 0.0)) fail("--size-nozzles needs a liquid-aware plan (--film-um > 0)");
+    const coating_run::SizedNozzles sized = coating_run::size_nozzles(sc, id);
+    area_scale = sized.area_scale;
+    sc.world.tank.nozzle_cd_area_m2 *= area_scale;
+    id = sized.id;
+  }
+  if (o.monte_carlo > 0) return monte_carlo(o, id, area_scale);
   coating_run::Log log;
   const sim::CoatingReport r = coating_run::fly_any(sc, id, o.csv_dir.empty() ? nullptr : &log);
   if (r.status != Status::kOk) fail(std::string("mission setup failed: ") + pvcoat::to_string(r.status));

@@ -8,6 +8,7 @@
 #include <array>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -56,6 +57,51 @@ inline void bar_spacing(sim::CoatingScenario& sc, const sim::VehicleIdentificati
   sc.mission.coverage.swath_m =
       bar_sweep_spacing_m(id.footprint, sc.world.bar_nozzles, sc.world.bar_pitch_m,
                           sc.mission.coverage.standoff_m + sc.world.nozzle_b.z(), tracking_sigma_m);
+}
+
+/// Flow ratio (planning/liquid_budget.hpp (L3)) at which the liquid-aware
+/// plan over the panel as surveyed (the world's panel: its datasheet size,
+/// tilt and place) holds no sweep at a speed limit, by the identified tank
+/// model with a full tank, as a user computes it before choosing nozzles;
+/// 1 when no sweep would be held. fail() when there is no plan.
+inline double nozzle_flow_ratio(const sim::CoatingScenario& sc, const sim::VehicleIdentification& id) {
+  using pvcoat::Status;
+  auto path = std::make_unique<pvcoat::planning::CoveragePath<double, 256>>();
+  Status s = path->plan(sc.world.panel, sc.world.pad_w, sc.mission.coverage);
+  if (s != Status::kOk) cli::fail(std::string("no coverage plan to size the nozzles on: ") + pvcoat::to_string(s));
+  pvcoat::payload::BlowdownModel<double> model;
+  if ((s = model.configure(id.tank, id.blowdown)) != Status::kOk) cli::fail("bad identified tank model");
+  auto budget = std::make_unique<pvcoat::planning::LiquidPlan<double, 256>>();
+  s = pvcoat::planning::plan_liquid(*path, sc.mission.coverage, model, id.tank.initial_liquid_m3, 1.0,
+                                    sc.mission.application, *budget);
+  if (s != Status::kOk && s != Status::kCapacityFull) cli::fail("no liquid plan to size the nozzles on");
+  return budget->speed_limited > 0 ? budget->max_flow_ratio : 1.0;
+}
+
+/// Nozzles of `margin` times nozzle_flow_ratio's flow for the scenario's
+/// vehicle: the world's true orifice area scaled alike (a smaller size from a
+/// nozzle catalogue: the true flow stays off the nominal as the jet's does)
+/// and the vehicle identified again with them (bench and card tests rerun:
+/// what the flight side knows of the new nozzles comes from there). The
+/// droplet spectrum is kept. margin 0.9: the first sweeps, at full pressure,
+/// stay under the limit with the fitted model's error and the line
+/// resistance, which keeps the flow from scaling exactly with the area.
+struct SizedNozzles {
+  double area_scale = 1.0;  // multiplies CoatingWorldParams::tank.nozzle_cd_area_m2
+  sim::VehicleIdentification id{};
+};
+inline SizedNozzles size_nozzles(const sim::CoatingScenario& sc, const sim::VehicleIdentification& id,
+                                 double margin = 0.9) {
+  SizedNozzles out;
+  out.id = id;
+  const double r = nozzle_flow_ratio(sc, id);
+  if (!(r < 1.0)) return out;
+  out.area_scale = margin * r;
+  sim::CoatingWorldParams w = sc.world;
+  w.tank.nozzle_cd_area_m2 *= out.area_scale;
+  out.id = sim::identify_vehicle(w);
+  if (out.id.status != pvcoat::Status::kOk) cli::fail("identification with the sized nozzles failed");
+  return out;
 }
 
 /// Time series at 50 Hz and the deposit map (every 2nd cell) of one mission.

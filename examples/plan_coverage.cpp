@@ -244,6 +244,10 @@ int main(int argc, char** argv) {
                 "speed limit %.2f m/s (thicker film there), release %.1f ml of a %.1f ml budget\n",
                 pvcoat::to_string(liquid), budget->planned_film_um, o.film_um, budget->sweeps_fed, budget->sweeps,
                 budget->speed_limited, budget->max_speed_m_s, liquid_ml, 1e6 * budget->budget_m3);
+    if (budget->max_flow_ratio > 0.0) {
+      std::printf("# liquid: nozzles of %.3f to %.3f times this flow would hold no sweep at a speed limit\n",
+                  budget->min_flow_ratio, budget->max_flow_ratio);
+    }
     if (budget->max_film_um > 0.0) {
       std::printf("# liquid: one tank feeds at most %.1f um over every sweep; the asked film needs %d tank load(s)\n",
                   budget->max_film_um, budget->loads);

@@ -296,6 +296,47 @@ TYPED_TEST(LiquidBudgetTest, SpeedLimitAndFlowScale) {
   }
 }
 
+TYPED_TEST(LiquidBudgetTest, NozzleFlowRatioIsWhereNoSweepIsHeldToASpeedLimit) {
+  // (L3): a thin film needs sweeps faster than (L2) from a full tank; a
+  // nozzle of max_flow_ratio times the flow (the model's flow scale, which
+  // stretches its time exactly as a smaller orifice would) lays it with no
+  // sweep held, and the films played through the model's own stepping are the
+  // target; 2 % more flow and the first sweep is held again. Likewise below
+  // min_flow_ratio the slowest sweep is held to the speed floor.
+  using S = TypeParam;
+  LiquidSetup<S> su;
+  auto geo = std::make_unique<CoveragePath<S, kLegs>>();
+  ASSERT_EQ(geo->plan(su.panel, su.start, su.cov), Status::kOk);
+  ApplicationOptions<S> ao;
+  ao.policy = LiquidPolicy::kTargetFilm;
+  ao.film_um = S(10);
+  ao.min_sweep_speed_m_s = S(0.05);
+  LiquidPlan<S, kLegs> thin, sized, over, under;
+  ASSERT_EQ(plan_liquid(*geo, su.cov, su.model, su.full(), S(1), ao, thin), Status::kOk);
+  ASSERT_GT(thin.speed_limited, 0);
+  ASSERT_GT(thin.max_flow_ratio, S(0));
+  ASSERT_LT(thin.max_flow_ratio, S(1));
+  ASSERT_LT(thin.min_flow_ratio, thin.max_flow_ratio);
+  const S r = thin.max_flow_ratio * S(0.999);
+  ASSERT_EQ(plan_liquid(*geo, su.cov, su.model, su.full(), r, ao, sized), Status::kOk);
+  EXPECT_EQ(sized.speed_limited, 0);
+  EXPECT_EQ(sized.sweeps_fed, sized.sweeps);
+  // The fastest sweep now flies at the limit, less the 0.1 % margin.
+  S v_hi = S(0);
+  for (int k = 0; k < sized.sweeps; ++k) v_hi = std::fmax(v_hi, sized.speed_m_s[static_cast<std::size_t>(k)]);
+  EXPECT_NEAR(v_hi, S(0.999) * sized.max_speed_m_s, S(20) * rel_tol<S>() * sized.max_speed_m_s);
+  auto flown = std::make_unique<CoveragePath<S, kLegs>>();
+  ASSERT_EQ(flown->plan(su.panel, su.start, su.cov, sized.speed_m_s.data(), sized.sweeps), Status::kOk);
+  const auto played = played_films(*flown, su.model, su.full(), r);
+  for (int k = 0; k < sized.sweeps; ++k) {
+    EXPECT_NEAR(played[static_cast<std::size_t>(k)], 10.0, 10.0 * double(rel_tol<S>())) << "sweep " << k;
+  }
+  ASSERT_EQ(plan_liquid(*geo, su.cov, su.model, su.full(), thin.max_flow_ratio * S(1.02), ao, over), Status::kOk);
+  EXPECT_GT(over.speed_limited, 0);
+  ASSERT_EQ(plan_liquid(*geo, su.cov, su.model, su.full(), thin.min_flow_ratio * S(0.98), ao, under), Status::kOk);
+  EXPECT_GT(under.speed_limited, 0);
+}
+
 TYPED_TEST(LiquidBudgetTest, BadInputIsRefusedAndChangesNothing) {
   using S = TypeParam;
   LiquidSetup<S> su;

@@ -602,16 +602,20 @@ std::vector<Row> run_e4(const Options& o) {
   // configuration: the same with a 5-nozzle bar (3 cm pitch) at the sweep
   // spacing whose film CV stays <= 25 % by the footprint identified from the
   // card test when each pass is off its line by the across-track RMSE the
-  // single jet flew with (planning::max_spacing_for_cv, cross_track_sigma_m).
+  // single jet flew with (planning::max_spacing_for_cv, cross_track_sigma_m),
+  // its nozzles sized so that no sweep of the plan is held to the speed
+  // limit (planning/liquid_budget.hpp (L3), coating_run::size_nozzles).
   // comp_on_range: comp_on with a downward rangefinder (not on the paper's
   // vehicle) that keeps the plan at its height over the panel while the VIO
   // frame drifts (mission surface tracking); the liquid-aware conditions fly
   // with it too.
   double film_rmse_y_m = 0.0;  // across-track RMSE the single jet flew with in comp_on_film
+  coating_run::SizedNozzles bar_nozzles;  // comp_on_bar's nozzles, sized on its first run
   const char* const names[] = {"comp_on", "comp_off", "comp_on_range", "comp_on_film", "comp_on_bar"};
   for (int cond = 0; cond < 5; ++cond) {
     const bool comp = cond != 1, bar = cond == 4, liquid = cond >= 3, range = cond >= 2;
     double sx = 0, sy = 0, sz = 0, sh = 0, ex = 0, ey = 0, ez = 0, cov = 0, used = 0, cvs = 0, over = 0, film = 0;
+    double held = 0;
     long n = 0;
     int landed = 0, collided = 0;
     for (int r = 0; r < o.runs; ++r) {
@@ -627,10 +631,13 @@ std::vector<Row> run_e4(const Options& o) {
       }
       sc.world.nozzle_bar = bar;
       coating_run::bar_spacing(sc, id, film_rmse_y_m);
+      if (bar && r == 0) bar_nozzles = coating_run::size_nozzles(sc, id);
+      if (bar) sc.world.tank.nozzle_cd_area_m2 *= bar_nozzles.area_scale;
       // The first run of each condition logged for the plots (--csv-dir).
       coating_run::Log log;
       const bool logged = r == 0 && !o.csv_dir.empty();
-      const sim::CoatingReport rep = coating_run::fly<sim::VioNavigation>(sc, id, logged ? &log : nullptr);
+      const sim::CoatingReport rep =
+          coating_run::fly<sim::VioNavigation>(sc, bar ? bar_nozzles.id : id, logged ? &log : nullptr);
       check(rep.status, "E4 mission");
       if (logged) coating_run::write_csv(o.csv_dir + "/E4_" + names[cond], log, rep, sc);
       const double k = double(rep.samples_over_panel) * 1e-4;
@@ -647,6 +654,7 @@ std::vector<Row> run_e4(const Options& o) {
       cvs += rep.cv / o.runs;
       over += rep.overspray_ml / o.runs;
       film += rep.planned_film_um / o.runs;
+      held += double(rep.speed_limited) / o.runs;
       landed += rep.landed ? 1 : 0;
       collided += rep.collided ? 1 : 0;
     }
@@ -670,6 +678,7 @@ std::vector<Row> run_e4(const Options& o) {
     rows.push_back({"E4", name, "overspray_ml", over, nan});
     rows.push_back({"E4", name, "liquid_used_ml", used, nan});
     if (liquid) rows.push_back({"E4", name, "planned_film_um", film, nan});
+    if (liquid) rows.push_back({"E4", name, "sweeps_at_speed_limit", held, nan});
     rows.push_back({"E4", name, "landed_runs", double(landed), nan});
     rows.push_back({"E4", name, "collided_runs", double(collided), nan});
   }

@@ -28,6 +28,15 @@
 // to a limit releases what the model gives for L_k / v_limit instead, and
 // its film differs from h (speed_limited counts those sweeps).
 //
+// Nozzle size. A sweep held to a limit lays another film than planned (a
+// trend across the panel in sweep order while the pressure falls). With the
+// flow scaled by r every sweep of a constant film releases the same volume
+// from the same tank state, so its open time scales by 1 / r and its speed
+// (L1) by r; no fed sweep is held when
+//     v_min / min_k v_k <= r <= v_max' / max_k v_k,                 (L3)
+// v_k the unheld speeds (L1) at the planned film: the nozzles to fit (a
+// smaller orifice, fewer nozzles) before the plan can hold its film.
+//
 // Budget. The tank releases liquid down to its stall volume (B2); the
 // fraction `reserve_fraction` of that is not planned (the model's error).
 // Sweeps are fed in order while the cumulative release stays within the
@@ -61,6 +70,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 #include "pvcoat/core/finite.hpp"
 #include "pvcoat/core/scalar.hpp"
@@ -118,9 +128,41 @@ struct LiquidPlan {
   Scalar release_m3 = Scalar(0);       // liquid the fed sweeps release
   Scalar budget_m3 = Scalar(0);        // releasable liquid less the reserve
   Scalar max_speed_m_s = Scalar(0);    // v_max' of (L2)
+  /// (L3): the nozzles' flow may be at most this many times the present one
+  /// (at most min_sweep_speed over the slowest unheld speed: at least) for
+  /// no fed sweep to be held to a speed limit at planned_film_um; 0 with no
+  /// sweep fed.
+  Scalar max_flow_ratio = Scalar(0);
+  Scalar min_flow_ratio = Scalar(0);
 };
 
 namespace detail {
+
+/// (L3): the unheld speeds along the tank's course when every sweep releases
+/// its share of film h (as it does once no sweep is held), over the sweeps
+/// the budget feeds that way.
+template <typename Scalar, int MaxLegs, int MaxSweeps>
+void unheld_flow_ratios(const CoveragePath<Scalar, MaxLegs>& path, const payload::BlowdownModel<Scalar>& model,
+                        Scalar v0_m3, Scalar budget_m3, Scalar flow_scale, Scalar h_m, Scalar v_min, Scalar v_max,
+                        int first, LiquidPlan<Scalar, MaxSweeps>& out) {
+  const Scalar d = path.sweep_spacing_m();
+  Scalar V = v0_m3, release = Scalar(0);
+  Scalar v_hi = Scalar(0), v_lo = std::numeric_limits<Scalar>::infinity();
+  for (int k = first; k < path.sweep_count(); ++k) {
+    const Scalar L = path.valve_window(k).on_panel_m;
+    const Scalar dv = h_m * d * L;
+    const Scalar t = model.open_time_between_s(V, V - dv);
+    if (!(t > Scalar(0)) || !(release + dv <= budget_m3)) break;
+    const Scalar v = L * flow_scale / t;
+    v_hi = std::fmax(v_hi, v);
+    v_lo = std::fmin(v_lo, v);
+    release += dv;
+    V -= dv;
+  }
+  const bool any = v_hi > Scalar(0);
+  out.max_flow_ratio = any ? v_max / v_hi : Scalar(0);
+  out.min_flow_ratio = any ? v_min / v_lo : Scalar(0);
+}
 
 /// One pass over the sweeps at film h from liquid V0 (L1), writing speeds and
 /// films when `out` is given. Returns the sweeps fed; `release` their total.
@@ -163,6 +205,7 @@ int feed_sweeps(const CoveragePath<Scalar, MaxLegs>& path, const payload::Blowdo
     }
     ++fed;
   }
+  if (out != nullptr) unheld_flow_ratios(path, model, v0_m3, budget_m3, flow_scale, h_m, v_min, v_max, first, *out);
   return fed;
 }
 

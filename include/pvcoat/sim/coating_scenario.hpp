@@ -196,6 +196,7 @@ struct CoatingReport {
   Status liquid_status = Status::kNotInitialized;
   double planned_film_um = 0.0, max_film_um = 0.0;
   int sweeps_fed = 0, sweeps = 0, liquid_loads = 0, speed_limited = 0;
+  double max_flow_ratio = 0.0;  // (L3): nozzle flow, times this one, with no sweep held to a speed limit
   double corner_error_max_cm = -1.0, corner_error_mean_cm = -1.0;
   long non_finite = 0;                      // non-finite values seen in estimates or commands
   bool collided = false;                    // nozzle or a rotor centre went below the panel plane
@@ -528,6 +529,7 @@ CoatingReport run_coating_mission(const CoatingScenario& sc, const VehicleIdenti
       r.sweeps_fed = m->liquid_plan().sweeps_fed;
       r.liquid_loads = m->liquid_plan().loads;
       r.speed_limited = m->liquid_plan().speed_limited;
+      r.max_flow_ratio = m->liquid_plan().max_flow_ratio;
     }
     double worst = 0.0, sum = 0.0;
     for (const auto& c : est.corners_w()) {
