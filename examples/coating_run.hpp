@@ -96,11 +96,22 @@ inline SizedNozzles size_nozzles(const sim::CoatingScenario& sc, const sim::Vehi
   out.id = id;
   const double r = nozzle_flow_ratio(sc, id);
   if (!(r < 1.0)) return out;
+  if (!(r > 0.0)) cli::fail("no nozzle size lays the asked film: one tank does not feed a sweep of it");
   out.area_scale = margin * r;
   sim::CoatingWorldParams w = sc.world;
   w.tank.nozzle_cd_area_m2 *= out.area_scale;
-  out.id = sim::identify_vehicle(w);
-  if (out.id.status != pvcoat::Status::kOk) cli::fail("identification with the sized nozzles failed");
+  // The bench test drains the same share of the tank as the jet's did: its
+  // duration, reading interval and constant-flow window stretch with the
+  // smaller flow (a 90 s test of a nozzle of a fifth the flow would see too
+  // little of the blowdown to fit it).
+  sim::IdentificationOptions io;
+  io.bench_duration_s /= out.area_scale;
+  io.bench_interval_s /= out.area_scale;
+  io.constant_flow_window_s /= out.area_scale;
+  out.id = sim::identify_vehicle(w, io);
+  if (out.id.status != pvcoat::Status::kOk) {
+    cli::fail(std::string("identification with the sized nozzles failed: ") + pvcoat::to_string(out.id.status));
+  }
   return out;
 }
 

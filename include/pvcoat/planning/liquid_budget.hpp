@@ -34,8 +34,10 @@
 // from the same tank state, so its open time scales by 1 / r and its speed
 // (L1) by r; no fed sweep is held when
 //     v_min / min_k v_k <= r <= v_max' / max_k v_k,                 (L3)
-// v_k the unheld speeds (L1) at the planned film: the nozzles to fit (a
-// smaller orifice, fewer nozzles) before the plan can hold its film.
+// v_k the unheld speeds (L1) at the asked film over the sweeps one tank
+// feeds at it: the nozzles to fit (a smaller orifice, fewer nozzles) before
+// the plan can hold that film (with held sweeps, kFitTank may have thinned
+// the planned film to what the tank feeds at the limit, or to nothing).
 //
 // Budget. The tank releases liquid down to its stall volume (B2); the
 // fraction `reserve_fraction` of that is not planned (the model's error).
@@ -129,9 +131,9 @@ struct LiquidPlan {
   Scalar budget_m3 = Scalar(0);        // releasable liquid less the reserve
   Scalar max_speed_m_s = Scalar(0);    // v_max' of (L2)
   /// (L3): the nozzles' flow may be at most this many times the present one
-  /// (at most min_sweep_speed over the slowest unheld speed: at least) for
-  /// no fed sweep to be held to a speed limit at planned_film_um; 0 with no
-  /// sweep fed.
+  /// (min_flow_ratio: at least) for no sweep to be held to a speed limit at
+  /// the ASKED film (ApplicationOptions::film_um), over the sweeps one tank
+  /// feeds at it; 0 when it feeds none.
   Scalar max_flow_ratio = Scalar(0);
   Scalar min_flow_ratio = Scalar(0);
 };
@@ -205,7 +207,6 @@ int feed_sweeps(const CoveragePath<Scalar, MaxLegs>& path, const payload::Blowdo
     }
     ++fed;
   }
-  if (out != nullptr) unheld_flow_ratios(path, model, v0_m3, budget_m3, flow_scale, h_m, v_min, v_max, first, *out);
   return fed;
 }
 
@@ -287,6 +288,7 @@ Status plan_liquid(const CoveragePath<Scalar, MaxLegs>& path, const CoverageOpti
   p.sweeps_fed = detail::feed_sweeps<Scalar, MaxLegs, MaxSweeps>(path, model, v0, p.budget_m3, flow_scale, h,
                                                                  v_min, v_max, first, p.release_m3,
                                                                  p.speed_limited, &p);
+  detail::unheld_flow_ratios(path, model, v0, p.budget_m3, flow_scale, target_m, v_min, v_max, first, p);
 
   // Loads at the target film: this one, then full tanks from where it stops.
   const Scalar full = model.liquid_m3(model.initial_state());
