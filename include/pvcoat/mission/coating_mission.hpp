@@ -617,7 +617,7 @@ class CoatingMission {
     const Status near_edge =
         opt_.edge_tracking && track_edge(t_s, hit, range_m - r_pred) ? Status::kOk : Status::kOutOfRange;
     const Vector2<Scalar> hit_xy = hit.template head<2>();
-    if (!(tracked_panel_.footprint().max_edge_distance(hit_xy) <= -opt_.surface_edge_margin_m)) return near_edge;
+    if (!(tracked_panel().footprint().max_edge_distance(hit_xy) <= -opt_.surface_edge_margin_m)) return near_edge;
     if (!(std::abs(range_m - r_pred) <= opt_.surface_gate_m)) return near_edge;
     // Measured normal distance r cos(incidence); its difference from the
     // predicted one, over n_z, is the vertical shift of the plane.
@@ -658,7 +658,7 @@ class CoatingMission {
       if (!all_finite(p_c)) continue;
       const Vector3<Scalar> p_w = T_wc.R_wc * p_c + T_wc.p_wc;
       const Vector2<Scalar> xy = p_w.template head<2>();
-      if (!(tracked_panel_.footprint().max_edge_distance(xy) <= -opt_.surface_edge_margin_m)) continue;
+      if (!(tracked_panel().footprint().max_edge_distance(xy) <= -opt_.surface_edge_margin_m)) continue;
       // Height above the plane shifted up by dz (offset + n_z dz), vertically.
       const Scalar r = (pl.signed_distance_m(p_w) - nz * surface_dz_) / nz;
       if (!(std::abs(r) <= opt_.surface_gate_m)) continue;
@@ -735,6 +735,10 @@ class CoatingMission {
     return Status::kOk;
   }
 
+  // The planned panel moved by the two shifts: the compensator's panel, which
+  // only plan_from and move_plan set.
+  const Panel& tracked_panel() const { return cascade_.compensation().surface(); }
+
   // The plan and the compensator's panel moved up by dz and along the sweeps
   // by du from where they were planned.
   Status move_plan(Scalar dz, Scalar du) {
@@ -744,7 +748,6 @@ class CoatingMission {
     if (ps != Status::kOk) return ps;
     surface_dz_ = dz;
     surface_du_ = du;
-    tracked_panel_ = moved;
     cascade_.compensation().surface() = moved;
     return Status::kOk;
   }
@@ -972,7 +975,6 @@ class CoatingMission {
     surface_dz_ = surface_du_ = Scalar(0);
     range_t_s_ = depth_t_s_ = edge_t_s_ = -1.0;
     sweep_leg_ = valve_leg_ = -1;
-    tracked_panel_ = est;
     cascade_.compensation().surface() = est;
     cascade_.set_compensation_enabled(opt_.ground_effect_compensation);
     path_time_s_ = 0.0;
@@ -1040,7 +1042,6 @@ class CoatingMission {
   Scalar surface_du_ = Scalar(0), edge_u_m_ = Scalar(0), edge_v_m_ = Scalar(0);
   double edge_t_s_ = -1.0;
   bool edge_on_ = false;
-  Panel tracked_panel_{};  // planned_panel_ moved by the two shifts
   std::array<Scalar, kSurfaceDepthPoints> depth_residual_{};
   bool configured_ = false, started_ = false, has_estimate_ = false, valve_ = false, path_failed_ = false,
        planned_ = false;
