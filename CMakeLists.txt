@@ -95,12 +95,11 @@ if(PVCOAT_BUILD_TESTS OR PVCOAT_BUILD_BENCHMARKS OR PVCOAT_BUILD_EXAMPLES)
   pvcoat_add_msckf_instances(pvcoat_msckf pvcoat/estimation/msckf.hpp ${configs})
 endif()
 if(PVCOAT_BUILD_BENCHMARKS OR (PVCOAT_BUILD_EXAMPLES AND PVCOAT_BUILD_PAPER))
-  # The 40-landmark filters exceed Eigen's default fixed-size limit
-  # (estimation/msckf.hpp); the programs that use them raise it.
+  # The 40-landmark filters (E5's), built with Eigen's default fixed-size
+  # limit as every other target (estimation/msckf/storage.hpp).
   pvcoat_add_msckf_instances(pvcoat_msckf_landmarks pvcoat/estimation/msckf.hpp
     "double, pvcoat::estimation::LandmarkMsckfConfig"
     "double, pvcoat::estimation::CalibratingLandmarkMsckfConfig")
-  target_compile_definitions(pvcoat_msckf_landmarks PUBLIC EIGEN_STACK_ALLOCATION_LIMIT=1048576)
   target_link_libraries(pvcoat_msckf_landmarks PUBLIC pvcoat_msckf)
 endif()
 

@@ -18,5 +18,4 @@ target_compile_definitions(pvcoat_bench PRIVATE NDEBUG)
 # decisions, and the benchmarks must time the code a user's own translation
 # unit gets (measured: the cascade 12-30 % slower when built in one group).
 # The filters are compiled once, in pvcoat_msckf and pvcoat_msckf_landmarks
-# (with NDEBUG too when benchmarks are built); the latter raises Eigen's
-# fixed-size limit for the E5 filter row (estimation/msckf.hpp).
+# (with NDEBUG too when benchmarks are built).

@@ -63,6 +63,12 @@ pvcoat_add_msckf_instances(pvcoat_msckf_test_filters support/msckf_test_filters.
 target_include_directories(pvcoat_msckf_test_filters PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(pvcoat_tests PRIVATE pvcoat::pvcoat pvcoat_msckf pvcoat_msckf_test_filters
                       pvcoat_warnings GTest::gtest GTest::gtest_main)
+# Where E5's 40-landmark filter is built (with benchmarks or the paper's
+# programs), the tests fly it too, in this program without a raised Eigen limit.
+if(TARGET pvcoat_msckf_landmarks)
+  target_link_libraries(pvcoat_tests PRIVATE pvcoat_msckf_landmarks)
+  target_compile_definitions(pvcoat_tests PRIVATE PVCOAT_TESTS_HAVE_E5_FILTER)
+endif()
 # Eigen asserts when it would allocate inside a NoAllocation scope (support/alloc_counter.hpp).
 target_compile_definitions(pvcoat_tests PRIVATE EIGEN_RUNTIME_NO_MALLOC)
 # The sanitizer build runs the longest Monte Carlo tests on fewer seeds (support/monte_carlo.hpp).

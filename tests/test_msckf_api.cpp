@@ -122,7 +122,7 @@ TEST(Msckf, CalibrationBadInputIsRejectedAndLeavesStateUnchanged) {
   const Eigen::Vector3d g(0, 0, 9.81);
   for (int i = 1; i <= 50; ++i) ASSERT_EQ(f->propagate(0.002 * i, Eigen::Vector3d::Zero(), g), Status::kOk);
   const ImuState<double> x_before = f->imu_state();
-  const auto P_before = f->covariance();
+  const CalibFilter::Covariance P_before = f->covariance();  // a copy: covariance() is a view
   // A frame more than kMaxCloneExtrapolation_s before the latest sample.
   EXPECT_EQ(f->update(0.1 - 0.06, nullptr, 0), Status::kOutOfOrder);
   EXPECT_EQ(f->num_clones(), 0);
@@ -242,6 +242,16 @@ TEST(Msckf, PropagateAndUpdateDoNotAllocate) {
   expect_no_allocations<SlamFilter>();
 }
 
+#if defined(PVCOAT_TESTS_HAVE_E5_FILTER)
+// E5's 40-landmark filter in a program that leaves Eigen's fixed-size limit
+// at its default: the covariance alone is over it (msckf/storage.hpp).
+TEST(Msckf, FortyLandmarkFilterNeedsNoRaisedEigenLimitAndDoesNotAllocate) {
+  static_assert(sizeof(double) * LandmarkMsckf::kDim * LandmarkMsckf::kDim > EIGEN_STACK_ALLOCATION_LIMIT,
+                "the case that needed the limit raised");
+  expect_no_allocations<LandmarkMsckf>();
+}
+#endif
+
 TEST(Msckf, PropagateRejectsStepsAndRatesOutsidePhysicalRangesAndStaysFinite) {
   // An outside probe's reproducers: a denormal first step (sigma^2 / dt =
   // inf), a gap of 1e53 s and a gyro sample of 1e157 rad/s each left the
@@ -252,12 +262,12 @@ TEST(Msckf, PropagateRejectsStepsAndRatesOutsidePhysicalRangesAndStaysFinite) {
   ASSERT_EQ(f->configure(filter_options()), Status::kOk);
   ASSERT_EQ(f->initialize(0.0, ImuState<double>{}), Status::kOk);
   const Eigen::Vector3d g(0, 0, 9.81);
-  const auto P0 = f->covariance();
+  const SmallFilter::Covariance P0 = f->covariance();  // copies: covariance() is a view
   EXPECT_EQ(f->propagate(5e-324, Eigen::Vector3d::Zero(), g), Status::kOutOfRange);
   EXPECT_TRUE(near(f->covariance(), P0, 0.0));
   EXPECT_EQ(f->time_s(), 0.0);
   for (int i = 1; i <= 10; ++i) ASSERT_EQ(f->propagate(0.002 * i, Eigen::Vector3d::Zero(), g), Status::kOk);
-  const auto P1 = f->covariance();
+  const SmallFilter::Covariance P1 = f->covariance();
   const ImuState<double> x1 = f->imu_state();
   EXPECT_EQ(f->propagate(1e53, Eigen::Vector3d::Zero(), g), Status::kOutOfRange);
   EXPECT_EQ(f->propagate(0.022, Eigen::Vector3d(1e157, 0, 0), g), Status::kOutOfRange);

@@ -37,8 +37,7 @@ enum class E5Filter {
 /// Keyframe window (MsckfOptions): a new keyframe per stereo baseline of
 /// travel (the pair's parallax again, from the camera rig, not tuned on this
 /// experiment) or 0.1 rad of turn. Landmarks: 40, the filter's largest
-/// capacity (OpenVINS' EuRoC configuration keeps up to 50); this needs
-/// Eigen's fixed-size limit raised (msckf.hpp), which paper_experiments' build does.
+/// capacity (OpenVINS' EuRoC configuration keeps up to 50).
 inline E5Result run_e5(int seeds = 20, double duration_s = 720.0,
                        E5Filter filter = E5Filter::kKeyframesLandmarks) {
   const bool keyframes = filter != E5Filter::kSliding;

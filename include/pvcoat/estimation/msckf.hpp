@@ -16,6 +16,7 @@
 //   feature_update.hpp     one track's rows, gate and projected information
 //   landmark_update.hpp    SLAM landmarks: rows, promotion, initialisation
 //   compressed_update.hpp  the EKF update with the compressed information
+//   storage.hpp            the large matrices as arrays seen through Eigen Maps
 //   zero_velocity.hpp      the zero-velocity pseudo-measurement
 // State and error convention: imu_state.hpp; propagation per IMU sample
 // (500 Hz): closed-form mean, analytic sparse transition, Kalibr-style
@@ -39,13 +40,11 @@
 // --experiment E5` and by the tests named in the msckf/ headers
 // (examples/paper/README.md).
 //
-// Memory: the covariance is a fixed-size kDim x kDim matrix. Eigen refuses
-// fixed-size objects over EIGEN_STACK_ALLOCATION_LIMIT (128 KiB by default),
-// which in double with 11 clones allows 15 landmarks (11 with the full online
-// calibration); for more, raise the limit in every translation unit that
-// includes Eigen (paper_experiments, vio_replay and the benchmarks use 1 MiB
-// for E5's 40) and keep the filter, then a few MB, on the heap. A static
-// assertion in the class says so.
+// Memory: every buffer has its capacity's size, fixed at compile time; none
+// is allocated after construction. The kDim x kDim covariance and the update
+// buffers are arrays seen through Eigen Maps (msckf/storage.hpp), so that no
+// configuration needs EIGEN_STACK_ALLOCATION_LIMIT raised. E5's 40-landmark
+// filter is then a few MB: keep it in static storage or allocate it once.
 #pragma once
 
 #include <algorithm>
@@ -75,6 +74,7 @@
 #include "pvcoat/estimation/msckf/landmark_update.hpp"
 #include "pvcoat/estimation/msckf/layout.hpp"
 #include "pvcoat/estimation/msckf/options.hpp"
+#include "pvcoat/estimation/msckf/storage.hpp"
 #include "pvcoat/estimation/msckf/tracks.hpp"
 #include "pvcoat/estimation/msckf/zero_velocity.hpp"
 
@@ -124,25 +124,17 @@ class Msckf {
   static constexpr int kUpdCol = Layout::kUpdCol;
   static constexpr int kUpdCols = Layout::kUpdCols;
   static constexpr int kDim = Layout::kDim;
-  // Eigen refuses fixed-size objects above EIGEN_STACK_ALLOCATION_LIMIT
-  // (128 KiB by default; its own static assertion names no cause): in double
-  // with 11 clones that allows 15 landmarks, 11 with the full calibration.
-  // More (E5 uses 40) need the limit raised, e.g.
-  // -DEIGEN_STACK_ALLOCATION_LIMIT=1048576 for every translation unit that
-  // includes Eigen; the filter is then a few MB, so keep it on the heap or in
-  // static storage (its members are fixed-size: nothing allocates after
-  // construction either way, and no function puts a kDim x kDim temporary on
-  // the stack).
-  static_assert(sizeof(Scalar) * kDim * kDim <= EIGEN_STACK_ALLOCATION_LIMIT,
-                "covariance larger than EIGEN_STACK_ALLOCATION_LIMIT: fewer clones or landmarks, "
-                "or raise the limit (see the comment here)");
   /// Largest step (s) by which a clone is extrapolated from the latest IMU
   /// sample when the time offset is estimated.
   static constexpr double kMaxCloneExtrapolation_s = 0.05;
   static constexpr int kMaxViews = 2 * MaxClones;   // per feature
   static constexpr int kMaxRows = 2 * kMaxViews;    // per feature
   using State = ImuState<Scalar>;
+  /// The covariance's matrix type. For large configurations Eigen refuses to
+  /// construct it under its default EIGEN_STACK_ALLOCATION_LIMIT; read
+  /// covariance() through its view, or copy it into a dynamic-size matrix.
   using Covariance = Eigen::Matrix<Scalar, kDim, kDim>;
+  using CovarianceView = typename MatrixStorage<Scalar, kDim, kDim>::ConstView;
   using Matrix15 = Eigen::Matrix<Scalar, 15, 15>;
   using CalibCovariance = Eigen::Matrix<Scalar, kCalibDim, kCalibDim>;
   using Observation = FeatureObservation<Scalar>;
@@ -154,7 +146,7 @@ class Msckf {
   using Landmark = MsckfLandmark<Scalar>;
 
   Msckf() {
-    P_.setZero();
+    P_.view().setZero();
     Phi_acc_.set_identity();
   }
 
@@ -174,12 +166,14 @@ class Msckf {
   /// Bias-corrected body rate of the latest IMU sample (the controller's omega_b).
   Vector3<Scalar> omega_b() const { return have_meas_ ? Vector3<Scalar>(omega_last_ - x_.bg_b) : Vector3<Scalar>::Zero(); }
   /// IMU block of the covariance (always current).
-  Matrix15 imu_covariance() const { return P_.template topLeftCorner<15, 15>(); }
+  Matrix15 imu_covariance() const { return P_.view().template topLeftCorner<15, 15>(); }
   /// Variances of the position error (m^2, world frame), from the IMU block
   /// without copying it (a 500 Hz health check needs only these three).
-  Vector3s position_variance_m2() const { return P_.diagonal().template segment<3>(layout::kPos); }
-  /// Full covariance (applies pending cross-covariance propagation first).
-  const Covariance& covariance();
+  Vector3s position_variance_m2() const { return P_.view().diagonal().template segment<3>(layout::kPos); }
+  /// Full covariance (applies pending cross-covariance propagation first), a
+  /// view of the filter's own storage: valid while the filter is, and changed
+  /// by its next propagate() or update().
+  CovarianceView covariance();
   int num_clones() const { return window_.count(); }
   const Clone& clone(int slot) const { return window_.clones_[ui(slot)]; }
   /// Current extrinsics and time offset (the options' values for the parts
@@ -189,7 +183,7 @@ class Msckf {
   /// (always current: calibration states have identity transitions).
   CalibCovariance calibration_covariance() const {
     if constexpr (kCalibDim > 0) {
-      return P_.template block<kCalibDim, kCalibDim>(kCalibCol, kCalibCol);
+      return P_.view().template block<kCalibDim, kCalibDim>(kCalibCol, kCalibCol);
     } else {
       return CalibCovariance();
     }
@@ -239,7 +233,8 @@ class Msckf {
     propagate_imu(x_, w, a, dt, opt_.imu, fej ? p_fej_ : x_.p_w, fej ? v_fej_ : x_.v_w, next, F_, Q_);
     // P_II <- Phi P_II Phi^T + Q with the sparse Phi; Phi_acc <- Phi Phi_acc
     // (same sparsity) carries the cross-covariance with the clones until flush().
-    auto P_ii = P_.template topLeftCorner<15, 15>();
+    auto P = P_.view();
+    auto P_ii = P.template topLeftCorner<15, 15>();
     propagate_imu_covariance(F_, Q_, P_ii);
     Phi_acc_.compose_left(F_);
     phi_pending_ = true;
@@ -250,7 +245,8 @@ class Msckf {
 
   void flush() {
     if (!phi_pending_) return;
-    apply_deferred_cross_covariance(Phi_acc_, P_);
+    auto P = P_.view();
+    apply_deferred_cross_covariance(Phi_acc_, P);
     phi_pending_ = false;
   }
 
@@ -258,7 +254,8 @@ class Msckf {
   int oldest_slot() const { return window_.oldest_slot(); }
 
   void marginalize_slot(int s) {
-    marginalize_block<6>(P_, clone_col(s));
+    auto P = P_.view();
+    marginalize_block<6>(P, clone_col(s));
     window_.clones_[ui(s)].seq = 0;
   }
   int choose_victim() const {
@@ -279,6 +276,7 @@ class Msckf {
     c.t_s = t_s;
     c.seq = ++seq_;
     const int col = clone_col(slot);
+    auto P = P_.view();
     if constexpr (kEstimateTimeOffset) {
       const Vector3<Scalar> w_w = x_.q_wb * omega_b();
       c.q_wb = so3::exp_quat(Vector3<Scalar>(-back_s * w_w)) * x_.q_wb;
@@ -290,12 +288,12 @@ class Msckf {
       Eigen::Matrix<Scalar, 6, 1> j_td;
       j_td.template head<3>() = w_w;
       j_td.template tail<3>() = x_.v_w;
-      augment_clone_covariance(P_, Aug_, col, back_s, j_td, kTimeOffsetCol);
+      augment_clone_covariance(P, Aug_, col, back_s, j_td, kTimeOffsetCol);
     } else {
       (void)back_s;
       c.q_wb = x_.q_wb;
       c.p_w = x_.p_w;
-      augment_clone_covariance(P_, col);
+      augment_clone_covariance(P, col);
     }
     c.q_fej = c.q_wb;
     c.p_fej = c.p_w;
@@ -308,7 +306,8 @@ class Msckf {
   /// is near-linear (landmark_update.hpp).
   Status add_feature(const Track& t, MsckfFrameStats& stats, bool promote) {
     Vector3<Scalar> p_f;
-    const Status s = feat_.add(t, window_, cal_, opt_, sigma_n_, P_, upd_.Lambda_, upd_.g_, stats, p_f);
+    auto Lambda = upd_.Lambda();
+    const Status s = feat_.add(t, window_, cal_, opt_, sigma_n_, P_.view(), Lambda, upd_.g_, stats, p_f);
     if (s != Status::kOk) return s;
     if constexpr (MaxLandmarks > 0) {
       const bool linear = promote && Landmarks::linear_enough(p_f, feat_.Minv_, window_, cal_, opt_);
@@ -325,15 +324,17 @@ class Msckf {
     const int rank = upd_.compress();
     stats.compressed_rows = rank;
     if (rank == 0) return Status::kOk;
-    P_backup_ = P_;
-    if (!upd_.apply(rank, P_, Mfull_, dx_, opt_.joseph_form)) return Status::kDegenerate;
+    auto P = P_.view();
+    P_backup_.view() = P;
+    if (!upd_.apply(rank, P, dx_, opt_.joseph_form)) return Status::kDegenerate;
     return finish_update();
   }
 
   /// Symmetrises, checks the covariance and applies dx_; on failure restores P.
   Status finish_update() {
-    symmetrize_in_place(P_);
-    bool good = all_finite(P_) && all_finite(dx_);
+    auto P = P_.view();
+    symmetrize_in_place(P);
+    bool good = all_finite(P) && all_finite(dx_);
     for (int i = 0; good && i < kDim; ++i) {
       bool empty_slot = false;
       if (i >= kLandmarkCol) {
@@ -341,10 +342,10 @@ class Msckf {
       } else if (i >= kCloneCol) {
         empty_slot = window_.clones_[ui((i - kCloneCol) / layout::kCloneDim)].seq == 0;
       }
-      if (!empty_slot && !(P_(i, i) > Scalar(0))) good = false;
+      if (!empty_slot && !(P(i, i) > Scalar(0))) good = false;
     }
     if (!good) {
-      P_ = P_backup_;
+      P = P_backup_.view();
       return Status::kDegenerate;
     }
     using namespace layout;
@@ -394,9 +395,8 @@ class Msckf {
   double last_frame_t_s_ = -1e300;
   std::uint32_t seq_ = 0;
 
-  Covariance P_;
-  Covariance P_backup_;
-  Covariance Mfull_;
+  MatrixStorage<Scalar, kDim, kDim> P_;
+  MatrixStorage<Scalar, kDim, kDim> P_backup_;  // restored when an update fails its checks
   TransitionBlocks<Scalar> Phi_acc_{};  // product of the transitions since the last flush()
   TransitionBlocks<Scalar> F_{};
   ProcessNoise<Scalar> Q_{};
@@ -451,16 +451,17 @@ Status Msckf<Scalar, Config>::initialize(double t_s, const State& x, const Matri
   x_.q_wb.normalize();
   p_fej_ = x_.p_w;
   v_fej_ = x_.v_w;
-  P_.setZero();
-  P_.template topLeftCorner<15, 15>() = P_imu;
+  auto P = P_.view();
+  P.setZero();
+  P.template topLeftCorner<15, 15>() = P_imu;
   reset_calibration();
   if constexpr (kEstimateExtrinsics) {
     for (int c = 0; c < 2; ++c) {
-      P_.diagonal().template segment<3>(kExtrinsicCol + 6 * c).setConstant(square(opt_.init_sigma_extrinsic_rot_rad));
-      P_.diagonal().template segment<3>(kExtrinsicCol + 6 * c + 3).setConstant(square(opt_.init_sigma_extrinsic_pos_m));
+      P.diagonal().template segment<3>(kExtrinsicCol + 6 * c).setConstant(square(opt_.init_sigma_extrinsic_rot_rad));
+      P.diagonal().template segment<3>(kExtrinsicCol + 6 * c + 3).setConstant(square(opt_.init_sigma_extrinsic_pos_m));
     }
   }
-  if constexpr (kEstimateTimeOffset) P_(kTimeOffsetCol, kTimeOffsetCol) = square(opt_.init_sigma_time_offset_s);
+  if constexpr (kEstimateTimeOffset) P(kTimeOffsetCol, kTimeOffsetCol) = square(opt_.init_sigma_time_offset_s);
   Phi_acc_.set_identity();
   phi_pending_ = false;
   for (auto& c : window_.clones_) c.seq = 0;
@@ -488,9 +489,9 @@ Status Msckf<Scalar, Config>::initialize(double t_s, const State& x) {
 }
 
 template <typename Scalar, typename Config>
-auto Msckf<Scalar, Config>::covariance() -> const Covariance& {
+auto Msckf<Scalar, Config>::covariance() -> CovarianceView {
   flush();
-  return P_;
+  return P_.cview();
 }
 
 template <typename Scalar, typename Config>
@@ -524,8 +525,9 @@ Status Msckf<Scalar, Config>::update_zero_velocity(Scalar sigma_m_s) {
   if (!std::isfinite(sigma_m_s)) return Status::kNonFinite;
   if (!(sigma_m_s > Scalar(0))) return Status::kInvalidParameter;
   flush();
-  P_backup_ = P_;
-  if (!zupt_.apply(sigma_m_s, x_.v_w, P_, Mfull_, dx_)) return Status::kDegenerate;
+  auto P = P_.view();
+  P_backup_.view() = P;
+  if (!zupt_.apply(sigma_m_s, x_.v_w, P, dx_)) return Status::kDegenerate;
   return finish_update();
 }
 
@@ -586,7 +588,8 @@ Status Msckf<Scalar, Config>::update(double t_s, const Observation* obs, int n_o
   stats.features_used = n_used;
   int n_slam = 0;
   if constexpr (MaxLandmarks > 0) {
-    n_slam = lm_.add_rows(slot, window_, cal_, opt_, sigma_n_, P_, upd_.Lambda_, upd_.g_, stats);
+    auto Lambda = upd_.Lambda();
+    n_slam = lm_.add_rows(slot, window_, cal_, opt_, sigma_n_, P_.view(), Lambda, upd_.g_, stats);
   }
   stats.slam_updates = n_slam;
   Status result = Status::kOk;
@@ -595,14 +598,16 @@ Status Msckf<Scalar, Config>::update(double t_s, const Observation* obs, int n_o
   if (result != Status::kOk) dx_.setZero();  // P restored, nothing applied
   if constexpr (MaxLandmarks > 0) {
     for (int k = 0; k < lm_.n_promote_; ++k) {
-      if (!lm_.initialize(lm_.promotions_[ui(k)], P_, dx_, stats)) continue;
+      auto P = P_.view();
+      if (!lm_.initialize(lm_.promotions_[ui(k)], P, dx_, stats)) continue;
       // Its later observations go to the landmark (TrackSelection::ingest).
       const int ti = tracks_.find(lm_.promotions_[ui(k)].id);
       if (ti >= 0) tracks_.erase(ti);
     }
     for (int j = 0; j < MaxLandmarks; ++j) {
       if (lm_.landmarks_[ui(j)].active && lm_.drop_landmark_[ui(j)]) {
-        lm_.marginalize(j, P_);
+        auto P = P_.view();
+        lm_.marginalize(j, P);
         ++stats.landmarks_marginalized;
       }
     }
@@ -620,8 +625,7 @@ using DefaultMsckf = Msckf<Scalar>;
 /// The default filter estimating both cameras' extrinsics and the time offset.
 template <typename Scalar>
 using CalibratingMsckf = Msckf<Scalar, CalibratingMsckfConfig>;
-/// The default filter with 40 SLAM landmarks (E5's). Its covariance is larger
-/// than Eigen's default fixed-size limit (see kDim's static_assert).
+/// The default filter with 40 SLAM landmarks (E5's): about 3 MB in double.
 using LandmarkMsckf = Msckf<double, LandmarkMsckfConfig>;
 /// The landmark filter estimating the calibration too.
 using CalibratingLandmarkMsckf = Msckf<double, CalibratingLandmarkMsckfConfig>;
@@ -651,7 +655,7 @@ using CalibratingLandmarkMsckf = Msckf<double, CalibratingLandmarkMsckfConfig>;
       const pvcoat::estimation::Msckf<__VA_ARGS__>::Matrix15&);                                   \
   ext template pvcoat::Status pvcoat::estimation::Msckf<__VA_ARGS__>::initialize(                 \
       double, const pvcoat::estimation::Msckf<__VA_ARGS__>::State&);                              \
-  ext template const pvcoat::estimation::Msckf<__VA_ARGS__>::Covariance&                          \
+  ext template pvcoat::estimation::Msckf<__VA_ARGS__>::CovarianceView                             \
   pvcoat::estimation::Msckf<__VA_ARGS__>::covariance();                                           \
   ext template pvcoat::Status pvcoat::estimation::Msckf<__VA_ARGS__>::propagate(                  \
       double, const pvcoat::estimation::Msckf<__VA_ARGS__>::Vector3s&,                           \
@@ -666,8 +670,6 @@ using CalibratingLandmarkMsckf = Msckf<double, CalibratingLandmarkMsckfConfig>;
 PVCOAT_MSCKF_INSTANTIATE(extern, double)  // DefaultMsckf<double>
 PVCOAT_MSCKF_INSTANTIATE(extern, float)   // DefaultMsckf<float>
 PVCOAT_MSCKF_INSTANTIATE(extern, double, pvcoat::estimation::CalibratingMsckfConfig)
-#if EIGEN_STACK_ALLOCATION_LIMIT >= 1048576
 PVCOAT_MSCKF_INSTANTIATE(extern, double, pvcoat::estimation::LandmarkMsckfConfig)
 PVCOAT_MSCKF_INSTANTIATE(extern, double, pvcoat::estimation::CalibratingLandmarkMsckfConfig)
-#endif
 #endif
