@@ -4,7 +4,6 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <random>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -12,6 +11,7 @@
 #include "pvcoat/control.hpp"
 #include "pvcoat/estimation/external_force_observer.hpp"
 #include "pvcoat/sim/plant.hpp"
+#include "pvcoat/sim/random.hpp"
 #include "support/cascade_compare.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/eigen_compare.hpp"
@@ -101,10 +101,10 @@ Quaternion<S> axis_angle(double angle, Eigen::Vector3d axis) {
 
 TYPED_TEST(ControlTest, TiltYawSplitRecomposesAndHasTheRightAxes) {
   using S = TypeParam;
-  std::mt19937 rng(3);
-  std::normal_distribution<double> n(0.0, 1.0);
+  sim::Random rng(3);
   for (int k = 0; k < 2000; ++k) {
-    Quaternion<S> q(S(n(rng)), S(n(rng)), S(n(rng)), S(n(rng)));
+    const Eigen::Vector4d c = rng.normal_vector<4>();
+    Quaternion<S> q(S(c(0)), S(c(1)), S(c(2)), S(c(3)));
     q.normalize();
     const auto s = control::split_tilt_yaw(q);
     EXPECT_TRUE(near((s.q_red * s.q_yaw).coeffs(), q.coeffs(), 10 * tol<S>()));
@@ -177,16 +177,15 @@ TYPED_TEST(ControlTest, AttitudeRatesAlwaysReduceTiltAndNeverNaN) {
   using S = TypeParam;
   AttitudeController<S> att;
   const auto& g = att.gains();
-  std::mt19937 rng(5);
-  std::normal_distribution<double> n(0.0, 1.0);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
+  sim::Random rng(5);
   const double deg = kPi<double> / 180.0;
   for (int k = 0; k < 4000; ++k) {
-    Quaternion<S> q(S(n(rng)), S(n(rng)), S(n(rng)), S(n(rng)));
+    const Eigen::Vector4d c = rng.normal_vector<4>();
+    Quaternion<S> q(S(c(0)), S(c(1)), S(c(2)), S(c(3)));
     q.normalize();
     // Errors up to and right next to 180 deg, with arbitrary yaw mixed in.
-    const double angle = (k % 4 == 0) ? (179.0 + u(rng)) * deg : u(rng) * kPi<double>;
-    const Eigen::Vector3d axis(n(rng), n(rng), n(rng));
+    const double angle = (k % 4 == 0) ? (179.0 + rng.uniform()) * deg : rng.uniform() * kPi<double>;
+    const Eigen::Vector3d axis = rng.normal_vector<3>();
     const Quaternion<S> q_e = axis_angle<S>(angle, axis);
     Vector3<S> w;
     ASSERT_EQ(att.update(q, Quaternion<S>(q * q_e), Vector3<S>::Zero(), w), Status::kOk);
@@ -1148,9 +1147,11 @@ TYPED_TEST(ControlTest, CascadeNeverTurnsAMixerFailureIntoZeroSpeeds) {
   // Every finite input either gives finite rotor speeds (kOk) or the held,
   // finite command: seeded random states and setpoints spread over 80 orders of
   // magnitude (both scalars) including values beyond the accepted ranges.
-  std::mt19937 rng(20);
-  std::uniform_real_distribution<double> e(-40.0, 40.0), sign(-1.0, 1.0);
-  const auto draw = [&] { return S((sign(rng) < 0 ? -1.0 : 1.0) * std::pow(10.0, e(rng))); };
+  sim::Random rng(20);
+  const auto draw = [&] {
+    const double sign = rng.uniform() < 0.5 ? -1.0 : 1.0;  // drawn first: the order is fixed
+    return S(sign * std::pow(10.0, rng.uniform(-40.0, 40.0)));
+  };
   Cascade<S> c;
   const auto p = vehicle<S>(1.56);
   int ok = 0;

@@ -1,10 +1,10 @@
 // Core: SO(3) maps checked against closed forms and numerical derivatives.
 #include <cmath>
-#include <random>
 
 #include <gtest/gtest.h>
 
 #include "pvcoat/core.hpp"
+#include "pvcoat/sim/random.hpp"
 #include "support/eigen_compare.hpp"
 
 namespace pvcoat {
@@ -25,12 +25,11 @@ double so3_tol() {
 
 TYPED_TEST(So3Test, ExpMatchesAngleAxis) {
   using S = TypeParam;
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  sim::Random rng(7);
   for (int k = 0; k < 1000; ++k) {
     // angles from 1e-8 to ~pi, covering both branches of the Taylor switch
     const double scale = std::pow(10.0, -8.0 + 8.5 * (k % 17) / 16.0);
-    Eigen::Vector3d phi(u(rng), u(rng), u(rng));
+    Eigen::Vector3d phi = rng.uniform_vector<3>(-1.0, 1.0);
     phi = phi.normalized() * std::fmin(scale, 3.1);
     const Eigen::Matrix3d R_ref = Eigen::AngleAxisd(phi.norm(), phi.normalized()).toRotationMatrix();
     const Matrix3<S> R = so3::exp_mat(Vector3<S>(phi.cast<S>()));
@@ -40,11 +39,10 @@ TYPED_TEST(So3Test, ExpMatchesAngleAxis) {
 
 TYPED_TEST(So3Test, LogInvertsExpAndTakesShortWay) {
   using S = TypeParam;
-  std::mt19937 rng(11);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  sim::Random rng(11);
   for (int k = 0; k < 1000; ++k) {
-    const double angle = (k % 2 == 0) ? 1e-7 * (k + 1) : 3.1 * std::fabs(u(rng));
-    const Eigen::Vector3d phi = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized() * angle;
+    const double angle = (k % 2 == 0) ? 1e-7 * (k + 1) : 3.1 * std::fabs(rng.uniform(-1.0, 1.0));
+    const Eigen::Vector3d phi = rng.uniform_vector<3>(-1.0, 1.0).normalized() * angle;
     const Quaternion<S> q = so3::exp_quat(Vector3<S>(phi.cast<S>()));
     EXPECT_TRUE(near(so3::log(q).template cast<double>(), phi, 20 * so3_tol<S>()));
     // -q is the same rotation: log must give the same vector.
@@ -63,11 +61,10 @@ TYPED_TEST(So3Test, SkewAndVeeAreInverse) {
 
 // Right Jacobian against a central difference of Log(Exp(phi)^-1 Exp(phi + d)).
 TEST(So3Jacobian, RightJacobianMatchesNumericalDerivative) {
-  std::mt19937 rng(3);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  sim::Random rng(3);
   for (int k = 0; k < 200; ++k) {
-    const double angle = (k < 20) ? 1e-6 * k : 3.0 * std::fabs(u(rng));
-    const Eigen::Vector3d phi = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized() * angle;
+    const double angle = (k < 20) ? 1e-6 * k : 3.0 * std::fabs(rng.uniform(-1.0, 1.0));
+    const Eigen::Vector3d phi = rng.uniform_vector<3>(-1.0, 1.0).normalized() * angle;
     const Eigen::Quaterniond q0 = so3::exp_quat(phi);
     Eigen::Matrix3d J_num;
     const double h = 1e-6;

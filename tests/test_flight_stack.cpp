@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <random>
 #include <limits>
 #include <type_traits>
 
@@ -16,6 +15,7 @@
 #include "pvcoat/aero.hpp"
 #include "pvcoat/control.hpp"
 #include "pvcoat/geometry.hpp"
+#include "pvcoat/sim/random.hpp"
 #include "pvcoat/interface.hpp"
 #include "pvcoat/model.hpp"
 #include "pvcoat/payload.hpp"
@@ -426,16 +426,16 @@ TYPED_TEST(FlightStackTest, NedFrdConversionIsTheTwoFrameRotationsAndRoundTrips)
   Matrix3<double> R_ne, R_fb;
   R_ne << 0, 1, 0, 1, 0, 0, 0, 0, -1;  // NED x = north = ENU y, NED z = down
   R_fb << 1, 0, 0, 0, -1, 0, 0, 0, -1;  // FRD y = right = -FLU y
-  std::mt19937 rng(19);
-  std::normal_distribution<double> n(0.0, 1.0);
+  sim::Random rng(19);
   // Rounding: a few ulp of unit quantities and of 10 m positions.
   const double tq = kFloat<S> ? 1e-6 : 1e-15, tp = kFloat<S> ? 4e-6 : 1e-14;
   for (int k = 0; k < 500; ++k) {
     model::QuadrotorState<S> x;
-    x.p_w = (10 * Eigen::Vector3d(n(rng), n(rng), n(rng))).cast<S>();
-    x.v_w = Eigen::Vector3d(n(rng), n(rng), n(rng)).cast<S>();
-    x.q_wb = Quaternion<S>(Eigen::Quaterniond(n(rng), n(rng), n(rng), n(rng)).normalized().cast<S>());
-    x.omega_b = Eigen::Vector3d(n(rng), n(rng), n(rng)).cast<S>();
+    x.p_w = (10 * rng.normal_vector<3>()).cast<S>();
+    x.v_w = rng.normal_vector<3>().cast<S>();
+    const Eigen::Vector4d c = rng.normal_vector<4>();
+    x.q_wb = Quaternion<S>(Eigen::Quaterniond(c(0), c(1), c(2), c(3)).normalized().cast<S>());
+    x.omega_b = rng.normal_vector<3>().cast<S>();
     x.rotor_speed_rad_s = Vector4<S>(S(500), S(510), S(520), S(530));
     const interface::NedFrdState<S> y = interface::to_ned_frd(x);
     EXPECT_TRUE(near(y.p_ned.template cast<double>(), R_ne * x.p_w.template cast<double>(), tp));
@@ -763,12 +763,11 @@ TYPED_TEST(FlightStackTest, MixerSaturationPriorityHoldsOnNonDefaultAirframes) {
     ASSERT_EQ(mixer.configure(p), Status::kOk);
     const double fmax = double(p.max_rotor_thrust_n());
     const Eigen::Matrix4d Ainv = model::allocation_matrix_inverse(p).template cast<double>();
-    std::mt19937 rng(7);
-    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    sim::Random rng(7);
     int yaw_cut = 0, thrust_cut = 0, rp_cut = 0;
     for (int k = 0; k < 5000; ++k) {
-      const double T = (u(rng) * 0.7 + 0.5) * 4 * fmax;
-      const Eigen::Vector3d tau(u(rng) * 1.2, u(rng) * 1.2, u(rng) * 0.4);
+      const double T = (rng.uniform(-1.0, 1.0) * 0.7 + 0.5) * 4 * fmax;
+      const Eigen::Vector3d tau = rng.uniform_vector<3>(-1.0, 1.0).cwiseProduct(Eigen::Vector3d(1.2, 1.2, 0.4));
       allocation::MixerOutput<S> out;
       ASSERT_EQ(mixer.mix(S(T), tau.cast<S>(), out), Status::kOk);
       const Eigen::Vector4d f = out.force_n.template cast<double>();

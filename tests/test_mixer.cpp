@@ -2,11 +2,11 @@
 // (yaw, then thrust, then roll/pitch) checked against its definition.
 #include <cmath>
 #include <limits>
-#include <random>
 
 #include <gtest/gtest.h>
 
 #include "pvcoat/allocation.hpp"
+#include "pvcoat/sim/random.hpp"
 #include "support/alloc_counter.hpp"
 #include "support/eigen_compare.hpp"
 
@@ -26,14 +26,13 @@ TYPED_TEST(MixerTyped, InverseOfAllocationWhenFeasible) {
   using S = TypeParam;
   const model::QuadrotorParams<S> p;
   const Mixer<S> mixer;
-  std::mt19937 rng(42);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
+  sim::Random rng(42);
   const double fmax = static_cast<double>(p.max_rotor_thrust_n());
   // float: wrench entries ~30 N, relative eps 1.2e-7 through two 4x4 products
   const double tol = std::is_same<S, float>::value ? 2e-5 : 1e-12;
   for (int k = 0; k < 10000; ++k) {
     // draw feasible rotor forces, map forward, ask the mixer to recover them
-    const Eigen::Vector4d F(u(rng) * fmax, u(rng) * fmax, u(rng) * fmax, u(rng) * fmax);
+    const Eigen::Vector4d F = rng.uniform_vector<4>(0.0, 1.0) * fmax;
     const Eigen::Vector4d w = model::allocation_matrix(p).template cast<double>() * F;
     MixerOutput<S> out;
     ASSERT_EQ(mixer.mix(S(w(0)), Vector3<S>(w.tail<3>().cast<S>()), out), Status::kOk);
@@ -112,12 +111,11 @@ TEST_F(MixerSaturation, RollPitchScaledKeepingDirection) {
 }
 
 TEST_F(MixerSaturation, RandomDemandsRespectPriorityAndLimits) {
-  std::mt19937 rng(5);
-  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  sim::Random rng(5);
   const Eigen::Matrix4d Ainv = model::allocation_matrix_inverse(p);
   for (int k = 0; k < 20000; ++k) {
-    const double T = (u(rng) * 0.7 + 0.5) * 4 * fmax;  // also negative and > 4 fmax
-    const Eigen::Vector3d tau(u(rng) * 1.2, u(rng) * 1.2, u(rng) * 0.4);
+    const double T = (rng.uniform(-1.0, 1.0) * 0.7 + 0.5) * 4 * fmax;  // also negative and > 4 fmax
+    const Eigen::Vector3d tau = rng.uniform_vector<3>(-1.0, 1.0).cwiseProduct(Eigen::Vector3d(1.2, 1.2, 0.4));
     const auto out = mix(T, tau);
     // limits always hold, speeds included
     ASSERT_GE(out.force_n.minCoeff(), 0.0);

@@ -5,7 +5,6 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
-#include <random>
 #include <string>
 #include <type_traits>
 #include <vector>
@@ -15,6 +14,7 @@
 #include "pvcoat/allocation/mixer.hpp"
 #include "pvcoat/payload.hpp"
 #include "pvcoat/sim/plant.hpp"
+#include "pvcoat/sim/random.hpp"
 #include "pvcoat/sim/tank_plant.hpp"
 #include "support/alloc_counter.hpp"
 
@@ -255,8 +255,7 @@ TYPED_TEST(PayloadTest, PaperModelIntegratesManyShortPulsesExactly) {
   // 2000 pulses of 1..40 ms open and 1..60 ms closed, updates at 500 Hz that
   // fall anywhere inside them. Reference: the sum of effective pulse lengths
   // max(0, len + d_c - d_o) in double, from the same (rounded) timestamps.
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<double> on(0.001, 0.040), off(0.001, 0.060);
+  sim::Random rng(7);
   double t = 0.1, t_next_update = 0.002;
   double expected_open = 0.0;
   int updates = 0;
@@ -270,9 +269,9 @@ TYPED_TEST(PayloadTest, PaperModelIntegratesManyShortPulsesExactly) {
   double prev_close_eff = -1.0;
   for (int i = 0; i < 2000; ++i) {
     const S to = S(t);
-    t += on(rng);
+    t += rng.uniform(0.001, 0.040);
     const S tc = S(t);
-    t += off(rng);
+    t += rng.uniform(0.001, 0.060);
     update_until(double(to));
     ASSERT_EQ(est.command_valve(double(to), true), Status::kOk);
     update_until(double(tc));
@@ -470,13 +469,12 @@ TYPED_TEST(PayloadTest, FitRecoversParametersOfItsOwnModel) {
   payload::BlowdownModel<S> m;
   ASSERT_EQ(m.configure(truth, bp), Status::kOk);
   S t[100], v[100];
-  std::mt19937 rng(3);
-  std::normal_distribution<double> noise(0.0, 1e-6);
+  sim::Random rng(3);
   auto x = m.initial_state();
   for (int i = 0; i < 100; ++i) {
     if (i > 0) x = m.advance(x, S(1));
     t[i] = S(i);
-    v[i] = m.liquid_m3(x) + S(noise(rng));
+    v[i] = m.liquid_m3(x) + S(rng.normal(0.0, 1e-6));
   }
   payload::TankSpec<S> nominal;  // the user believes the gauge: 240 kPa
   const auto fit = payload::fit_blowdown(nominal, t, v, 100);
@@ -734,8 +732,7 @@ void fly(Flight<S>& f) {
                                    S(1.0));
   ASSERT_EQ(plant.reset(x0), Status::kOk);
 
-  std::mt19937 rng(f.seed);
-  std::normal_distribution<double> accel_noise(0.0, 0.3);
+  sim::Random rng(f.seed);
   // Physics at 500 Hz with the 500 Hz loop: RK4 at 2 ms resolves the 30 ms
   // motor lag to ~(2/30)^4 ~ 2e-5 relative.
   const S dt = S(2e-3);
@@ -754,7 +751,7 @@ void fly(Flight<S>& f) {
     const S e = z_ref - xs.p_w.z();
     f.z_err_max = std::max(f.z_err_max, (f.step_time < S(0) || t < f.step_time) ? std::abs(double(e)) : 0.0);
     // Measured vertical acceleration over the last control period.
-    const S az = (xs.v_w.z() - vz_prev) / dt_ctrl + S(accel_noise(rng)) + S(0.02);
+    const S az = (xs.v_w.z() - vz_prev) / dt_ctrl + S(rng.normal(0.0, 0.3)) + S(0.02);
     vz_prev = xs.v_w.z();
     // Vertical PID on the corrected estimate (what the cascade would use).
     integ += e * dt_ctrl;

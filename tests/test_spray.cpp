@@ -14,7 +14,6 @@
 #include <cstdio>
 #include <limits>
 #include <memory>
-#include <random>
 #include <type_traits>
 #include <vector>
 
@@ -711,8 +710,7 @@ TEST(SweepSpacing, TrackingErrorCvMatchesPassesFlownWithRandomErrors) {
   ASSERT_EQ(bar.configure(5, 0.03), Status::kOk);
   pvcoat::planning::SweepSpacingOptions<double> opt;
   opt.cross_track_sigma_m = se;
-  std::mt19937_64 rng(7);
-  std::normal_distribution<double> err(0.0, se);
+  pvcoat::sim::Random rng(7);
   for (double d : {0.06, 0.12, 0.153}) {
     const auto model = pvcoat::planning::cross_track_cv(fp, bar, h, d, opt);
     ASSERT_EQ(model.status, Status::kOk);
@@ -721,7 +719,7 @@ TEST(SweepSpacing, TrackingErrorCvMatchesPassesFlownWithRandomErrors) {
     const int realisations = 16;
     for (int r = 0; r < realisations; ++r) {
       std::vector<double> e(passes);
-      for (double& v : e) v = err(rng);
+      for (double& v : e) v = rng.normal(0.0, se);
       double m = 0, m2 = 0;
       for (int i = 0; i < periods * per; ++i) {
         const double x = (20 + (i + 0.5) / per) * d;  // passes 20 periods in from the first
