@@ -50,7 +50,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <random>
 #include <string>
 #include <vector>
 
@@ -726,35 +725,47 @@ const Flag kFlags[] = {
        return nullptr;
      }},
     {"--e5-runs", [](Options& o, const char* v) -> const char* {
-       o.e5_runs = std::atoi(v);
+       char* end = nullptr;
+       const long n = std::strtol(v, &end, 10);
+       if (end == v || *end != '\0' || n < 1 || n > 100000) return "--e5-runs must be an integer in [1, 100000]";
+       o.e5_runs = static_cast<int>(n);
        return nullptr;
      }},
     {"--e5-duration", [](Options& o, const char* v) -> const char* {
-       o.e5_duration_s = std::atof(v);
+       char* end = nullptr;
+       const double s = std::strtod(v, &end);
+       if (end == v || *end != '\0' || !(s >= 1.0 && s <= 1e5)) return "--e5-duration must be a number of seconds in [1, 1e5]";
+       o.e5_duration_s = s;
        return nullptr;
      }},
     {"--runs", [](Options& o, const char* v) -> const char* {
-       o.runs = std::atoi(v);
-       return o.runs < 1 ? "--runs must be >= 1" : nullptr;
+       char* end = nullptr;
+       const long n = std::strtol(v, &end, 10);
+       if (end == v || *end != '\0' || n < 1 || n > 100000) return "--runs must be an integer in [1, 100000]";
+       o.runs = static_cast<int>(n);
+       return nullptr;
      }},
 };
 
-/// 0, or the exit status after printing why the command line is refused.
+/// 0, the exit status after printing why the command line is refused, or -1
+/// after printing the usage for --help.
 int parse_options(int argc, char** argv, Options& o) {
   for (int i = 1; i < argc; ++i) {
+    const bool help = !std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h");
     const Flag* flag = nullptr;
     if (i + 1 < argc) {
       for (const Flag& f : kFlags) {
         if (!std::strcmp(argv[i], f.name)) flag = &f;
       }
     }
-    if (!flag) {
-      std::fprintf(stderr,
+    if (!flag || help) {
+      std::fprintf(help ? stdout : stderr,
                    "usage: %s [--experiment E1|E2|E3|E4|E5|all] [--format table|csv] [--csv-dir DIR] "
-                   "[--runs N] [--rho-heights working|low] [--e5-runs N] [--e5-duration S]\n"
-                   "  all = E1-E4; E5 (VIO, minutes of CPU) runs only with --experiment E5\n",
+                   "[--runs N] [--rho-heights working|low] [--e5-runs N] [--e5-duration S] [--help]\n"
+                   "  all = E1-E4; E5 (VIO, minutes of CPU) runs only with --experiment E5\n"
+                   "  (examples/paper/README.md describes each option and experiment)\n",
                    argv[0]);
-      return 2;
+      return help ? -1 : 2;
     }
     const char* error = flag->apply(o, argv[++i]);
     if (error) {
@@ -771,7 +782,7 @@ int main(int argc, char** argv) {
   cli::program = "paper_experiments";
   Options o;
   const int refused = parse_options(argc, argv, o);
-  if (refused) return refused;
+  if (refused) return refused < 0 ? 0 : refused;
   const bool all = o.experiment == "all";
   if (!all && o.experiment != "E1" && o.experiment != "E2" && o.experiment != "E3" &&
       o.experiment != "E4" && o.experiment != "E5") {

@@ -70,6 +70,22 @@ void write_camchain(std::FILE* f, const estimation::StereoRig<double>& rig, doub
 
 }  // namespace
 
+int usage(std::FILE* to, int status) {
+  std::fprintf(to,
+               "usage: vio_export --out DIR [--duration S] [--seed N] [--time-offset-ms T]\n"
+               "                  [--written-time-offset-ms W] [--noise-inflation K]\n"
+               "Writes one simulated square flight (EuRoC-class IMU, D455-like stereo rig) as\n"
+               "EuRoC / Kalibr files: DIR/imu0/data.csv, DIR/features.csv (timestamp_ns,cam_id,\n"
+               "feature_id,u,v), DIR/camchain.yaml, DIR/imu.yaml, DIR/state_groundtruth_estimate0/data.csv.\n"
+               "  --duration S              flight length, s (default 60)\n"
+               "  --seed N                  noise and map seed (default 1)\n"
+               "  --time-offset-ms T        true camera-to-IMU clock offset, |T| < 50 (default 0)\n"
+               "  --written-time-offset-ms W  offset the camchain states (default T; 0 hides it)\n"
+               "  --noise-inflation K       imu.yaml holds the true noise times K (default 1.2)\n"
+               "  --help                    this text\n");
+  return status;
+}
+
 int main(int argc, char** argv) {
   std::string out;
   double duration_s = 60.0, offset_ms = 0.0, inflation = 1.2;
@@ -85,6 +101,7 @@ int main(int argc, char** argv) {
       return true;
     };
     bool ok = true;
+    if (a == "--help" || a == "-h") return usage(stdout, 0);
     if (a == "--out" && v) out = argv[++i];
     else if (a == "--duration") ok = num(duration_s) && duration_s > 0;
     else if (a == "--time-offset-ms") ok = num(offset_ms) && std::abs(offset_ms) < 50.0;
@@ -97,12 +114,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  if (out.empty()) {
-    std::fprintf(stderr,
-                 "usage: vio_export --out DIR [--duration S] [--seed N] [--time-offset-ms T] "
-                 "[--written-time-offset-ms W] [--noise-inflation K]\n");
-    return 2;
-  }
+  if (out.empty()) return usage(stderr, 2);
   if (std::isnan(written_ms)) written_ms = offset_ms;
   namespace fs = std::filesystem;
   std::error_code ec;

@@ -29,8 +29,7 @@
 // (MsckfOptions::keyframe_min_translation_m / _rotation_rad; 0 = OpenVINS'
 // sliding window, the default): a new keyframe per D metres or R radians.
 // --landmarks keeps SLAM landmarks in the state (tracks that outlive the
-// window; Msckf's MaxLandmarks): 40, as in E5 (this program is built with
-// Eigen's fixed-size limit raised for it, see estimation/msckf.hpp).
+// window; Msckf's MaxLandmarks): 40, as in E5.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -402,6 +401,25 @@ int run(const std::vector<ImuRow>& imu, const std::vector<Frame>& frames, const 
 
 }  // namespace
 
+int usage(std::FILE* to, int status) {
+  std::fprintf(to,
+               "usage: vio_replay --imu F --features F --calib F --imu-calib F [--gt F] [--init-from-gt]\n"
+               "                  [--online-calib] [--keyframe-m D] [--keyframe-rad R] [--landmarks] [--format csv]\n"
+               "Runs pvcoat's stereo MSCKF on recorded streams and scores it against ground truth.\n"
+               "  --imu F          EuRoC IMU csv (timestamp ns, gyro xyz rad/s, accel xyz m/s^2)\n"
+               "  --features F     csv timestamp_ns,cam_id,feature_id,u,v (distorted pixels)\n"
+               "  --calib F        Kalibr camchain-imucam yaml (T_cam_imu, pinhole, radtan, timeshift_cam_imu)\n"
+               "  --imu-calib F    Kalibr imu yaml (noise densities, random walks)\n"
+               "  --gt F           EuRoC state_groundtruth_estimate0 csv, for scoring\n"
+               "  --init-from-gt   start from the ground truth (else static initialisation, then alignment)\n"
+               "  --online-calib   estimate camera rotations and the time offset\n"
+               "  --keyframe-m D, --keyframe-rad R  keyframe window: a new keyframe per D m or R rad (0: sliding)\n"
+               "  --landmarks      keep up to 40 SLAM landmarks in the state (E5's filter)\n"
+               "  --format csv     metrics as csv instead of text\n"
+               "  --help           this text\n");
+  return status;
+}
+
 int main(int argc, char** argv) {
   std::string imu_path, feat_path, calib_path, imu_calib_path, gt_path;
   bool init_from_gt = false, csv = false, online_calib = false, landmarks = false;
@@ -409,6 +427,7 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
+    if (a == "--help" || a == "-h") return usage(stdout, 0);
     if (a == "--imu") imu_path = next();
     else if (a == "--features") feat_path = next();
     else if (a == "--calib") calib_path = next();
@@ -434,8 +453,7 @@ int main(int argc, char** argv) {
     }
   }
   if (imu_path.empty() || feat_path.empty() || calib_path.empty() || imu_calib_path.empty()) {
-    std::fprintf(stderr, "usage: vio_replay --imu F --features F --calib F --imu-calib F [--gt F] [--init-from-gt] [--online-calib] [--keyframe-m D] [--keyframe-rad R] [--landmarks] [--format csv]\n");
-    return 2;
+    return usage(stderr, 2);
   }
   std::vector<ImuRow> imu;
   std::vector<Frame> frames;
