@@ -698,6 +698,15 @@ void print_table(const char* title, const std::vector<Row>& rows) {
 
 /// The command line, one row per flag: a flag takes one value, which its row
 /// stores in Options or rejects with the message to print (exit status 2).
+/// A run count: cli::number's finite number, whole and in [1, 100000]
+/// (nullptr), or why not.
+const char* whole_number(const char* flag, const char* v, int& out) {
+  const double n = cli::number(flag, v);
+  if (!(n >= 1.0 && n <= 100000.0 && std::floor(n) == n)) return "run counts must be whole numbers in [1, 100000]";
+  out = static_cast<int>(n);
+  return nullptr;
+}
+
 struct Flag {
   const char* name;
   const char* (*apply)(Options& o, const char* value);
@@ -725,25 +734,14 @@ const Flag kFlags[] = {
        return nullptr;
      }},
     {"--e5-runs", [](Options& o, const char* v) -> const char* {
-       char* end = nullptr;
-       const long n = std::strtol(v, &end, 10);
-       if (end == v || *end != '\0' || n < 1 || n > 100000) return "--e5-runs must be an integer in [1, 100000]";
-       o.e5_runs = static_cast<int>(n);
-       return nullptr;
+       return whole_number("--e5-runs", v, o.e5_runs);
      }},
     {"--e5-duration", [](Options& o, const char* v) -> const char* {
-       char* end = nullptr;
-       const double s = std::strtod(v, &end);
-       if (end == v || *end != '\0' || !(s >= 1.0 && s <= 1e5)) return "--e5-duration must be a number of seconds in [1, 1e5]";
-       o.e5_duration_s = s;
-       return nullptr;
+       o.e5_duration_s = cli::number("--e5-duration", v);
+       return o.e5_duration_s >= 1.0 && o.e5_duration_s <= 1e5 ? nullptr : "--e5-duration must be in [1, 1e5] s";
      }},
     {"--runs", [](Options& o, const char* v) -> const char* {
-       char* end = nullptr;
-       const long n = std::strtol(v, &end, 10);
-       if (end == v || *end != '\0' || n < 1 || n > 100000) return "--runs must be an integer in [1, 100000]";
-       o.runs = static_cast<int>(n);
-       return nullptr;
+       return whole_number("--runs", v, o.runs);
      }},
 };
 

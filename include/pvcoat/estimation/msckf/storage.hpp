@@ -62,8 +62,6 @@ class MatrixStorage {
     rows_ = rows;
     cols_ = cols;
   }
-  int rows() const { return rows_; }
-  int cols() const { return cols_; }
 
  private:
   static constexpr std::size_t kAlignBytes =
