@@ -135,3 +135,23 @@ add_test(NAME fast_math_is_refused COMMAND ${CMAKE_COMMAND}
   -P ${CMAKE_CURRENT_SOURCE_DIR}/compile_fail/check.cmake)
 set_tests_properties(msckf_wrong_config_fails_readably msckf_wrong_calibration_fails_readably
                      fast_math_is_refused PROPERTIES LABELS unit)
+
+# The float flight path cross-built for a Cortex-M4F and its linked image
+# checked: no malloc, printf, exception runtime or unexpected soft-double;
+# size and worst stack printed (embedded/check_firmware.py). Skipped where
+# arm-none-eabi-g++ is not installed.
+option(PVCOAT_TEST_FIRMWARE "Test the Cortex-M4F cross-build of the flight path" ON)
+find_package(Python3 COMPONENTS Interpreter)
+if(PVCOAT_TEST_FIRMWARE AND Python3_Interpreter_FOUND)
+  add_test(NAME firmware_cortex_m4 COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/embedded/check_firmware.py
+    --source ${CMAKE_CURRENT_SOURCE_DIR}/embedded/firmware_step.cpp --include ${PROJECT_SOURCE_DIR}/include
+    "--system-include=$<JOIN:$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>,|>"
+    --work ${CMAKE_CURRENT_BINARY_DIR}/firmware_work)
+  set_tests_properties(firmware_cortex_m4 PROPERTIES LABELS integration SKIP_RETURN_CODE 77)
+endif()
+
+# libFuzzer targets (fuzz/CMakeLists.txt), built by the asan preset.
+option(PVCOAT_BUILD_FUZZERS "Build the libFuzzer targets and run each briefly as a test (clang++ only)" OFF)
+if(PVCOAT_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
+endif()

@@ -1,0 +1,89 @@
+// tests/fuzz/fuzz_input.hpp — turns libFuzzer's bytes into the numbers a
+// harness feeds to the library, and the invariant check every harness uses.
+//
+// Each number costs one selector byte and, for some selectors, eight more: the
+// selector picks an IEEE-754 special (NaN, +-Inf, +-0, the smallest denormal,
+// the largest double, ...), a value in the range the caller names, or raw bits
+// (any double at all). Ranged values make the fuzzer reach deep code quickly;
+// specials and raw bits are the hostile inputs a flight stack can pass on. When
+// the bytes run out every read returns the range's lower end, so a short input
+// is still a complete call sequence.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+
+namespace pvcoat::fuzz {
+
+class Input {
+ public:
+  Input(const std::uint8_t* data, std::size_t size) : data_(data), size_(size) {}
+
+  bool empty() const { return pos_ >= size_; }
+  std::size_t remaining() const { return size_ - pos_; }
+
+  std::uint8_t byte() { return empty() ? 0 : data_[pos_++]; }
+
+  /// An integer in [lo, hi] (one or two bytes).
+  int integer(int lo, int hi) {
+    const unsigned span = static_cast<unsigned>(hi - lo) + 1u;
+    unsigned v = byte();
+    if (span > 256u) v = (v << 8) | byte();
+    return lo + static_cast<int>(v % span);
+  }
+
+  bool flag() { return (byte() & 1u) != 0; }
+
+  /// A double: mostly inside [lo, hi], sometimes anything at all.
+  double number(double lo, double hi) {
+    const std::uint8_t sel = byte();
+    if (sel < 160) return lo + (hi - lo) * unit();  // ranged
+    if (sel < 240) return special(sel - 160);
+    std::uint64_t bits = 0;                          // raw
+    for (int i = 0; i < 8; ++i) bits = (bits << 8) | byte();
+    double d;
+    std::memcpy(&d, &bits, sizeof d);
+    return d;
+  }
+
+  /// A double inside [lo, hi] only (for counts, sizes and indices the harness needs sane).
+  double in_range(double lo, double hi) { return lo + (hi - lo) * unit(); }
+
+ private:
+  double unit() {
+    const unsigned v = (static_cast<unsigned>(byte()) << 8) | byte();
+    return static_cast<double>(v) / 65535.0;
+  }
+  static double special(int k) {
+    constexpr double kSpecials[] = {
+        std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
+        -std::numeric_limits<double>::infinity(), 0.0, -0.0,
+        std::numeric_limits<double>::denorm_min(), -std::numeric_limits<double>::denorm_min(),
+        std::numeric_limits<double>::min(), std::numeric_limits<double>::max(),
+        -std::numeric_limits<double>::max(), std::numeric_limits<double>::epsilon(),
+        1.4e-45,  // float's smallest denormal
+        3.4e38, -3.4e38, 1e-300, 1e300, 1e-12, 1e-6, 1e-5, 0.1, 1.0, -1.0, 1e6, -1e6};
+    constexpr int n = static_cast<int>(sizeof kSpecials / sizeof kSpecials[0]);
+    return kSpecials[k % n];
+  }
+
+  const std::uint8_t* data_;
+  std::size_t size_;
+  std::size_t pos_ = 0;
+};
+
+/// A broken invariant: print what and where, then abort so libFuzzer keeps the input.
+[[noreturn]] inline void fail(const char* what, const char* file, int line) {
+  std::fprintf(stderr, "invariant broken: %s (%s:%d)\n", what, file, line);
+  std::abort();
+}
+
+}  // namespace pvcoat::fuzz
+
+#define PVCOAT_FUZZ_CHECK(cond) \
+  ((cond) ? static_cast<void>(0) : ::pvcoat::fuzz::fail(#cond, __FILE__, __LINE__))
