@@ -164,6 +164,30 @@ TEST(GroundEffectCompensationPolicy, LevelHoverOverFlatPanel) {
   EXPECT_EQ(ratio, Vector4<double>::Ones());
 }
 
+
+// Found by tests/fuzz/fuzz_ground_effect.cpp: rotor forces of mixed sign made
+// the force-weighted T_out / T_in 4065 behind kOk. A rotor force is
+// k_f w^2 >= 0, so a negative one is now kOutOfRange.
+TEST(GroundEffectCompensationPolicy, BelievedThrustGainIsTheInverseRatioAndRefusesNegativeForces) {
+  Panel<double> panel;
+  ASSERT_EQ(panel.from_corners(rect(-0.55, 0.55, -1.15, 1.15, 0.1)), Status::kOk);
+  GroundEffectCompensation<Panel<double>> comp(panel);
+  ASSERT_TRUE(configure_paper(comp));
+  const Vector3<double> p(0.05, -0.1, 0.35);  // every rotor at 25 cm: one ratio for all
+  const Quaternion<double> q = Quaternion<double>::Identity();
+  Vector4<double> ratio;
+  ASSERT_EQ(comp.rotor_force_ratio(p, q, p, ratio), Status::kOk);
+  double gain = -1;
+  ASSERT_EQ(pvcoat::aero::believed_thrust_gain(comp, p, q, Vector4<double>(1, 2, 0, 4), gain), Status::kOk);
+  EXPECT_NEAR(gain, 1.0 / ratio(0), 1e-12);  // eq. (5) is the inverse of eq. (6)
+  gain = -1;
+  EXPECT_EQ(pvcoat::aero::believed_thrust_gain(comp, p, q, Vector4<double>(1e-6, 1, -1, 0), gain),
+            Status::kOutOfRange);
+  EXPECT_EQ(pvcoat::aero::believed_thrust_gain(comp, p, q, Vector4<double>(1, std::nan(""), 1, 1), gain),
+            Status::kNonFinite);
+  EXPECT_EQ(pvcoat::aero::believed_thrust_gain(comp, p, q, Vector4<double>(0, 0, 0, 0), gain), Status::kDegenerate);
+  EXPECT_EQ(gain, -1.0);
+}
 TEST(GroundEffectCompensationPolicy, TiltedPanelAndRolledVehicleMatchHandGeometry) {
   // The paper's E2: surface tilted 12.4 deg, rising along +y.
   const double t = 12.4 * kPiD / 180.0;
@@ -447,6 +471,34 @@ TEST(RhoFit, DegenerateDataGiveStatusesAndLeaveOutput) {
   EXPECT_EQ(pvcoat::aero::fit_rho(static_cast<const HoverSample<double>*>(nullptr), 3, 0.1, f),
             Status::kDegenerate);
   EXPECT_EQ(f.rho, -7.0);
+}
+
+// Found by tests/fuzz/fuzz_ground_effect.cpp: a sample at h = 1e308 m with
+// m g = 1e308 N has x = 0, so rho stayed finite while its residual (1e306 N)
+// squared to inf, and the fit returned kOk with an infinite RMS and sigma.
+TEST(RhoFit, SampleOutsideThePhysicalRangeIsRejectedNotAnInfiniteResidual) {
+  std::vector<double> h;
+  for (int j = 0; j < 8; ++j) h.push_back(0.15 + 0.05 * j);
+  auto s = synthetic(5.71, h, 0.0, nullptr);
+  // Far from the surface the model has no ground effect (x = (r / 4h)^2 ~ 0):
+  // a 1 km sample (inside the range) leaves the noiseless fit exact.
+  s.push_back(synthetic(5.71, {1e3}, 0.0, nullptr)[0]);
+  RhoFit<double> f;
+  ASSERT_EQ(pvcoat::aero::fit_rho(s.data(), static_cast<int>(s.size()), 0.1, f), Status::kOk);
+  EXPECT_NEAR(f.rho, 5.71, 1e-9);
+  EXPECT_NEAR(f.residual_rms_n, 0.0, 1e-9);
+  RhoFit<double> g;
+  g.rho = -7;
+  auto far = s;
+  far.back() = {std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
+                0.965 * std::numeric_limits<double>::max()};
+  EXPECT_EQ(pvcoat::aero::fit_rho(far.data(), static_cast<int>(far.size()), 0.1, g), Status::kOutOfRange);
+  far.back() = {0.3, 2e7, 2e7};  // beyond the 1e7 N thrust bound
+  EXPECT_EQ(pvcoat::aero::fit_rho(far.data(), static_cast<int>(far.size()), 0.1, g), Status::kOutOfRange);
+  far.back() = {1e-4, kWeight, kWeight};  // below 1 mm
+  EXPECT_EQ(pvcoat::aero::fit_rho(far.data(), static_cast<int>(far.size()), 0.1, g), Status::kOutOfRange);
+  EXPECT_EQ(pvcoat::aero::fit_rho(s.data(), static_cast<int>(s.size()), 1e308, g), Status::kInvalidParameter);
+  EXPECT_EQ(g.rho, -7.0);
 }
 
 TEST(RhoFit, FloatAgreesWithDoubleAndDoesNotAllocate) {

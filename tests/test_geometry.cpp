@@ -235,6 +235,46 @@ TEST(ConvexPolygon, RejectsBadLoopsAndKeepsPreviousContent) {
 // ---------------------------------------------------------------------------
 // Overlap: analytic degenerate cases
 
+// The hull of support points (each the farthest in one of 64 directions, so
+// most are repeats, as panel_corners.hpp builds it) is the rectangle's four
+// corners once each. The
+// monotone chain drops a repeat by cross(a, a) <= 0, which is exactly 0 only
+// without FMA contraction: on aarch64 (g++ contracts by default) and x86-64
+// with -mfma, fma(ax, ay, -ay ax) is the rounding error of ay ax, and
+// repeats stayed in the hull until they were removed before the chain (the
+// panel-corner extraction then failed with kDegenerate on those targets). The
+// check fails without that removal only where the compiler contracts.
+TEST(ConvexHull, RepeatedPointsAppearOnceWhateverTheContraction) {
+  // 200 rectangles of several sizes, yaws and offsets; a repeat kept in the
+  // hull shows as more than 4 vertices or a zero-length edge.
+  for (int c = 0; c < 200; ++c) {
+    const double yaw = 0.0317 * c, hl = 0.4 + 0.011 * c, hw = 0.2 + 0.007 * (c % 37);
+    const Eigen::Vector2d centre(0.13 * (c % 11) - 0.6, 0.09 * (c % 7) + 0.2);
+    const Eigen::Vector2d ax(std::cos(yaw), std::sin(yaw)), ay(-std::sin(yaw), std::cos(yaw));
+    const std::array<Eigen::Vector2d, 4> rect = {centre - hl * ax - hw * ay, centre + hl * ax - hw * ay,
+                                                 centre + hl * ax + hw * ay, centre - hl * ax + hw * ay};
+    std::array<Eigen::Vector2d, 64> support;
+    for (std::size_t k = 0; k < support.size(); ++k) {
+      const double ang = 2.0 * pvcoat::kPi<double> * double(k) / double(support.size());
+      const Eigen::Vector2d dir(std::cos(ang), std::sin(ang));
+      std::size_t best = 0;
+      for (std::size_t i = 1; i < rect.size(); ++i) {
+        if (rect[i].dot(dir) > rect[best].dot(dir)) best = i;
+      }
+      support[k] = rect[best];
+    }
+    std::array<Eigen::Vector2d, 64> hull;
+    ASSERT_EQ(pvcoat::geometry::convex_hull(support, hull), 4) << "rectangle " << c;
+    for (int i = 0; i < 4; ++i) {
+      const auto& p = hull[std::size_t(i)];
+      const auto& q = hull[std::size_t((i + 1) % 4)];
+      const auto& r = hull[std::size_t((i + 2) % 4)];
+      EXPECT_GT((q - p).norm(), 0.3) << "rectangle " << c;
+      EXPECT_GT((q - p).x() * (r - p).y() - (q - p).y() * (r - p).x(), 0.0) << "rectangle " << c;  // CCW
+    }
+  }
+}
+
 TEST(DiscPolygonOverlap, AnalyticDegenerateCases) {
   Poly sq;
   const std::array<V2, 4> unit = {V2(0, 0), V2(1, 0), V2(1, 1), V2(0, 1)};
@@ -979,6 +1019,90 @@ TEST(Panel, FloatOverlapIsAccurateFarFromTheOrigin) {
     }
   }
   EXPECT_LT(worst, 5e-6);
+}
+
+
+// ---------------------------------------------------------------------------
+// Issue 19 (fuzz_geometry): PanelArray::rotor_view at the edges of the ranges.
+
+TEST(PanelArray, RotorJustAboveThePanelKeepsAPositiveHeight) {
+  // A rotor 1e-25 m above a level panel, over its middle: the disc lies inside
+  // the footprint (alpha = 1) and one panel's combined h is that panel's own h
+  // (alpha / h^2 = a_1 / h_1^2 with alpha = a_1). a / (h h) overflowed to inf in
+  // float and the view said `above` with h = 0.
+  Panel<float> pf;
+  ASSERT_EQ(pf.from_centre(Vector3<float>(0, 0, 0), 2.3f, 1.1f, 0.f), Status::kOk);
+  PanelArray<float, 2> arr;
+  ASSERT_EQ(arr.add(pf), Status::kOk);
+  pvcoat::geometry::RotorView<float> v;
+  ASSERT_EQ(arr.rotor_view(Vector3<float>(0.1f, 0.1f, 1e-25f), 0.1f, v), Status::kOk);
+  EXPECT_TRUE(v.above);
+  EXPECT_EQ(v.alpha, 1.f);
+  EXPECT_GT(v.h_m, 0.f);
+  EXPECT_NEAR(double(v.h_m) / 1e-25, 1.0, 1e-5);
+  // Two panels, one 1e-200 m and one 1 m below a double rotor: 1 / h^2 =
+  // (a_1 / h_1^2 + a_2 / h_2^2) / (a_1 + a_2) is dominated by the nearer panel,
+  // so h = h_1 sqrt(2) for equal overlaps (to 1e-200 relative).
+  Panel<double> low, high;
+  ASSERT_EQ(low.from_centre(Vector3<double>(0, 0, 0), 2.0, 1.0, 0.0), Status::kOk);
+  ASSERT_EQ(high.from_centre(Vector3<double>(0, 0, -1.0), 2.0, 1.0, 0.0), Status::kOk);
+  PanelArray<double, 2> two;
+  ASSERT_EQ(two.add(low), Status::kOk);
+  ASSERT_EQ(two.add(high), Status::kOk);
+  pvcoat::geometry::RotorView<double> w;
+  ASSERT_EQ(two.rotor_view(Vector3<double>(0.0, 0.0, 1e-200), 0.1, w), Status::kOk);
+  EXPECT_EQ(w.alpha, 1.0);  // 1 + 1, capped
+  EXPECT_NEAR(w.h_m / 1e-200, std::sqrt(2.0), 1e-12);
+}
+
+TEST(PanelArray, RotorViewRejectsRadiiAndPositionsOutsideThePanelsRange) {
+  // The same ranges as Panel::rotor_view: r = 1e-30 m squared underflows in
+  // float and a disc over the panel's middle got alpha 0; a rotor at 3e38 m
+  // had an infinite height.
+  Panel<float> pf;
+  ASSERT_EQ(pf.from_centre(Vector3<float>(0, 0, 0), 2.3f, 1.1f, 0.f), Status::kOk);
+  PanelArray<float, 2> arr;
+  ASSERT_EQ(arr.add(pf), Status::kOk);
+  pvcoat::geometry::RotorView<float> v, single;
+  v.alpha = 42.f;
+  const Vector3<float> over(0.1f, 0.1f, 0.3f);
+  EXPECT_EQ(arr.rotor_view(over, 1e-30f, v), Status::kOutOfRange);
+  EXPECT_EQ(arr.rotor_view(over, 1e30f, v), Status::kOutOfRange);
+  EXPECT_EQ(arr.rotor_view(Vector3<float>(3e38f, 3e38f, 3e38f), 0.1f, v), Status::kOutOfRange);
+  EXPECT_EQ(v.alpha, 42.f);
+  // Inside the range the array of one panel is that panel.
+  ASSERT_EQ(arr.rotor_view(over, 1e-4f, v), Status::kOk);
+  ASSERT_EQ(pf.rotor_view(over, 1e-4f, single), Status::kOk);
+  EXPECT_EQ(v.alpha, 1.f);
+  EXPECT_EQ(v.alpha, single.alpha);
+  EXPECT_NEAR(double(v.h_m), double(single.h_m), 1e-7);
+}
+
+
+TEST(DiscPolygonOverlap, FloatDiscNearAVeryLongEdgeIsAccurate) {
+  // A float right triangle with legs of 2 m and 100 km, turned by 0.5 rad, and
+  // 0.1 m discs around its right-angle corner (both leg lines cross the disc:
+  // the general path). Reference: the disc's area in the corner's quadrant by
+  // direct integration, in the triangle's own axes (the hypotenuse is > 1.9 m
+  // away). From the far vertex, cross(a, d) lost eps 1e10 m^2 and alpha 2e-2.
+  const double cr = std::cos(0.5), sr = std::sin(0.5), L = 1e5;
+  auto at = [&](double u, double v) {
+    return Vector2<float>(float(cr * u - sr * v), float(sr * u + cr * v));
+  };
+  const std::array<Vector2<float>, 3> t = {at(0, 0), at(2, 0), at(0, L)};
+  ConvexPolygon<float, 4> pf;
+  ASSERT_EQ(pf.assign(t), Status::kOk);
+  const double r = 0.1;
+  double worst = 0;
+  for (int i = 0; i < 25; ++i) {
+    const Vector2<float> c = at(0.004 * i - 0.02, 0.006 * i - 0.05);
+    float alpha = -1.f;
+    ASSERT_EQ(pvcoat::geometry::disc_polygon_overlap_fraction(c, float(r), pf, alpha), Status::kOk);
+    const V2 cd = c.cast<double>();
+    const V2 c_uv(cr * cd.x() + sr * cd.y(), -sr * cd.x() + cr * cd.y());
+    worst = std::max(worst, std::abs(double(alpha) - disc_in_quadrant(c_uv, r) / (kPiD * r * r)));
+  }
+  EXPECT_LT(worst, 1e-5);
 }
 
 }  // namespace

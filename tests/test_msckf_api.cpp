@@ -363,6 +363,104 @@ TEST(Msckf, BadInputIsRejectedAndLeavesStateUnchanged) {
   EXPECT_TRUE(all_finite(f->covariance()));
 }
 
+TEST(Msckf, PropagationThatWouldOverflowIsRefusedWithNothingChanged) {
+  // fuzz_msckf's reproducer: initialize() takes any finite PD covariance, and
+  // a sample inside check_imu_step's ranges then overflowed it: with P = 1e302
+  // I and a = 1e4 m/s^2 for 1 s, P_vv gains |a dt|^2 P_thth = 1e310 (inf)
+  // and propagate() returned kOk. It must be refused, nothing changed, and an
+  // ordinary sample must still be taken.
+  auto f = std::make_unique<SmallFilter>();
+  ASSERT_EQ(f->configure(filter_options()), Status::kOk);
+  ASSERT_EQ(f->initialize(0.0, ImuState<double>{}, Mat15(Mat15::Identity() * 1e302)), Status::kOk);
+  const SmallFilter::Covariance P0 = f->covariance();  // a copy: covariance() is a view
+  EXPECT_EQ(f->propagate(1.0, Eigen::Vector3d::Zero(), Eigen::Vector3d(1e4, 0, 0)), Status::kNonFinite);
+  EXPECT_TRUE(near(f->covariance(), P0, 0.0));
+  EXPECT_EQ(f->time_s(), 0.0);
+  EXPECT_TRUE(near(f->imu_state().v_w, Eigen::Vector3d::Zero(), 0.0));
+  ASSERT_EQ(f->propagate(0.002, Eigen::Vector3d::Zero(), Eigen::Vector3d(0, 0, 9.81)), Status::kOk);
+  EXPECT_TRUE(f->covariance().allFinite());
+  EXPECT_EQ(f->time_s(), 0.002);
+}
+
+TEST(Msckf, CorrectionThatWouldLeaveTheStateNonFiniteIsRefused) {
+  // fuzz_msckf's reproducer: initialize() takes any finite state, so a
+  // zero-velocity update at v_w = 1e300 m/s with the attitude correlated to
+  // the velocity (P_theta_x,v_x = 0.5) has the finite correction dtheta_x =
+  // -0.5 / (1 + sigma^2) 1e300 rad, whose exp (a squared angle of inf) is NaN:
+  // the attitude became NaN behind kOk. Refused with nothing changed.
+  Mat15 P = Mat15::Identity();
+  P(0, 6) = P(6, 0) = 0.5;
+  ImuState<double> x;
+  x.v_w = Eigen::Vector3d(1e300, 0, 0);
+  auto f = std::make_unique<SmallFilter>();
+  ASSERT_EQ(f->configure(filter_options()), Status::kOk);
+  ASSERT_EQ(f->initialize(0.0, x, P), Status::kOk);
+  EXPECT_EQ(f->update_zero_velocity(0.1), Status::kDegenerate);
+  EXPECT_TRUE(near(f->imu_covariance(), P, 0.0));
+  EXPECT_TRUE(near(f->imu_state().q_wb.coeffs(), x.q_wb.coeffs(), 0.0));
+  EXPECT_TRUE(near(f->imu_state().v_w, x.v_w, 0.0));
+  // The same update at 1 m/s is taken: v_x <- v_x sigma^2 / (P_vv + sigma^2).
+  x.v_w = Eigen::Vector3d(1, 0, 0);
+  ASSERT_EQ(f->initialize(0.0, x, P), Status::kOk);
+  ASSERT_EQ(f->update_zero_velocity(0.1), Status::kOk);
+  EXPECT_NEAR(f->imu_state().v_w.x(), 0.01 / 1.01, 1e-12);
+}
+
+TEST(Msckf, InitialCovarianceIsKeptAsItsSymmetricPart) {
+  // fuzz_msckf's reproducer: initialize() accepts an IMU covariance that is
+  // symmetric to within 1e-6 (1 + max |P|), rounding of the caller's
+  // arithmetic, and stored it as given, so the filter's covariance was not
+  // symmetric, as a covariance E[e e^T] is, and stayed so in the blocks the
+  // filter only mirrors. It must keep (P + P^T) / 2.
+  Mat15 A = Mat15::Random();
+  Mat15 P = A * A.transpose() * 1e-2 + Mat15::Identity() * 1e-3;
+  P(0, 1) += 1e-8;
+  P(7, 2) -= 3e-9;
+  auto f = std::make_unique<SmallFilter>();
+  ASSERT_EQ(f->configure(filter_options()), Status::kOk);
+  ASSERT_EQ(f->initialize(0.0, ImuState<double>{}, P), Status::kOk);
+  const Mat15 Pi = f->imu_covariance();
+  EXPECT_TRUE(near(Pi, Mat15(Pi.transpose()), 0.0));
+  EXPECT_TRUE(near(Pi, Mat15(0.5 * (P + P.transpose())), 1e-15));
+  const Eigen::Vector3d g(0, 0, 9.81);
+  ASSERT_EQ(f->propagate(0.002, Eigen::Vector3d(0.1, 0.2, 0.3), g), Status::kOk);
+  ASSERT_EQ(f->update(0.002, nullptr, 0), Status::kOk);
+  const SmallFilter::Covariance C = f->covariance();
+  EXPECT_TRUE(near(C, SmallFilter::Covariance(C.transpose()), 0.0));
+}
+
+TEST(Msckf, FrameLongAfterTheLastImuSampleIsRefusedAndAShorterGapIsPropagation) {
+  // fuzz_msckf's reproducer: a frame 1e300 s after the last IMU sample was
+  // bridged with one unchecked step of 1e300 s, so update() returned kOk with
+  // a NaN covariance. The gap must meet propagate()'s ranges (an IMU silent
+  // for more than 1 s has failed): refused with nothing changed. A gap inside
+  // them is the held sample's propagation, the same as the propagate() of
+  // that sample at the frame time.
+  const Eigen::Vector3d w(0.1, -0.2, 0.05), g(0.3, 0, 9.81);
+  auto f = std::make_unique<SmallFilter>();
+  auto ref = std::make_unique<SmallFilter>();
+  for (SmallFilter* p : {f.get(), ref.get()}) {
+    ASSERT_EQ(p->configure(filter_options()), Status::kOk);
+    ASSERT_EQ(p->initialize(0.0, ImuState<double>{}), Status::kOk);
+    for (int i = 1; i <= 10; ++i) ASSERT_EQ(p->propagate(0.002 * i, w, g), Status::kOk);
+  }
+  const SmallFilter::Covariance P0 = f->covariance();  // a copy: covariance() is a view
+  const ImuState<double> x0 = f->imu_state();
+  EXPECT_EQ(f->update(1e300, nullptr, 0), Status::kOutOfRange);
+  EXPECT_EQ(f->update(0.02 + 1.5, nullptr, 0), Status::kOutOfRange);
+  EXPECT_TRUE(near(f->covariance(), P0, 0.0));
+  EXPECT_TRUE(near(f->imu_state().p_w, x0.p_w, 0.0));
+  EXPECT_EQ(f->time_s(), 0.02);
+  EXPECT_EQ(f->num_clones(), 0);
+  ASSERT_EQ(ref->propagate(0.52, w, g), Status::kOk);
+  ASSERT_EQ(f->update(0.52, nullptr, 0), Status::kOk);
+  EXPECT_EQ(f->num_clones(), 1);
+  EXPECT_EQ(f->time_s(), 0.52);
+  EXPECT_TRUE(near(f->imu_covariance(), ref->imu_covariance(), 1e-15));
+  EXPECT_TRUE(near(f->imu_state().p_w, ref->imu_state().p_w, 1e-15));
+  EXPECT_TRUE(f->covariance().allFinite());
+}
+
 TEST(Msckf, ZeroVelocityUpdatePullsVelocityToZero) {
   auto f = std::make_unique<SmallFilter>();
   ASSERT_EQ(f->configure(filter_options()), Status::kOk);

@@ -96,6 +96,51 @@ TEST(BlowdownModel, ClosedFormMatchesIndependentOdeSolution) {
   EXPECT_NEAR(m.gauge_pressure_pa(end), 341325.0 * 0.4 - 101325.0, 1.0);
 }
 
+// Found by tests/fuzz/fuzz_payload.cpp: an empty tank at zero overpressure
+// sits at the stall volume u = beta of (B3), where the difference form is
+// 0 / 0, so the open time for no change of liquid was NaN.
+template <typename S>
+void expect_no_change_takes_no_time(S polytropic_exponent) {
+  payload::BlowdownParams<S> bp;
+  bp.polytropic_exponent = polytropic_exponent;
+  payload::TankSpec<S> tank;
+  payload::BlowdownModel<S> m;
+  ASSERT_EQ(m.configure(tank, bp), Status::kOk);
+  for (S v : {tank.initial_liquid_m3, S(100e-6), S(60e-6)}) EXPECT_EQ(m.open_time_between_s(v, v), S(0));
+  tank.initial_liquid_m3 = S(0);
+  tank.initial_gauge_pressure_pa = S(0);
+  ASSERT_EQ(m.configure(tank, bp), Status::kOk);
+  EXPECT_EQ(m.open_time_between_s(S(0), S(0)), S(0));
+  EXPECT_EQ(m.open_time_between_s(S(0), S(-1e-6)), S(-1));  // beyond the tank: cannot get there
+}
+
+TEST(BlowdownModel, OpenTimeForNoChangeIsZeroEvenAtTheStallVolume) {
+  expect_no_change_takes_no_time<double>(1.0);
+  expect_no_change_takes_no_time<float>(1.0f);
+  expect_no_change_takes_no_time<double>(1.4);
+}
+
+// Found by tests/fuzz/fuzz_payload.cpp: near the stall the loop-rate Taylor
+// series was taken outside its range (its -A tau^2 / 4 term beat q tau), and
+// with 1e-6 Pa of overpressure one second of open valve put 15.5 ul of liquid
+// BACK into the tank. Liquid only leaves, and (B2) stops it at p = p_amb,
+// where u = u0 p0 / p_amb: the gas volume stays in [u0, u0 p0 / p_amb].
+TEST(BlowdownModel, AdvanceNearTheStallNeverPutsLiquidBack) {
+  payload::TankSpec<double> tank;
+  tank.initial_gauge_pressure_pa = 1e-6;
+  payload::BlowdownModel<double> m;
+  ASSERT_EQ(m.configure(tank, payload::BlowdownParams<double>{}), Status::kOk);
+  const auto x0 = m.initial_state();
+  const double u0 = tank.initial_gas_m3();
+  const double u_stall = u0 * (tank.initial_gauge_pressure_pa + tank.ambient_pressure_pa) / tank.ambient_pressure_pa;
+  for (double tau : {1e-4, 1e-3, 2e-3, 1e-2, 0.1, 1.0}) {
+    const auto x = m.advance(x0, tau);
+    EXPECT_GE(x.gas_m3, u0) << "tau " << tau;
+    EXPECT_LE(x.gas_m3, u_stall * (1 + 1e-15)) << "tau " << tau;
+    EXPECT_LE(m.liquid_m3(x), tank.initial_liquid_m3) << "tau " << tau;
+  }
+}
+
 TEST(BlowdownModel, PolytropicRk4MatchesIndependentOdeSolution) {
   payload::BlowdownParams<double> bp;
   bp.polytropic_exponent = 1.3;
@@ -196,6 +241,55 @@ TYPED_TEST(PayloadTest, ConstantFlowFitRefusesSamplesBeyondPhysicalRanges) {
   v[9] = S(1.5e-4) - S(2e-6) * S(9);
   t[9] = S(2e6);
   EXPECT_EQ(payload::fit_constant_flow(t, v, 10, S(20)).status, Status::kOutOfRange);
+}
+
+// Found by tests/fuzz/fuzz_payload.cpp: TankSpec::validate() checked signs
+// only, so a 1.8e308 m^3 container filled to 2/3 configured an estimator whose
+// mass was inf (and a denormal one a NaN open time). At the largest accepted
+// tank the mass is still dry + rho V0.
+TYPED_TEST(PayloadTest, TankSpecRefusesTanksBeyondPhysicalRangesAndKeepsTheEstimator) {
+  using S = TypeParam;
+  payload::TankSpec<S> big;
+  big.container_volume_m3 = S(1);
+  big.initial_liquid_m3 = S(0.6);
+  big.fluid_density_kg_m3 = S(2e4);
+  big.dry_mass_kg = S(1e3);
+  ASSERT_EQ(big.validate(), Status::kOk);
+  payload::ConstantFlowMassEstimator<S> cf;
+  payload::BlowdownMassEstimator<S> bd;
+  ASSERT_EQ(cf.configure(big, S(1e-3)), Status::kOk);
+  ASSERT_EQ(bd.configure(big, payload::BlowdownParams<S>{}), Status::kOk);
+  EXPECT_EQ(cf.mass_kg(), S(1e3) + S(2e4) * S(0.6));  // mass conservation, exact at the fill
+  EXPECT_NEAR(double(bd.mass_kg()), double(cf.mass_kg()), 1e-6 * double(cf.mass_kg()));
+  ASSERT_EQ(cf.configure(payload::TankSpec<S>{}, S(1e-6)), Status::kOk);
+  const S m0 = cf.mass_kg();
+  auto bad = [](auto change) {
+    payload::TankSpec<S> t;
+    change(t);
+    return t;
+  };
+  const payload::TankSpec<S> huge = bad([](payload::TankSpec<S>& t) {
+    t.container_volume_m3 = std::numeric_limits<S>::max();
+    t.initial_liquid_m3 = std::numeric_limits<S>::max() / S(1.5);
+  });
+  for (const payload::TankSpec<S>& t :
+       {huge, bad([](payload::TankSpec<S>& x) {
+          x.container_volume_m3 = std::numeric_limits<S>::denorm_min() * S(4);
+          x.initial_liquid_m3 = std::numeric_limits<S>::denorm_min();
+        }),
+        bad([](payload::TankSpec<S>& x) { x.fluid_density_kg_m3 = S(1e30); }),
+        bad([](payload::TankSpec<S>& x) { x.fluid_density_kg_m3 = S(1e-30); }),
+        bad([](payload::TankSpec<S>& x) { x.ambient_pressure_pa = S(1e-30); }),
+        bad([](payload::TankSpec<S>& x) { x.initial_gauge_pressure_pa = S(1e30); }),
+        bad([](payload::TankSpec<S>& x) { x.dry_mass_kg = S(1e30); }),
+        bad([](payload::TankSpec<S>& x) { x.dry_mass_kg = std::numeric_limits<S>::denorm_min(); })}) {
+    EXPECT_EQ(t.validate(), Status::kInvalidParameter);
+    EXPECT_EQ(cf.configure(t, S(1e-6)), Status::kInvalidParameter);
+    EXPECT_EQ(cf.mass_kg(), m0);
+  }
+  payload::BlowdownParams<S> wide;
+  wide.cd_area_m2 = S(1e30);  // the flow Cd A sqrt(2 dP / rho) would be inf in float
+  EXPECT_EQ(wide.validate(), Status::kInvalidParameter);
 }
 
 TYPED_TEST(PayloadTest, ValveTimerKeepsADoubleClockSoAFloatBuildResolvesPulsesAtUnixTime) {
@@ -434,6 +528,81 @@ TYPED_TEST(PayloadTest, BadInputLeavesStateUnchanged) {
                            payload::ValveLatency<S>{}, tp),
             Status::kNonFinite);
   EXPECT_EQ(corr.state(), x_corr);
+}
+
+// Found by tests/fuzz/fuzz_payload.cpp: a finite but absurd initial sigma
+// (1e30 kg) squared to an infinite covariance behind kOk.
+TYPED_TEST(PayloadTest, ThrustCorrectionRefusesSigmasWhoseVarianceOverflows) {
+  using S = TypeParam;
+  payload::ThrustCorrectedMassEstimator<S> corr;
+  payload::ThrustCorrectionOptions<S> o;
+  o.sigma_mass_kg = S(1e3);  // the largest vehicle's whole mass: accepted
+  ASSERT_EQ(corr.configure(payload::TankSpec<S>{}, payload::BlowdownParams<S>{}, payload::ValveLatency<S>{}, o),
+            Status::kOk);
+  EXPECT_EQ(corr.covariance()(0, 0), S(1e3) * S(1e3));  // P0 = diag(sigma^2)
+  const auto P = corr.covariance();
+  for (S big : {S(1e30), std::numeric_limits<S>::max()}) {
+    payload::ThrustCorrectionOptions<S> bad;
+    bad.sigma_mass_kg = big;
+    EXPECT_EQ(corr.configure(payload::TankSpec<S>{}, payload::BlowdownParams<S>{}, payload::ValveLatency<S>{}, bad),
+              Status::kInvalidParameter);
+    bad = payload::ThrustCorrectionOptions<S>{};
+    bad.sigma_accel_m_s2 = big;
+    EXPECT_EQ(bad.validate(), Status::kInvalidParameter);
+  }
+  // 5.8e-305 m/s^2 squared to 0: the innovation variance, then the NIS, was inf.
+  payload::ThrustCorrectionOptions<S> tiny;
+  tiny.sigma_accel_m_s2 = std::numeric_limits<S>::denorm_min();
+  EXPECT_EQ(tiny.validate(), Status::kInvalidParameter);
+  EXPECT_EQ(corr.covariance(), P);
+  EXPECT_TRUE(corr.covariance().allFinite());
+}
+
+// Found by tests/fuzz/fuzz_payload.cpp: a finite but absurd acceleration
+// (-1.8e308 m/s^2) was gated with kOk and left last_nis() = inf behind.
+TYPED_TEST(PayloadTest, ThrustMeasurementBeyondPhysicalRangesIsRejectedNotAnInfiniteNis) {
+  using S = TypeParam;
+  payload::ThrustCorrectedMassEstimator<S> corr;
+  payload::ThrustMeasurement<S> z;
+  z.thrust_cmd_n = corr.mass_kg() * kGravity<S>;  // hover out of ground effect: a_z = 0
+  ASSERT_EQ(corr.update(0.01, z), Status::kOk);
+  ASSERT_EQ(corr.update(0.02, z), Status::kOk);
+  ASSERT_TRUE(corr.measurement_used());
+  // Newton at hover: thrust m g, no acceleration, so the innovation is 0.
+  EXPECT_LT(corr.last_nis(), S(1e-6));
+  const S nis = corr.last_nis();
+  const auto x = corr.state();
+  payload::ThrustMeasurement<S> bad = z;
+  bad.accel_z_w_m_s2 = -std::numeric_limits<S>::max();
+  EXPECT_EQ(corr.update(0.03, bad), Status::kOutOfRange);
+  bad = z;
+  bad.thrust_cmd_n = S(1e30);
+  EXPECT_EQ(corr.update(0.03, bad), Status::kOutOfRange);
+  EXPECT_EQ(corr.last_nis(), nis);
+  EXPECT_EQ(corr.state(), x);
+  EXPECT_EQ(corr.time_s(), 0.02);
+}
+
+// A variance is >= 0 and a NIS, a squared normalised innovation, too. With a
+// prior of 1e6 kg against a 1e-6 m/s^2 accelerometer (both inside the
+// options' ranges) the standard update P - PH PH^T / S cancels to a negative
+// mass variance in float; such a measurement must not be fused.
+TYPED_TEST(PayloadTest, UpdateThatWouldLoseDefinitenessIsNotFused) {
+  using S = TypeParam;
+  payload::ThrustCorrectedMassEstimator<S> e;
+  payload::ThrustCorrectionOptions<S> o;
+  o.sigma_mass_kg = S(1e6);
+  o.sigma_accel_m_s2 = S(1e-6);
+  ASSERT_EQ(e.configure(payload::TankSpec<S>{}, payload::BlowdownParams<S>{}, payload::ValveLatency<S>{}, o),
+            Status::kOk);
+  payload::ThrustMeasurement<S> z;
+  for (int k = 1; k <= 200; ++k) {
+    z.thrust_cmd_n = S(15) + S(k % 7);
+    z.accel_z_w_m_s2 = S(0.5) * S((k % 5) - 2);
+    ASSERT_EQ(e.update(0.01 * k, z), Status::kOk);
+    ASSERT_TRUE(std::isfinite(e.last_nis()) && e.last_nis() >= S(0)) << "step " << k;
+    for (int i = 0; i < 4; ++i) ASSERT_GE(e.covariance()(i, i), S(0)) << "step " << k;
+  }
 }
 
 // ---------------------------------------------------------------------------

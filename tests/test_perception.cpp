@@ -630,4 +630,34 @@ TYPED_TEST(PerceptionTest, EstimatorFindsTheSimulatedPanelAndDoesNotAllocate) {
   EXPECT_NEAR(static_cast<double>(panel.tilt_rad()), 12.4 * kPiD / 180.0, 0.01);
 }
 
+
+// Issue 19 (fuzz_perception): a camera point whose world position overflows.
+TEST(RansacFuzzFound, PointsThatLeaveTheRangeInTheWorldFrameAreSkipped) {
+  // 40 points of the plane z = 0 and one at (3e38, 3e38, 0) m, a finite float
+  // camera point: turned by 0.7 rad its world y is 3e38 (cos 0.7 + sin 0.7) =
+  // inf. It was stored and counted as a finite point; it is skipped like a
+  // missing depth, so the buffer holds 40 finite points and the fit the plane.
+  std::vector<Vector3<float>> pts;
+  for (int i = 0; i < 40; ++i) pts.emplace_back(0.1f * float(i % 7), 0.1f * float(i / 7), 0.f);
+  pts.emplace_back(3e38f, 3e38f, 0.f);
+  CameraPose<float> T;
+  T.R_wc = Eigen::AngleAxis<float>(0.7f, Vector3<float>::UnitZ()).toRotationMatrix();
+  auto f = std::make_unique<RansacPlaneFitter<float, 64>>();
+  ASSERT_EQ(f->set_points(pts.data(), int(pts.size()), T), Status::kOk);
+  EXPECT_EQ(f->point_count(), 40);
+  for (int i = 0; i < f->point_count(); ++i) EXPECT_TRUE(f->point_w(i).allFinite()) << i;
+  RansacOptions<float> opt;
+  opt.min_inliers = 10;
+  PlaneEstimate<float> e;
+  ASSERT_EQ(f->fit(opt, e), Status::kOk);
+  EXPECT_EQ(e.point_count, 40);
+  EXPECT_EQ(e.inlier_count, 40);
+  EXPECT_NEAR(double(e.plane.normal_w.z()), 1.0, 1e-6);
+  // Three such points and nothing else: no finite point to fit.
+  const std::array<Vector3<float>, 3> far = {Vector3<float>(3e38f, 3e38f, 0.f), Vector3<float>(3e38f, 3e38f, 1.f),
+                                             Vector3<float>(3e38f, 3e38f, 2.f)};
+  EXPECT_EQ(f->set_points(far.data(), 3, T), Status::kDegenerate);
+  EXPECT_EQ(f->point_count(), 40);
+}
+
 }  // namespace

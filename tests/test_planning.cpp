@@ -718,4 +718,115 @@ TYPED_TEST(PlanningTest, StageManagerResolvesMillisecondsOnAUnixClockInEveryScal
   EXPECT_EQ(sm.step(in, out), Status::kOutOfOrder);
 }
 
+
+// ---------------------------------------------------------------------------
+// Issue 19 (fuzz_coverage): the ends of the accepted ranges.
+
+TEST(TrapezoidalProfileFuzzFound, EndsAtRestWhenItsRampsAreBelowTheDurationsRounding) {
+  // 1e6 m at 1 mm/s with 1 mm/s^2 in float: 1 s ramps and a 1e9 s cruise, so
+  // T = 2 t_acc + t_cruise rounds to t_acc + t_cruise and sample(T) took the
+  // cruise branch (sd = v at the end). A rest-to-rest profile is at L, at rest,
+  // at its end.
+  pvcoat::planning::TrapezoidalProfile<float> p;
+  ASSERT_EQ(p.plan(1e6f, 1e-3f, 1e-3f), Status::kOk);
+  float s = -1.f, sd = -1.f, sdd = -1.f;
+  p.sample(p.duration_s, s, sd, sdd);
+  EXPECT_EQ(s, 1e6f);
+  EXPECT_EQ(sd, 0.f);
+  EXPECT_EQ(sdd, 0.f);
+  // Where the ramps are resolved nothing changed: the middle of the decelerating
+  // ramp of a 3 s trapezoid (ramps of 1 s) moves at a tau = 0.5 m/s.
+  ASSERT_EQ(p.plan(2.f, 1.f, 1.f), Status::kOk);
+  p.sample(2.5f, s, sd, sdd);
+  EXPECT_FLOAT_EQ(sd, 0.5f);
+  EXPECT_FLOAT_EQ(s, 2.f - 0.125f);
+}
+
+TEST(SweepSpacingFuzzFound, FootprintsTheComputationCannotResolveAreOutOfRange) {
+  using pvcoat::payload::SingleJet;
+  pvcoat::payload::SprayFootprint<float> fp;
+  // sigma = 1e-12 m: every one of the 256 samples of a 5 mm period missed the
+  // passes, D = 0 and the CV 0 / 0 = NaN with kOk.
+  fp.sigma0_m = 1e-12f;
+  fp.growth = 0.f;
+  EXPECT_EQ(pvcoat::planning::cross_track_cv(fp, SingleJet<float>{}, 0.25f, 0.005f).status, Status::kOutOfRange);
+  // sigma0 + growth h = inf: the densities were 0.
+  fp.sigma0_m = 0.f;
+  fp.growth = 3e38f;
+  EXPECT_EQ(pvcoat::planning::cross_track_cv(fp, SingleJet<float>{}, 100.f, 0.05f).status, Status::kOutOfRange);
+  // The spacing search with a 5 mm tolerance window over a 1e-300 m footprint
+  // converted 1.6e300 grid steps to int: now refused at once.
+  pvcoat::payload::SprayFootprint<double> fd;
+  fd.sigma0_m = 1e-300;
+  fd.growth = 0.0;
+  EXPECT_NE(pvcoat::planning::max_spacing_for_cv(fd, SingleJet<double>{}, 0.25, 0.25).status, Status::kOk);
+  // sigma = DBL_MIN: densities of 1 / sigma squared to inf, CV = NaN.
+  fd.sigma0_m = std::numeric_limits<double>::min();
+  fd.growth = std::numeric_limits<double>::min();
+  EXPECT_EQ(pvcoat::planning::cross_track_cv(fd, SingleJet<double>{}, 1.0, fd.sigma0_m).status, Status::kOutOfRange);
+  // A 1 m bar over a 10 um footprint at 10 um spacing: 1e5 passes reach each
+  // sample (a call of minutes); refused.
+  pvcoat::payload::NozzleBar<double> bar;
+  ASSERT_EQ(bar.configure(2, 1.0), Status::kOk);
+  fd.sigma0_m = 1e-5;
+  fd.growth = 0.0;
+  EXPECT_EQ(pvcoat::planning::cross_track_cv(fd, bar, 0.25, 1e-5).status, Status::kOutOfRange);
+  EXPECT_EQ(pvcoat::planning::max_spacing_for_cv(fd, bar, 0.25, 0.25).status, Status::kOutOfRange);
+  // Up to `samples` sigma the CV is computed, and for passes that no longer
+  // overlap it is the one of disjoint Gaussians: mean D = 1 / d, mean D^2 =
+  // (1 / d) int g^2 = 1 / (2 sqrt(pi) sigma d), so CV^2 = d / (2 sqrt(pi) sigma) - 1.
+  fd.sigma0_m = 0.0;
+  fd.growth = 0.05;
+  const double sigma = 0.05 * 0.25, d = 100 * sigma;
+  const auto cv = pvcoat::planning::cross_track_cv(fd, SingleJet<double>{}, 0.25, d);
+  ASSERT_EQ(cv.status, Status::kOk);
+  EXPECT_NEAR(cv.value, std::sqrt(d / (2 * std::sqrt(kPiD) * sigma) - 1), 1e-9);
+  EXPECT_EQ(pvcoat::planning::cross_track_cv(fd, SingleJet<double>{}, 0.25, 257 * sigma).status, Status::kOutOfRange);
+  // A 10 m footprint: the largest spacing is within cross_track_cv's (0, 10] m
+  // (the bisection after the scan reached 10.6 m).
+  pvcoat::payload::SprayFootprint<float> wide;
+  wide.sigma0_m = 10.f;
+  wide.growth = 0.f;
+  const auto d_wide = pvcoat::planning::max_spacing_for_cv(wide, SingleJet<float>{}, 0.25f, 0.01f);
+  ASSERT_EQ(d_wide.status, Status::kOk);
+  EXPECT_LE(d_wide.value, 10.f);
+  EXPECT_EQ(pvcoat::planning::cross_track_cv(wide, SingleJet<float>{}, 0.25f, d_wide.value).status, Status::kOk);
+  // sigma = 1.737 m with 18 samples: the scan's last grid point (by ceil) lay
+  // at 10.096 m.
+  pvcoat::payload::SprayFootprint<float> mid;
+  mid.sigma0_m = 1e-12f;
+  mid.growth = 1.f;
+  pvcoat::planning::SweepSpacingOptions<float> o18;
+  o18.samples = 18;
+  o18.spacing_tolerance_m = 0.f;
+  const auto d_mid = pvcoat::planning::max_spacing_for_cv(mid, SingleJet<float>{}, 1.73693526f, 1.f, o18);
+  ASSERT_EQ(d_mid.status, Status::kOk);
+  EXPECT_LE(d_mid.value, 10.f);
+}
+
+
+TEST(LiquidBudgetFuzzFound, FlowScalesOutsideTheirRangeAreRefused) {
+  // s_q = DBL_MIN gave every unheld speed L s_q / tau = 0 and max_flow_ratio =
+  // v_max / 0 = inf with kCapacityFull; the plan is left untouched instead.
+  Panel<double> panel;
+  ASSERT_EQ(panel.from_centre(Vector3<double>(0, 0, 0), 1.1, 2.3, 0.1), Status::kOk);
+  CoverageOptions<double> opt;
+  auto path = std::make_unique<CoveragePath<double>>();
+  ASSERT_EQ(path->plan(panel, Vector3<double>(-1, -1, 1), opt), Status::kOk);
+  pvcoat::payload::BlowdownModel<double> model;
+  ASSERT_EQ(model.configure(pvcoat::payload::TankSpec<double>{}, pvcoat::payload::BlowdownParams<double>{}),
+            Status::kOk);
+  auto lp = std::make_unique<pvcoat::planning::LiquidPlan<double, 256>>();
+  lp->max_flow_ratio = 42.0;
+  const pvcoat::planning::ApplicationOptions<double> app;
+  EXPECT_EQ(pvcoat::planning::plan_liquid(*path, opt, model, 100e-6, std::numeric_limits<double>::min(), app, *lp),
+            Status::kInvalidParameter);
+  EXPECT_EQ(pvcoat::planning::plan_liquid(*path, opt, model, 100e-6, 1e4, app, *lp), Status::kInvalidParameter);
+  EXPECT_EQ(lp->max_flow_ratio, 42.0);
+  // Inside the range every ratio is finite.
+  const pvcoat::Status s = pvcoat::planning::plan_liquid(*path, opt, model, 100e-6, 1e-3, app, *lp);
+  ASSERT_TRUE(s == Status::kOk || s == Status::kCapacityFull);
+  EXPECT_TRUE(std::isfinite(lp->max_flow_ratio) && std::isfinite(lp->min_flow_ratio));
+}
+
 }  // namespace

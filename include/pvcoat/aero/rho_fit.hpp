@@ -47,16 +47,34 @@ struct RhoFitOptions {
   int min_informative_samples = 2;
 };
 
+/// Accepted ranges: r in [1e-3, 10] m (GroundEffectParams' range, else
+/// kInvalidParameter); per sample h in [1e-3, 1e3] m and T_in, m g in
+/// (0, 1e7] N (the position loop's thrust bound), else kOutOfRange. Within
+/// them x_j <= 6.3e13 N and every sum below is finite in float and double: a
+/// sample at h = 1e308 m with m g = 1e308 N has x_j = 0, so it left rho
+/// finite while its residual made the RMS inf behind kOk.
+template <typename Scalar>
+struct RhoFitRange {
+  static constexpr Scalar kMinRadius = Scalar(1e-3);  // m
+  static constexpr Scalar kMaxRadius = Scalar(10);    // m
+  static constexpr Scalar kMinHeight = Scalar(1e-3);  // m
+  static constexpr Scalar kMaxHeight = Scalar(1e3);   // m
+  static constexpr Scalar kMaxForce = Scalar(1e7);    // N
+};
+
 /// Fits rho. kNonFinite for NaN/Inf; kInvalidParameter for r <= 0, h <= 0,
-/// T_in <= 0 or m g <= 0; kDegenerate for too few samples, too few close to
-/// the surface, or data that show no ground effect (rho <= 0). `out` is written
-/// only on kOk.
+/// T_in <= 0 or m g <= 0, or r outside its range; kOutOfRange for a sample
+/// outside the ranges above (or, as a backstop, a non-finite result);
+/// kDegenerate for too few samples, too few close to the surface, or data
+/// that show no ground effect (rho <= 0). `out` is written only on kOk.
 template <typename Scalar>
 inline Status fit_rho(const HoverSample<Scalar>* samples, int n, Scalar rotor_radius_m,
                       RhoFit<Scalar>& out,
                       const RhoFitOptions<Scalar>& opt = RhoFitOptions<Scalar>{}) {
   if (!is_finite(rotor_radius_m)) return Status::kNonFinite;
+  using Range = RhoFitRange<Scalar>;
   if (!(rotor_radius_m > Scalar(0))) return Status::kInvalidParameter;
+  if (!within(rotor_radius_m, Range::kMinRadius, Range::kMaxRadius)) return Status::kInvalidParameter;
   if (samples == nullptr || n < opt.min_samples || n < 2) return Status::kDegenerate;
   int informative = 0;
   Scalar sxx = Scalar(0), sxy = Scalar(0);
@@ -67,6 +85,10 @@ inline Status fit_rho(const HoverSample<Scalar>* samples, int n, Scalar rotor_ra
     }
     if (!(s.h_m > Scalar(0)) || !(s.thrust_in_n > Scalar(0)) || !(s.weight_n > Scalar(0))) {
       return Status::kInvalidParameter;
+    }
+    if (!within(s.h_m, Range::kMinHeight, Range::kMaxHeight) || !(s.thrust_in_n <= Range::kMaxForce) ||
+        !(s.weight_n <= Range::kMaxForce)) {
+      return Status::kOutOfRange;
     }
     if (s.h_m <= opt.max_informative_height_over_r * rotor_radius_m) ++informative;
     const Scalar x = s.weight_n * square(rotor_radius_m / (Scalar(4) * s.h_m));  // m g x_j
@@ -89,6 +111,10 @@ inline Status fit_rho(const HoverSample<Scalar>* samples, int n, Scalar rotor_ra
   f.rho = rho;
   f.residual_rms_n = std::sqrt(rss / static_cast<Scalar>(n));
   f.sigma_rho = std::sqrt(rss / static_cast<Scalar>(n - 1) / sxx);
+  // Unreachable within the ranges; kOk never carries a non-finite value.
+  if (!is_finite(f.rho) || !is_finite(f.residual_rms_n) || !is_finite(f.sigma_rho)) {
+    return Status::kOutOfRange;
+  }
   f.samples = n;
   f.informative_samples = informative;
   out = f;

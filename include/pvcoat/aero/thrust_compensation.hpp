@@ -82,13 +82,18 @@ static_assert(!has_vehicle_setter_v<NoCompensation<double>, double>,
 /// forces `force_n`: gain = sum F_i / ratio_i / sum F_i, evaluated at the
 /// current pose with the setpoint at the pose (no clipping at a desired
 /// height: the estimator wants the effect where the vehicle is). kOk with
-/// `gain` written, or the policy's Status, kDegenerate for a non-positive
-/// total force, kNonFinite for a non-finite result; `gain` untouched then.
+/// `gain` written, or kNonFinite for a non-finite force, kOutOfRange for a
+/// negative one, the policy's Status, kDegenerate for a non-positive total
+/// force, kNonFinite for a non-finite result; `gain` untouched then.
+/// A rotor force is k_f w^2 >= 0; with mixed signs the weighted mean left
+/// [1, 1 / min ratio] (forces (1e-6, 1, -1, 0) gave a gain of 4065).
 template <typename Compensation, typename Scalar>
 Status believed_thrust_gain(const Compensation& c, const Vector3<Scalar>& p_w, const Quaternion<Scalar>& q_wb,
                             const Vector4<Scalar>& force_n, Scalar& gain) {
   static_assert(is_thrust_compensation_v<Compensation, Scalar>,
                 "Compensation must be a ThrustCompensation policy (aero/thrust_compensation.hpp)");
+  if (!force_n.allFinite()) return Status::kNonFinite;
+  if (!(force_n.minCoeff() >= Scalar(0))) return Status::kOutOfRange;
   Vector4<Scalar> ratio = Vector4<Scalar>::Ones();
   const Status s = c.rotor_force_ratio(p_w, q_wb, p_w, ratio);
   if (s != Status::kOk) return s;

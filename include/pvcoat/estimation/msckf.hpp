@@ -205,7 +205,8 @@ class Msckf {
   Status update_zero_velocity(Scalar sigma_m_s);
 
   /// One stereo frame at t_s (not before the latest IMU sample's time minus
-  /// nothing: t_s >= time_s(); the gap is bridged with the latest sample).
+  /// nothing: t_s >= time_s(); the gap is bridged with the latest sample, and
+  /// kOutOfRange, nothing changed, if that step is outside propagate()'s ranges).
   /// A non-finite pixel or a camera index > 1 rejects the whole frame;
   /// pixels outside the image or duplicates are skipped and counted.
   Status update(double t_s, const Observation* obs, int n_obs, MsckfFrameStats* stats_out = nullptr);
@@ -227,20 +228,29 @@ class Msckf {
   }
 
   // --- propagation -------------------------------------------------------
-  void step(Scalar dt, const Vector3<Scalar>& w, const Vector3<Scalar>& a) {
+  /// One step, committed only if the mean, Phi, Q and the IMU block are
+  /// finite (the checked forms of imu_propagation.hpp): initialize() takes any
+  /// finite state and PD covariance, so a step inside check_imu_step's ranges
+  /// can still overflow (P_imu = 1e302 I and a = 1e4 m/s^2 for 1 s gave an
+  /// inf P_vv behind kOk). Its Status otherwise, nothing changed.
+  Status step(Scalar dt, const Vector3<Scalar>& w, const Vector3<Scalar>& a) {
     State next;
     const bool fej = opt_.first_estimate_jacobians;
-    propagate_imu(x_, w, a, dt, opt_.imu, fej ? p_fej_ : x_.p_w, fej ? v_fej_ : x_.v_w, next, F_, Q_);
+    const Status s =
+        propagate_imu_checked(x_, w, a, dt, opt_.imu, fej ? p_fej_ : x_.p_w, fej ? v_fej_ : x_.v_w, next, F_, Q_);
+    if (s != Status::kOk) return s;
     // P_II <- Phi P_II Phi^T + Q with the sparse Phi; Phi_acc <- Phi Phi_acc
     // (same sparsity) carries the cross-covariance with the clones until flush().
     auto P = P_.view();
     auto P_ii = P.template topLeftCorner<15, 15>();
-    propagate_imu_covariance(F_, Q_, P_ii);
+    const Status sp = propagate_imu_covariance_checked(F_, Q_, P_ii);
+    if (sp != Status::kOk) return sp;
     Phi_acc_.compose_left(F_);
     phi_pending_ = true;
     x_ = next;
     p_fej_ = x_.p_w;
     v_fej_ = x_.v_w;
+    return Status::kOk;
   }
 
   void flush() {
@@ -344,40 +354,80 @@ class Msckf {
       }
       if (!empty_slot && !(P(i, i) > Scalar(0))) good = false;
     }
+    // A finite dx_ can still leave the state non-finite: a zero-velocity
+    // update at v_w = 1e300 m/s (initialize() takes any finite state) gave a
+    // rotation correction of 5e299 rad, whose exp is NaN, behind kOk.
+    if (good) good = apply_correction<false>();
     if (!good) {
       P = P_backup_.view();
       return Status::kDegenerate;
     }
+    apply_correction<true>();
+    return Status::kOk;
+  }
+
+  /// x <- x (+) dx_ for the IMU state, calibration, clones and landmarks
+  /// (kApply), or only whether every corrected value is finite.
+  template <bool kApply>
+  bool apply_correction() {
     using namespace layout;
-    x_.q_wb = so3::exp_quat(Vector3<Scalar>(dx_.template segment<3>(kTheta))) * x_.q_wb;
-    x_.q_wb.normalize();
-    x_.p_w += dx_.template segment<3>(kPos);
-    x_.v_w += dx_.template segment<3>(kVel);
-    x_.bg_b += dx_.template segment<3>(kBg);
-    x_.ba_b += dx_.template segment<3>(kBa);
+    bool finite = true;
+    auto rot = [&](const Quaternion<Scalar>& q, int col) {
+      Quaternion<Scalar> r = so3::exp_quat(Vector3<Scalar>(dx_.template segment<3>(col))) * q;
+      r.normalize();
+      finite = finite && all_finite(r);
+      return r;
+    };
+    auto add = [&](const Vector3<Scalar>& v, int col) {
+      const Vector3<Scalar> r = v + dx_.template segment<3>(col);
+      finite = finite && all_finite(r);
+      return r;
+    };
+    const Quaternion<Scalar> q = rot(x_.q_wb, kTheta);
+    const Vector3<Scalar> p = add(x_.p_w, kPos), v = add(x_.v_w, kVel);
+    const Vector3<Scalar> bg = add(x_.bg_b, kBg), ba = add(x_.ba_b, kBa);
+    if constexpr (kApply) {
+      x_.q_wb = q;
+      x_.p_w = p;
+      x_.v_w = v;
+      x_.bg_b = bg;
+      x_.ba_b = ba;
+    }
     if constexpr (kEstimateExtrinsics) {
       for (int c = 0; c < 2; ++c) {
-        Quaternion<Scalar> q(cal_.R_ci[c]);
-        q = so3::exp_quat(Vector3<Scalar>(dx_.template segment<3>(ext_col(c)))) * q;
-        cal_.R_ci[c] = q.normalized().toRotationMatrix();
-        cal_.t_ci[c] += dx_.template segment<3>(ext_col(c) + 3);
+        const Quaternion<Scalar> q_ci = rot(Quaternion<Scalar>(cal_.R_ci[c]), ext_col(c));
+        const Vector3<Scalar> t_ci = add(cal_.t_ci[c], ext_col(c) + 3);
+        if constexpr (kApply) {
+          cal_.R_ci[c] = q_ci.toRotationMatrix();
+          cal_.t_ci[c] = t_ci;
+        }
       }
     }
-    if constexpr (kEstimateTimeOffset) cal_.time_offset_s += dx_(kTimeOffsetCol);
+    if constexpr (kEstimateTimeOffset) {
+      const Scalar t_d = cal_.time_offset_s + dx_(kTimeOffsetCol);
+      finite = finite && is_finite(t_d);
+      if constexpr (kApply) cal_.time_offset_s = t_d;
+    }
     for (int s = 0; s < MaxClones; ++s) {
       Clone& c = window_.clones_[ui(s)];
       if (c.seq == 0) continue;
       const int col = clone_col(s);
-      c.q_wb = so3::exp_quat(Vector3<Scalar>(dx_.template segment<3>(col))) * c.q_wb;
-      c.q_wb.normalize();
-      c.p_w += dx_.template segment<3>(col + 3);
+      const Quaternion<Scalar> q_c = rot(c.q_wb, col);
+      const Vector3<Scalar> p_c = add(c.p_w, col + 3);
+      if constexpr (kApply) {
+        c.q_wb = q_c;
+        c.p_w = p_c;
+      }
     }
     if constexpr (MaxLandmarks > 0) {
       for (int j = 0; j < MaxLandmarks; ++j) {
-        if (lm_.landmarks_[ui(j)].active) lm_.landmarks_[ui(j)].p_w += dx_.template segment<3>(lm_col(j));
+        auto& l = lm_.landmarks_[ui(j)];
+        if (!l.active) continue;
+        const Vector3<Scalar> p_l = add(l.p_w, lm_col(j));
+        if constexpr (kApply) l.p_w = p_l;
       }
     }
-    return Status::kOk;
+    return finite;
   }
 
   using Features = FeatureUpdate<Scalar, Layout, kEstimateExtrinsics>;
@@ -445,7 +495,11 @@ Status Msckf<Scalar, Config>::initialize(double t_s, const State& x, const Matri
         Scalar(1e-6) * (Scalar(1) + P_imu.cwiseAbs().maxCoeff()))) {
     return Status::kInvalidParameter;
   }
-  Eigen::LLT<Matrix15> llt(P_imu);
+  // The symmetric part is kept: the check above admits rounding asymmetry,
+  // which the filter's algebra (one triangle read by LLT, mirrored blocks)
+  // would otherwise carry on.
+  const Matrix15 P_sym = Scalar(0.5) * (P_imu + P_imu.transpose());
+  Eigen::LLT<Matrix15> llt(P_sym);
   if (llt.info() != Eigen::Success) return Status::kInvalidParameter;
   x_ = x;
   x_.q_wb.normalize();
@@ -453,7 +507,7 @@ Status Msckf<Scalar, Config>::initialize(double t_s, const State& x, const Matri
   v_fej_ = x_.v_w;
   auto P = P_.view();
   P.setZero();
-  P.template topLeftCorner<15, 15>() = P_imu;
+  P.template topLeftCorner<15, 15>() = P_sym;
   reset_calibration();
   if constexpr (kEstimateExtrinsics) {
     for (int c = 0; c < 2; ++c) {
@@ -508,10 +562,10 @@ Status Msckf<Scalar, Config>::propagate(double t_s, const Vector3<Scalar>& omega
   // The physical ranges of imu_propagation.hpp: a denormal step makes the
   // discrete noise sigma^2 / dt infinite and a gap of 1e53 s its dt^6 terms,
   // either of which leaves the covariance NaN for ever. kOutOfRange (an IMU
-  // silent for more than 1 s has failed: initialize() again).
-  const Status range = check_imu_step(x_, w, a, dt);
+  // silent for more than 1 s has failed: initialize() again); kNonFinite if
+  // the step overflows all the same (step()).
+  const Status range = step(dt, w, a);
   if (range != Status::kOk) return range;
-  step(dt, w, a);
   omega_last_ = omega_m;
   accel_last_ = accel_m;
   have_meas_ = true;
@@ -555,7 +609,14 @@ Status Msckf<Scalar, Config>::update(double t_s, const Observation* obs, int n_o
     if (obs[i].cam > 1) return Status::kInvalidParameter;
   }
   if (!kEstimateTimeOffset && t_clone > t_s_) {
-    step(static_cast<Scalar>(t_clone - t_s_), omega_last_, accel_last_);
+    // The gap is integrated with the latest sample, so propagate()'s ranges
+    // hold for it too: a frame 1e300 s after the last sample left the
+    // covariance NaN behind kOk. A gap below the smallest normal step is none.
+    const Scalar gap = static_cast<Scalar>(t_clone - t_s_);
+    if (gap >= ImuStepRange<Scalar>::kMinDt) {
+      const Status range = step(gap, omega_last_, accel_last_);
+      if (range != Status::kOk) return range == Status::kNonPositiveStep ? Status::kOutOfRange : range;
+    }
     t_s_ = t_clone;
   }
   flush();

@@ -20,9 +20,10 @@
 //
 // Precision: everything is computed relative to the disc centre, so that the
 // error is relative to r, not to the coordinates' size. The edge-line distances
-// are n_i . (c - v_i), not n_i . c - o_i (at 100 m from the origin the latter
-// loses eps 100 m, 1e-4 of alpha for a 0.1 m disc in float). The quadratic's
-// discriminant B^2 - A C is evaluated as A r^2 - cross(a, d)^2 (Lagrange's
+// are n_i . (c - v), v the edge's end nearer c, not n_i . c - o_i (at 100 m
+// from the origin the latter loses eps 100 m, 1e-4 of alpha for a 0.1 m disc
+// in float); the triangle pieces start from the nearer end likewise. The
+// quadratic's discriminant B^2 - A C is evaluated as A r^2 - cross(a, d)^2 (Lagrange's
 // identity |a|^2 |d|^2 - (a . d)^2 = cross(a, d)^2), whose two terms are of size
 // |d|^2 r^2 instead of |d|^2 |a|^2: B^2 - A C lost eps (|a| / r)^2 of pi r^2.
 //
@@ -62,6 +63,11 @@ inline Scalar sector_area(const Vector2<Scalar>& u, const Vector2<Scalar>& v, Sc
 /// Signed area of disc(0, r) ∩ triangle(0, a, b).
 template <typename Scalar>
 inline Scalar disc_triangle_area(const Vector2<Scalar>& a, const Vector2<Scalar>& b, Scalar r2) {
+  // From the nearer end (the area is odd in the order): cross(a, d) and the
+  // crossing points a + t d then lose eps |a| |d| and eps |a|, not eps of the
+  // far end's distance (a float footprint with a 100 km edge had alpha off by
+  // 2e-2 near its short edge).
+  if (b.squaredNorm() < a.squaredNorm()) return -disc_triangle_area(b, a, r2);
   const Vector2<Scalar> d = b - a;
   const Scalar A = d.squaredNorm();
   if (!(A > Scalar(0))) return Scalar(0);
@@ -103,7 +109,10 @@ inline Scalar disc_polygon_overlap_area_unchecked(const Vector2<Scalar>& centre,
   int crossing = 0;
   Scalar crossing_depth = Scalar(0);
   for (int i = 0; i < n; ++i) {
-    const Scalar s = poly.edge_normal(i).dot(centre - poly.vertex(i));
+    // From the edge's nearer end: c - v rounds by eps |c - v|, and a long
+    // edge's far end put 0.06 m of float rounding into a 9 m disc's depth.
+    const Vector2<Scalar> di = centre - poly.vertex(i), dj = centre - poly.vertex(i + 1 == n ? 0 : i + 1);
+    const Scalar s = poly.edge_normal(i).dot(di.squaredNorm() <= dj.squaredNorm() ? di : dj);
     if (s >= r) return Scalar(0);  // the whole disc beyond this edge's line
     if (s > -r) {
       ++crossing;

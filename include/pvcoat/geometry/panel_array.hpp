@@ -20,6 +20,7 @@
 #include <limits>
 
 #include "pvcoat/core/finite.hpp"
+#include "pvcoat/core/scalar.hpp"
 #include "pvcoat/core/status.hpp"
 #include "pvcoat/geometry/panel.hpp"
 #include "pvcoat/geometry/surface.hpp"
@@ -65,38 +66,54 @@ class PanelArray {
   const Panel<Scalar>& panel(int k) const { return panels_[static_cast<std::size_t>(k)]; }
 
   /// Combined view (rule in the file comment). kNotInitialized for an empty
-  /// array, kNonFinite, kInvalidParameter for r <= 0. h_m is the nearest
-  /// plane's height when the rotor is above no panel.
+  /// array, kNonFinite, kInvalidParameter for r <= 0, kOutOfRange for r or
+  /// the rotor outside the ranges of Panel::rotor_view (there r^2 underflows
+  /// and a disc over a panel got alpha 0, or the height overflowed). h_m is
+  /// the nearest plane's height when the rotor is above no panel.
   Status rotor_view(const Vector3<Scalar>& p_rotor_w, Scalar radius_m,
                     RotorView<Scalar>& out) const {
     if (count_ == 0) return Status::kNotInitialized;
     if (!all_finite(p_rotor_w) || !is_finite(radius_m)) return Status::kNonFinite;
     if (!(radius_m > Scalar(0))) return Status::kInvalidParameter;
-    Scalar sum_alpha = Scalar(0), sum_w = Scalar(0), best_alpha = Scalar(0);
+    if (!within(radius_m, OverlapRange<Scalar>::kMinRadius, OverlapRange<Scalar>::kMaxRadius) ||
+        !all_within(p_rotor_w, OverlapRange<Scalar>::kMaxCentre)) {
+      return Status::kOutOfRange;
+    }
+    Scalar sum_alpha = Scalar(0), best_alpha = Scalar(0);
     Scalar nearest_h = std::numeric_limits<Scalar>::infinity();
+    Scalar min_h = std::numeric_limits<Scalar>::infinity();  // of the panels the rotor is above
+    std::array<Scalar, static_cast<std::size_t>(Capacity)> hk{}, ak{};
     RotorView<Scalar> v;
     v.point_below_w = panels_[0].plane().point_below_w(p_rotor_w);
     for (int k = 0; k < count_; ++k) {
       const Panel<Scalar>& pk = panels_[static_cast<std::size_t>(k)];
       const Scalar h = pk.height_above_m(p_rotor_w);
       if (std::abs(h) < std::abs(nearest_h)) nearest_h = h;
+      ak[static_cast<std::size_t>(k)] = Scalar(0);
       if (!(h > Scalar(0))) continue;
       const Scalar a = pk.overlap_fraction(p_rotor_w, radius_m);
       if (!(a > Scalar(0))) continue;
+      hk[static_cast<std::size_t>(k)] = h;
+      ak[static_cast<std::size_t>(k)] = a;
       sum_alpha += a;
-      sum_w += a / (h * h);
+      min_h = h < min_h ? h : min_h;
       if (a > best_alpha) {
         best_alpha = a;
         v.point_below_w = pk.plane().point_below_w(p_rotor_w);
       }
     }
     if (sum_alpha > Scalar(0)) {
-      if (sum_alpha > Scalar(1)) {
-        sum_w /= sum_alpha;
-        sum_alpha = Scalar(1);
+      // sum_k alpha_k / h_k^2 relative to the lowest h: a / (h h) overflowed
+      // to inf for h below 1e-19 m in float and gave h = 0 with `above`.
+      // Each term is at most alpha_k, the lowest panel's is alpha_k itself,
+      // so the sum is positive and h = min_h sqrt(sum_alpha / sum_w) >= min_h.
+      Scalar sum_w = Scalar(0);
+      for (int k = 0; k < count_; ++k) {
+        const std::size_t i = static_cast<std::size_t>(k);
+        if (ak[i] > Scalar(0)) sum_w += ak[i] * square(min_h / hk[i]);
       }
-      v.alpha = sum_alpha;
-      v.h_m = std::sqrt(sum_alpha / sum_w);
+      v.alpha = sum_alpha > Scalar(1) ? Scalar(1) : sum_alpha;  // the 1 / sum_alpha scaling cancels in h
+      v.h_m = min_h * std::sqrt(sum_alpha / sum_w);
       v.above = true;
     } else {
       v.alpha = Scalar(0);

@@ -42,8 +42,8 @@
 // hovers at hold_w) and resumes the stage it interrupted; its time in stage
 // restarts on resume.
 //
-// Accepted inputs: |t| <= 2^20 s in float (ulp 0.06 s) and 1e12 s in double,
-// |p| <= 1e7 m, |v| <= 1e4 m/s per axis (kOutOfRange otherwise, nothing changes).
+// Accepted inputs: |t| <= 1e12 s (time is double for every Scalar), |p| <= 1e7 m,
+// |v| <= 1e4 m/s per axis (kOutOfRange otherwise, nothing changes).
 #pragma once
 
 #include <cstdint>

@@ -53,7 +53,10 @@ struct BlowdownParams {
         !std::isfinite(max_step_s)) {
       return Status::kNonFinite;
     }
-    if (!(cd_area_m2 > Scalar(0)) || !(polytropic_exponent >= Scalar(1)) ||
+    // Cd A in [1e-12, 1e-2] m^2 (a 1 um to an 11 cm orifice): beyond it the
+    // flow Cd A sqrt(2 dP / rho) overflowed for a finite Cd A.
+    if (!(cd_area_m2 >= Scalar(1e-12)) || !(cd_area_m2 <= Scalar(1e-2)) ||
+        !(polytropic_exponent >= Scalar(1)) ||
         !(polytropic_exponent <= Scalar(1.67)) || !(max_step_s >= Scalar(1e-6)) ||
         !(max_step_s <= Scalar(1))) {
       return Status::kInvalidParameter;
@@ -147,11 +150,16 @@ class BlowdownModel {
 
   /// Open time (s) that takes the isothermal tank from `liquid_from_m3` down to
   /// `liquid_to_m3` (B3); for n != 1 it integrates the same ODE in gas
-  /// volume with Simpson's rule. Negative if the tank cannot get there.
+  /// volume with Simpson's rule. Negative if the tank cannot get there; 0
+  /// for no change.
   Scalar open_time_between_s(Scalar liquid_from_m3, Scalar liquid_to_m3) const {
     const Scalar ua = vc_ - liquid_from_m3;
     const Scalar ub = vc_ - liquid_to_m3;
     if (!(ub <= u_end_) || !(ua >= u0_) || !(ub >= ua)) return Scalar(-1);
+    // No liquid to release takes no time; (B3) in difference form is 0 / 0 at
+    // the stall volume (cos theta = 0 at u = beta), e.g. for an empty tank at
+    // zero overpressure.
+    if (!(ub > ua)) return Scalar(0);
     if (isothermal_) return (beta_ / kappa_) * g_iso(ua, ub - ua);
     // dt = du / Q(u), Simpson with 200 panels (offline use).
     const int n = 200;
@@ -207,15 +215,19 @@ class BlowdownModel {
     // u''' = A q / u, u'''' = -A (A / (2u) + 3 q^2 / u^2), A = kappa^2 beta / u^2).
     // The first omitted term is ~ u (tau q / u)^5: below the rounding of u
     // when tau q / u < kSeriesRatio (double (eps/4)^(1/5) = 4.5e-4, float
-    // 0.027; a 2 ms step at the paper's 240 kPa has 8e-5).
+    // 0.027; a 2 ms step at the paper's 240 kPa has 8e-5). The terms also go
+    // as powers of A tau / q (tau over the time scale q / |u''| of the stall),
+    // which must be as small: near the stall q -> 0, and with tau q / u small
+    // alone the -A tau^2 / 4 term made du < 0 (liquid flowing back in, e.g.
+    // 1e-6 Pa of overpressure; 1e-4 at 2 ms and 240 kPa).
     const Scalar dp = x.pressure_pa - pa_;
     if (dp > Scalar(0)) {
       const Scalar q = kq_ * std::sqrt(dp);
       const Scalar inv_u = Scalar(1) / u;
       const Scalar ratio = open_s * q * inv_u;
       const Scalar series_max = std::is_same<Scalar, float>::value ? Scalar(0.02) : Scalar(4e-4);
-      if (ratio < series_max) {
-        const Scalar a = k2b_ * inv_u * inv_u;
+      const Scalar a = k2b_ * inv_u * inv_u;
+      if (ratio < series_max && a * open_s < series_max * q) {
         const Scalar t2 = open_s * open_s;
         const Scalar du = q * open_s - Scalar(0.25) * a * t2 +
                           a * q * open_s * t2 * inv_u / Scalar(6) -

@@ -54,6 +54,19 @@ struct TankSpec {
         !(dry_mass_kg > Scalar(0))) {
       return Status::kInvalidParameter;
     }
+    // Physical ranges: a container of 1e-7 to 1 m^3 (0.1 ml to 1000 l), liquids from 10 to
+    // 2e4 kg/m^3 (every liquid; mercury is 1.35e4), ambient pressure from 100 Pa
+    // to 10 MPa and up to 10 MPa of overpressure, a dry mass of 1 g to 1 t (the
+    // vehicle range, model/quadrotor_params.hpp). Within them every derived
+    // quantity is finite in float (mass <= 2.1e4 kg, p0 u0 / p_amb <= 2e5 m^3);
+    // positivity alone let a 1.8e308 m^3 container give an infinite mass, and a
+    // denormal one a NaN open time (blowdown_model.hpp).
+    if (!(container_volume_m3 >= Scalar(1e-7)) || !(container_volume_m3 <= Scalar(1)) || !(fluid_density_kg_m3 >= Scalar(10)) ||
+        !(fluid_density_kg_m3 <= Scalar(2e4)) || !(ambient_pressure_pa >= Scalar(100)) ||
+        !(ambient_pressure_pa <= Scalar(1e7)) || !(initial_gauge_pressure_pa <= Scalar(1e7)) ||
+        !(dry_mass_kg >= Scalar(1e-3)) || !(dry_mass_kg <= Scalar(1e3))) {
+      return Status::kInvalidParameter;
+    }
     return Status::kOk;
   }
 };

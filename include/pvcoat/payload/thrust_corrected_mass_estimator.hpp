@@ -98,9 +98,14 @@ struct ThrustCorrectionOptions {
                         gate_sigma, min_tilt_cos, max_gap_s};
     for (Scalar x : v) {
       if (!std::isfinite(x)) return Status::kNonFinite;
-      if (x < Scalar(0)) return Status::kInvalidParameter;
+      // At most 1e6, so that the squares (variances, 1e12) and their products
+      // with the Jacobians stay far from float's overflow: a finite sigma of
+      // 1e300 made the initial covariance inf.
+      if (x < Scalar(0) || !(x <= Scalar(1e6))) return Status::kInvalidParameter;
     }
-    if (!(sigma_accel_m_s2 > Scalar(0)) || !(gate_sigma > Scalar(0)) || !(max_gap_s > Scalar(0)) ||
+    // sigma_accel >= 1e-6 m/s^2 (0.1 ug, below any accelerometer's noise):
+    // 5.8e-305 squared to 0, and the innovation variance to an infinite NIS.
+    if (!(sigma_accel_m_s2 >= Scalar(1e-6)) || !(gate_sigma > Scalar(0)) || !(max_gap_s > Scalar(0)) ||
         min_tilt_cos > Scalar(1)) {
       return Status::kInvalidParameter;
     }
@@ -198,14 +203,20 @@ class ThrustCorrectedMassEstimator {
   }
 
   /// Predicts to t_s and fuses one measurement. kOk also when the measurement
-  /// was gated or skipped (see gated_count(), measurement_used()).
+  /// was gated or skipped (see gated_count(), measurement_used()). kNonFinite,
+  /// kOutOfOrder, or kOutOfRange outside thrust [0, 1e7] N, |a_z| <= 1e3 m/s^2,
+  /// ge_ratio [0.5, 2] or a quaternion norm off 1 by more than 1e-3.
   Status update(double t_s, const ThrustMeasurement<Scalar>& z) {
     if (!std::isfinite(t_s) || !std::isfinite(z.thrust_cmd_n) || !std::isfinite(z.ge_ratio) ||
         !z.q_wb.coeffs().allFinite() || !std::isfinite(z.accel_z_w_m_s2)) {
       return Status::kNonFinite;
     }
     if (t_s < clock_.time_s()) return Status::kOutOfOrder;
-    if (z.thrust_cmd_n < Scalar(0) || !(z.ge_ratio >= Scalar(0.5)) || !(z.ge_ratio <= Scalar(2)) ||
+    // Physical ranges (kOutOfRange): thrust in [0, 1e7] N and |a_z| <= 1e3 m/s^2,
+    // the cascade's bounds; an acceleration of 1.8e308 m/s^2 squared its
+    // innovation to an infinite NIS that stayed behind kOk.
+    if (z.thrust_cmd_n < Scalar(0) || !(z.thrust_cmd_n <= Scalar(1e7)) ||
+        !(std::abs(z.accel_z_w_m_s2) <= Scalar(1e3)) || !(z.ge_ratio >= Scalar(0.5)) || !(z.ge_ratio <= Scalar(2)) ||
         std::abs(z.q_wb.norm() - Scalar(1)) > ScalarTraits<Scalar>::kUnitNormBand) {
       return Status::kOutOfRange;
     }
@@ -259,17 +270,29 @@ class ThrustCorrectedMassEstimator {
         PH.coeffRef(i) = P.coeff(i, 0) * H.coeff(0) + P.coeff(i, 1) * H.coeff(1) +
                          P.coeff(i, 2) * H.coeff(2) + P.coeff(i, 3) * H.coeff(3);
       }
-      const Scalar inv_s = Scalar(1) / (H.dot(PH) + square(params_.sigma_accel_m_s2));
-      nis = nu * nu * inv_s;
-      if (nis <= square(params_.gate_sigma)) {
+      const Scalar hph = H.dot(PH);
+      const Scalar inv_s = Scalar(1) / (hph + square(params_.sigma_accel_m_s2));
+      if (hph >= Scalar(0)) nis = nu * nu * inv_s;  // else last_nis() stays the last valid one
+      // H P H^T >= 0 for a positive semi-definite P, and the update must leave
+      // a non-negative diagonal; either failing means P lost definiteness by
+      // cancellation (an initial sigma_mass of 1e6 kg against a 0.3 m/s^2
+      // accelerometer gave S < 0, a NIS of -2098 that passed the gate and a
+      // gain of the wrong sign). Such a measurement is not fused and counts
+      // as gated.
+      bool fuse = hph >= Scalar(0) && nu * nu * inv_s <= square(params_.gate_sigma);
+      if (fuse) {
         const Vec K = PH * inv_s;
-        x += K * nu;
         // P - K S K^T = P - (PH PH^T) / S: (PH_i PH_j) / S is bitwise symmetric.
-        P.noalias() -= (PH * PH.transpose()) * inv_s;
-        used = true;
-      } else {
-        ++gated;
+        Mat P_upd = P;
+        P_upd.noalias() -= (PH * PH.transpose()) * inv_s;
+        fuse = P_upd.diagonal().minCoeff() >= Scalar(0);
+        if (fuse) {
+          x += K * nu;
+          P = P_upd;
+          used = true;
+        }
       }
+      if (!fuse) ++gated;
       project(x, P);
     }
     if (!finite(x, P)) return Status::kNonFinite;

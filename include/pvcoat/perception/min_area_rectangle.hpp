@@ -81,7 +81,10 @@ inline Status min_area_rectangle(const Vector2<Scalar>* hull, int n, Rectangle2<
     const Scalar a_min = (at(l) - o).dot(e);
     const Scalar b_max = (at(k) - o).dot(nl);
     const Scalar area = (a_max - a_min) * b_max;
-    if (best_area < Scalar(0) || area < best_area) {
+    // Both factors are >= 0 for a convex CCW hull; a loop that is not one can
+    // make both negative, a positive area of a rectangle with negative sides.
+    const bool sides = a_max - a_min >= Scalar(0) && b_max >= Scalar(0);
+    if (sides && (best_area < Scalar(0) || area < best_area)) {
       best_area = area;
       best.axis = e;
       best.half_a = Scalar(0.5) * (a_max - a_min);

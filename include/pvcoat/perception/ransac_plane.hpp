@@ -116,10 +116,11 @@ class RansacPlaneFitter {
   void reseed(std::uint64_t seed) { sampler_.reseed(seed); }
   Sampler& sampler() { return sampler_; }
 
-  /// Adopts all of pts[0..n-1]. Non-finite points (no depth return) are
-  /// skipped. kInvalidParameter for a null pointer or n < 0, kNonFinite or
-  /// kInvalidParameter for a bad pose, kDegenerate for fewer than 3 finite
-  /// points. The previous point set is kept on failure.
+  /// Adopts all of pts[0..n-1]. Non-finite points (no depth return) and
+  /// points whose world position is not finite are skipped. kInvalidParameter
+  /// for a null pointer or n < 0, kNonFinite or kInvalidParameter for a bad
+  /// pose, kDegenerate for fewer than 3 such points. The previous point set
+  /// is kept on failure.
   Status set_points(const Point* pts, int n, const CameraPose<Scalar>& T_wc = {}) {
     if (pts == nullptr || n < 0) return Status::kInvalidParameter;
     return gather(T_wc, n, [&](int k) -> const Point& { return pts[k]; },
@@ -266,13 +267,17 @@ class RansacPlaneFitter {
     if (ps != Status::kOk) return ps;
     // A fixed stride keeps the spatial spread of a region larger than the buffer.
     const int stride = n > MaxPoints ? (n + MaxPoints - 1) / MaxPoints : 1;
+    // A finite camera point can leave the range in the world frame (3e38 m
+    // turned by the pose is inf in float): skipped like a missing depth, so
+    // the buffer never holds a non-finite point.
+    auto usable = [&](const Point& p) { return all_finite(p) && all_finite(T_wc.to_world(p)); };
     int finite = 0;
-    for (int k = 0; k < n; k += stride) finite += all_finite(get(k)) ? 1 : 0;
+    for (int k = 0; k < n; k += stride) finite += usable(get(k)) ? 1 : 0;
     if (finite < 3) return Status::kDegenerate;
     int m = 0;
     for (int k = 0; k < n && m < MaxPoints; k += stride) {
       const Point& p = get(k);
-      if (!all_finite(p)) continue;
+      if (!usable(p)) continue;
       pts_[idx(m)] = T_wc.to_world(p);
       src_[idx(m)] = src(k);
       ++m;

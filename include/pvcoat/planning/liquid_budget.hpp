@@ -213,8 +213,8 @@ int feed_sweeps(const CoveragePath<Scalar, MaxLegs>& path, const payload::Blowdo
 }  // namespace detail
 
 /// Speeds (L1) and budget for the sweeps of `path` from coverage.first_sweep
-/// on, with `liquid_m3` in the tank now and the flow scale s_q (> 0; 1 if the
-/// flight side has none). kNotInitialized for a path not planned over the
+/// on, with `liquid_m3` in the tank now and the flow scale s_q (in [1e-3, 1e3];
+/// 1 if the flight side has none). kNotInitialized for a path not planned over the
 /// whole panel; kNonFinite / kInvalidParameter for bad inputs or options;
 /// kOutOfRange when first_sweep is not a sweep of the path or (L2) leaves
 /// below 1 mm/s (an overrun too short to reach a cruise); kCapacityFull as
@@ -232,7 +232,9 @@ Status plan_liquid(const CoveragePath<Scalar, MaxLegs>& path, const CoverageOpti
   Status s = opt.validate();
   if (s != Status::kOk) return s;
   if ((s = coverage.validate()) != Status::kOk) return s;
-  if (!(liquid_m3 >= Scalar(0)) || !(flow_scale > Scalar(0))) return Status::kInvalidParameter;
+  // s_q is a correction near 1: at 1e-308 the speeds L s_q / tau underflowed
+  // to 0 and max_flow_ratio = v_max / 0 was inf behind kCapacityFull.
+  if (!(liquid_m3 >= Scalar(0)) || !within(flow_scale, Scalar(1e-3), Scalar(1e3))) return Status::kInvalidParameter;
   if (path.sweep_count() > MaxSweeps) return Status::kCapacityFull;
   const int first = coverage.first_sweep;
   if (first >= path.sweep_count()) return Status::kOutOfRange;

@@ -144,6 +144,18 @@ Scalar cv_unchecked(const payload::SprayFootprint<Scalar>& fp, const Layout& lay
   if (var < Scalar(0)) var = Scalar(0);
   return std::sqrt(var) / mean;
 }
+/// How far from its track one pass lays liquid: 9 sigma beyond the outer
+/// nozzle (exp(-40)). The CV sums the 2 reach / d + 1 passes that reach a point.
+template <typename Scalar, typename Layout>
+Scalar pass_reach(const payload::SprayFootprint<Scalar>& fp, const Layout& layout, Scalar h,
+                  const SweepSpacingOptions<Scalar>& opt) {
+  Scalar y_max = Scalar(0);
+  for (int n = 0; n < layout.count(); ++n) {
+    const Scalar y = std::abs(layout.offset_b(n).template head<2>().dot(opt.cross_track_b));
+    y_max = y > y_max ? y : y_max;
+  }
+  return Scalar(9) * fp.sigma_m(h) + y_max;
+}
 template <typename Scalar, typename Layout>
 Status check_inputs(const payload::SprayFootprint<Scalar>& fp, const Layout& layout, Scalar h,
                     const SweepSpacingOptions<Scalar>& opt) {
@@ -159,13 +171,22 @@ Status check_inputs(const payload::SprayFootprint<Scalar>& fp, const Layout& lay
       layout.count() < 1) {
     return Status::kInvalidParameter;
   }
+  // sigma0 + growth h can overflow to inf or underflow to 0 for valid parts
+  // (the densities 0 everywhere, the CV 0 / 0), and the densities ~ 1 / sigma
+  // square to inf below 1e-154 m in double. 1 um is below any droplet.
+  const Scalar sg = fp.sigma_m(h);
+  if (!is_finite(sg) || !(sg >= Scalar(1e-6))) return Status::kOutOfRange;
   return Status::kOk;
 }
 }  // namespace detail
 
 /// CV across the track of passes `spacing_m` apart at height h_m. kNonFinite;
 /// kInvalidParameter for an invalid footprint or layout, h outside (0, 100] m,
-/// spacing outside (0, 10] m or bad options.
+/// spacing outside (0, 10] m or bad options; kOutOfRange for a sigma at h that
+/// is not a finite number of at least 1 um, or a spacing below 1e-3 sigma or above
+/// `samples` sigma (the Riemann sum needs a step below sigma: beyond it every
+/// sample could miss the passes, and the closed form's terms grow as d / sigma),
+/// or below 1e-4 of the pass's reach (over 2e4 passes per sample: bounded work).
 template <typename Scalar, typename Layout>
 Result<Scalar> cross_track_cv(const payload::SprayFootprint<Scalar>& fp, const Layout& layout, Scalar h_m,
                               Scalar spacing_m, const SweepSpacingOptions<Scalar>& opt = {}) {
@@ -173,14 +194,22 @@ Result<Scalar> cross_track_cv(const payload::SprayFootprint<Scalar>& fp, const L
   if (s != Status::kOk) return Result<Scalar>::failure(s);
   if (!is_finite(spacing_m)) return Result<Scalar>::failure(Status::kNonFinite);
   if (!(spacing_m > Scalar(0)) || !(spacing_m <= Scalar(10))) return Result<Scalar>::failure(Status::kInvalidParameter);
-  if (!(spacing_m >= Scalar(1e-3) * fp.sigma_m(h_m))) return Result<Scalar>::failure(Status::kOutOfRange);
+  const Scalar sg = fp.sigma_m(h_m);
+  if (!(spacing_m >= Scalar(1e-3) * sg) || !(spacing_m <= static_cast<Scalar>(opt.samples) * sg) ||
+      !(detail::pass_reach(fp, layout, h_m, opt) <= Scalar(1e4) * spacing_m)) {
+    return Result<Scalar>::failure(Status::kOutOfRange);
+  }
   return Result<Scalar>::success(detail::cv_unchecked(fp, layout, h_m, spacing_m, opt));
 }
 
 /// Largest spacing with CV <= target_cv that tolerates a spacing error of
 /// +-opt.spacing_tolerance_m (see the header comment). Also kInvalidParameter
-/// for a target outside (0, 1] or a tolerance outside [0, 1] m; kDegenerate
-/// when no spacing from sigma / 8 up meets the target over its window.
+/// for a target outside (0, 1] or a tolerance outside [0, 1] m; kOutOfRange as
+/// cross_track_cv for sigma and the reach (at the scan's first spacing, sigma /
+/// 8: a bar over 1e3 sigma wide), or when the scan would take more than 1e4
+/// steps of sigma / 16 (samples above 625: the work stays bounded); kDegenerate when no
+/// spacing from sigma / 8 up to `samples` sigma (cross_track_cv's range) meets
+/// the target over its window.
 template <typename Scalar, typename Layout>
 Result<Scalar> max_spacing_for_cv(const payload::SprayFootprint<Scalar>& fp, const Layout& layout, Scalar h_m,
                                   Scalar target_cv, const SweepSpacingOptions<Scalar>& opt = {}) {
@@ -200,11 +229,18 @@ Result<Scalar> max_spacing_for_cv(const payload::SprayFootprint<Scalar>& fp, con
     if (r0 + y > reach) reach = r0 + y;
   }
   const Scalar step = sg / Scalar(16), d0 = sg / Scalar(8);
-  const Scalar d_max = Scalar(2) * reach + tol > Scalar(10) ? Scalar(10) : Scalar(2) * reach + tol;
-  const int n_grid = static_cast<int>(std::ceil((d_max - d0) / step)) + 1;
+  Scalar d_max = Scalar(2) * reach + tol > Scalar(10) ? Scalar(10) : Scalar(2) * reach + tol;
+  // No farther than cross_track_cv computes: `samples` sigma.
+  const Scalar d_sampled = static_cast<Scalar>(opt.samples) * sg;
+  d_max = d_max < d_sampled ? d_max : d_sampled;
+  if (!(d_max - d0 <= Scalar(1e4) * step) || !(detail::pass_reach(fp, layout, h_m, opt) <= Scalar(1e4) * d0)) {
+    return R::failure(Status::kOutOfRange);
+  }
+  const int n_grid = static_cast<int>(std::floor((d_max - d0) / step)) + 1;  // the last point at most d_max
   const auto ok_at = [&](Scalar d) { return detail::cv_unchecked(fp, layout, h_m, d, opt) <= target_cv; };
   // Window [d - tol, d + tol] checked on the grid and at its ends; the
   // largest grid spacing whose window holds, then bisected up to the next.
+  if (!(tol <= d_max)) return R::failure(Status::kDegenerate);  // no window fits (and tol / step fits an int)
   const int w = static_cast<int>(std::ceil(tol / step));
   int run = 0, best = -1;  // consecutive ok grid points ending at i
   for (int i = 0; i < n_grid; ++i) {
@@ -220,7 +256,8 @@ Result<Scalar> max_spacing_for_cv(const payload::SprayFootprint<Scalar>& fp, con
   }
   if (best < 0) return R::failure(Status::kDegenerate);
   // The grid window reaches up to a step past tol: the edge is within two steps.
-  Scalar lo = d0 + Scalar(best) * step, hi = lo + Scalar(2) * step;
+  // No farther than d_max: the grid (by ceil) and the bisection went past 10 m.
+  Scalar lo = d0 + Scalar(best) * step, hi = lo + Scalar(2) * step < d_max ? lo + Scalar(2) * step : d_max;
   while (hi - lo > Scalar(1e-4) * lo) {
     const Scalar mid = Scalar(0.5) * (lo + hi);
     (ok_at(mid + tol) && ok_at(mid) ? lo : hi) = mid;

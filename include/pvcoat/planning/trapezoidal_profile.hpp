@@ -59,15 +59,17 @@ struct TrapezoidalProfile {
     const Scalar d_acc = Scalar(0.5) * a_m_s2 * t_acc_s * t_acc_s;
     if (!(t > Scalar(0))) {
       s = Scalar(0), sd = Scalar(0), sdd = Scalar(0);
+    } else if (!(t < duration_s)) {
+      // At rest at the end first: when the ramps are below the rounding of a
+      // long duration, T = t_acc + t_cruise and the cruise branch took t = T.
+      s = length_m, sd = Scalar(0), sdd = Scalar(0);
     } else if (t < t_acc_s) {
       s = Scalar(0.5) * a_m_s2 * t * t, sd = a_m_s2 * t, sdd = a_m_s2;
     } else if (t <= t_acc_s + t_cruise_s) {
       s = d_acc + v_peak_m_s * (t - t_acc_s), sd = v_peak_m_s, sdd = Scalar(0);
-    } else if (t < duration_s) {
+    } else {
       const Scalar tau = duration_s - t;
       s = length_m - Scalar(0.5) * a_m_s2 * tau * tau, sd = a_m_s2 * tau, sdd = -a_m_s2;
-    } else {
-      s = length_m, sd = Scalar(0), sdd = Scalar(0);
     }
   }
 
