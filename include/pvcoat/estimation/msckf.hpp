@@ -209,6 +209,11 @@ class Msckf {
   /// kOutOfRange, nothing changed, if that step is outside propagate()'s ranges).
   /// A non-finite pixel or a camera index > 1 rejects the whole frame;
   /// pixels outside the image or duplicates are skipped and counted.
+  /// kDegenerate is the one Status that does not mean "unchanged"
+  /// (core/status.hpp): the frame was taken in (its clone added, its tracks
+  /// ingested, the oldest clone possibly marginalised) but the EKF update was
+  /// refused because it would have lost definiteness or left a non-finite
+  /// state; the filter flies on propagation until the next frame.
   Status update(double t_s, const Observation* obs, int n_obs, MsckfFrameStats* stats_out = nullptr);
 
  private:
