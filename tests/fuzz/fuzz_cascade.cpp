@@ -43,14 +43,13 @@ namespace {
 
 using pvcoat::Status;
 using pvcoat::fuzz::Input;
+using pvcoat::fuzz::num;
+using pvcoat::fuzz::same_bits;
+using pvcoat::fuzz::same_coeffs;
 
 template <typename S>
 using Vec3 = pvcoat::Vector3<S>;
 
-template <typename S>
-S num(Input& in, double lo, double hi) {
-  return static_cast<S>(in.number(lo, hi));
-}
 
 template <typename S>
 Vec3<S> vec(Input& in, double lo, double hi) {
@@ -58,18 +57,6 @@ Vec3<S> vec(Input& in, double lo, double hi) {
   return Vec3<S>(x, y, z);
 }
 
-/// Bitwise equality (NaN equals the same NaN): "unchanged" means unchanged.
-template <typename T>
-bool same_bits(const T& a, const T& b) {
-  static_assert(std::is_trivially_copyable<T>::value, "");
-  return std::memcmp(&a, &b, sizeof(T)) == 0;
-}
-template <typename Derived>
-bool same_coeffs(const Eigen::DenseBase<Derived>& a, const Eigen::DenseBase<Derived>& b) {
-  using S = typename Derived::Scalar;
-  typename Derived::PlainObject pa = a, pb = b;
-  return std::memcmp(pa.data(), pb.data(), sizeof(S) * static_cast<std::size_t>(pa.size())) == 0;
-}
 
 template <typename S>
 bool same_output(const pvcoat::control::CascadeOutput<S>& a, const pvcoat::control::CascadeOutput<S>& b) {

@@ -41,28 +41,16 @@ namespace {
 
 using pvcoat::Status;
 using pvcoat::fuzz::Input;
+using pvcoat::fuzz::as;
+using pvcoat::fuzz::num;
+using pvcoat::fuzz::vec3;
+using pvcoat::fuzz::eps;
+using pvcoat::fuzz::finite;
+using pvcoat::fuzz::Snapshot;
 namespace g = pvcoat::geometry;
 
-template <typename T>
-struct Snapshot {
-  unsigned char bytes[sizeof(T)];
-  explicit Snapshot(const T& x) { std::memcpy(bytes, &x, sizeof(T)); }
-  bool same(const T& x) const { return std::memcmp(bytes, &x, sizeof(T)) == 0; }
-};
 
-/// A double as Scalar: out-of-range doubles become +-inf, as IEEE rounding does.
-template <typename Scalar>
-Scalar as(double d) {
-  const double m = static_cast<double>(std::numeric_limits<Scalar>::max());
-  if (d > m) return std::numeric_limits<Scalar>::infinity();
-  if (d < -m) return -std::numeric_limits<Scalar>::infinity();
-  return static_cast<Scalar>(d);
-}
 
-template <typename Scalar>
-Scalar num(Input& in, double lo, double hi) {
-  return as<Scalar>(in.number(lo, hi));
-}
 
 template <typename Scalar>
 pvcoat::Vector2<Scalar> vec2(Input& in, double lo, double hi) {
@@ -71,23 +59,8 @@ pvcoat::Vector2<Scalar> vec2(Input& in, double lo, double hi) {
   return pvcoat::Vector2<Scalar>(x, y);
 }
 
-template <typename Scalar>
-pvcoat::Vector3<Scalar> vec3(Input& in, double lo, double hi) {
-  const Scalar x = num<Scalar>(in, lo, hi);
-  const Scalar y = num<Scalar>(in, lo, hi);
-  const Scalar z = num<Scalar>(in, lo, hi);
-  return pvcoat::Vector3<Scalar>(x, y, z);
-}
 
-template <typename Scalar>
-constexpr Scalar eps() {
-  return std::numeric_limits<Scalar>::epsilon();
-}
 
-template <typename Scalar>
-bool finite(Scalar x) {
-  return std::isfinite(x);
-}
 
 /// Invariants of a stored polygon (see the header comment).
 template <typename Scalar, int Cap>

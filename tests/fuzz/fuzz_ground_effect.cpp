@@ -35,6 +35,8 @@ namespace {
 
 using pvcoat::Status;
 using pvcoat::fuzz::Input;
+using pvcoat::fuzz::num;
+using pvcoat::fuzz::same_bits;
 
 template <typename S>
 using Vec3 = pvcoat::Vector3<S>;
@@ -42,17 +44,9 @@ template <typename S>
 using Vec4 = pvcoat::Vector4<S>;
 
 template <typename S>
-S num(Input& in, double lo, double hi) {
-  return static_cast<S>(in.number(lo, hi));
-}
-template <typename S>
 Vec3<S> vec(Input& in, double lo, double hi) {
   const S x = num<S>(in, lo, hi), y = num<S>(in, lo, hi), z = num<S>(in, lo, hi);
   return Vec3<S>(x, y, z);
-}
-template <typename T>
-bool same_bits(const T& a, const T& b) {
-  return std::memcmp(&a, &b, sizeof(T)) == 0;
 }
 
 template <typename S>

@@ -18,6 +18,8 @@
 #include <cstring>
 #include <limits>
 
+#include <Eigen/Core>
+
 namespace pvcoat::fuzz {
 
 class Input {
@@ -81,6 +83,65 @@ class Input {
 [[noreturn]] inline void fail(const char* what, const char* file, int line) {
   std::fprintf(stderr, "invariant broken: %s (%s:%d)\n", what, file, line);
   std::abort();
+}
+
+
+/// A double as Scalar: out-of-range doubles become +-inf, as IEEE rounding
+/// does (a plain static_cast of 1e300 to float is undefined behaviour).
+template <typename Scalar>
+Scalar as(double d) {
+  const double m = static_cast<double>(std::numeric_limits<Scalar>::max());
+  if (d > m) return std::numeric_limits<Scalar>::infinity();
+  if (d < -m) return -std::numeric_limits<Scalar>::infinity();
+  return static_cast<Scalar>(d);
+}
+
+/// Input::number() in Scalar.
+template <typename Scalar>
+Scalar num(Input& in, double lo, double hi) {
+  return as<Scalar>(in.number(lo, hi));
+}
+
+/// Three numbers, drawn x, y, z in that order (an Eigen constructor's
+/// arguments are evaluated in an order the compiler chooses).
+template <typename Scalar>
+Eigen::Matrix<Scalar, 3, 1> vec3(Input& in, double lo, double hi) {
+  const Scalar x = num<Scalar>(in, lo, hi);
+  const Scalar y = num<Scalar>(in, lo, hi);
+  const Scalar z = num<Scalar>(in, lo, hi);
+  return Eigen::Matrix<Scalar, 3, 1>(x, y, z);
+}
+
+template <typename Scalar>
+constexpr Scalar eps() {
+  return std::numeric_limits<Scalar>::epsilon();
+}
+
+template <typename Scalar>
+bool finite(Scalar x) {
+  return std::isfinite(x);
+}
+
+/// Bitwise equality (a NaN equals the same NaN): "unchanged" means unchanged.
+template <typename T>
+bool same_bits(const T& a, const T& b) {
+  return std::memcmp(&a, &b, sizeof(T)) == 0;
+}
+
+/// An object's bytes, to check later that a rejected call left it as it was.
+template <typename T>
+struct Snapshot {
+  unsigned char bytes[sizeof(T)];
+  explicit Snapshot(const T& x) { std::memcpy(bytes, &x, sizeof(T)); }
+  bool same(const T& x) const { return std::memcmp(bytes, &x, sizeof(T)) == 0; }
+};
+
+/// Bitwise equality of two Eigen expressions' coefficients.
+template <typename Derived>
+bool same_coeffs(const Eigen::DenseBase<Derived>& a, const Eigen::DenseBase<Derived>& b) {
+  using S = typename Derived::Scalar;
+  typename Derived::PlainObject pa = a, pb = b;
+  return std::memcmp(pa.data(), pb.data(), sizeof(S) * static_cast<std::size_t>(pa.size())) == 0;
 }
 
 }  // namespace pvcoat::fuzz

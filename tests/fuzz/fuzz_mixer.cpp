@@ -45,6 +45,8 @@ namespace {
 
 using pvcoat::Status;
 using pvcoat::fuzz::Input;
+using pvcoat::fuzz::num;
+using pvcoat::fuzz::same_coeffs;
 using pvcoat::model::RotorSpin;
 
 template <typename S>
@@ -52,17 +54,7 @@ using Vec3 = pvcoat::Vector3<S>;
 template <typename S>
 using Vec4 = pvcoat::Vector4<S>;
 
-template <typename S>
-S num(Input& in, double lo, double hi) {
-  return static_cast<S>(in.number(lo, hi));
-}
 
-template <typename Derived>
-bool same_coeffs(const Eigen::DenseBase<Derived>& a, const Eigen::DenseBase<Derived>& b) {
-  using S = typename Derived::Scalar;
-  typename Derived::PlainObject pa = a, pb = b;
-  return std::memcmp(pa.data(), pb.data(), sizeof(S) * static_cast<std::size_t>(pa.size())) == 0;
-}
 
 template <typename S>
 bool same_output(const pvcoat::allocation::MixerOutput<S>& a, const pvcoat::allocation::MixerOutput<S>& b) {

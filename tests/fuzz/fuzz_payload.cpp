@@ -45,16 +45,10 @@ namespace {
 
 using pvcoat::Status;
 using pvcoat::fuzz::Input;
+using pvcoat::fuzz::num;
+using pvcoat::fuzz::same_bits;
 using namespace pvcoat::payload;
 
-template <typename S>
-S num(Input& in, double lo, double hi) {
-  return static_cast<S>(in.number(lo, hi));
-}
-template <typename T>
-bool same_bits(const T& a, const T& b) {
-  return std::memcmp(&a, &b, sizeof(T)) == 0;
-}
 template <typename S>
 double eps() {
   return std::is_same<S, float>::value ? 1.2e-7 : 2.3e-16;
