@@ -1,10 +1,12 @@
-// plan_coverage — the coating plan for a panel given by its corners, for a
+// plan_coverage — the coating plan for a panel (or a row of panels, --corners
+// repeated) given by its corners, for a
 // flight stack that flies it itself: the sampled trajectory with its valve
 // command as CSV, the valve windows, the liquid budget of the tank and the
 // fleet arithmetic, from the library's planner alone (no simulator).
 //
 // The plan: planning::CoveragePath (sweeps along the panel's short side,
-// stepped up its long side, at the standoff from the plane), sweep spacing
+// stepped up its long side, at the standoff from the plane; along the row's
+// axis for a row, the valve closed over the gaps), sweep spacing
 // 7 cm for the paper's single jet or, for a bar, the widest whose film CV is
 // <= 25 % by the footprint (planning::max_spacing_for_cv), and sweep speeds
 // that follow the tank's blowdown for the target film
@@ -23,8 +25,10 @@
 #include <cstdlib>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "pvcoat/geometry/panel.hpp"
+#include "pvcoat/geometry/panel_array.hpp"
 #include "pvcoat/payload/blowdown_model.hpp"
 #include "pvcoat/payload/nozzle_layout.hpp"
 #include "pvcoat/payload/spray_footprint.hpp"
@@ -39,10 +43,11 @@ namespace {
 using pvcoat::Status;
 using V3 = pvcoat::Vector3<double>;
 constexpr int kMaxLegs = 256;
+constexpr int kMaxPanels = 8;
+using Row = pvcoat::geometry::PanelArray<double, kMaxPanels>;
 
 struct Options {
-  std::array<V3, 4> corners{};
-  bool have_corners = false;
+  std::vector<std::array<V3, 4>> panels;
   bool have_start = false;
   V3 start = V3::Zero();
   double standoff_m = 0.25;
@@ -62,7 +67,8 @@ struct Options {
 int usage(FILE* f, int status) {
   std::fprintf(f,
                "usage: plan_coverage --corners x,y,z;x,y,z;x,y,z;x,y,z [options]\n"
-               "  --corners C            the panel's 4 corners, world frame z up, m, any order (required)\n"
+               "  --corners C            the panel's 4 corners, world frame z up, m, any order (required);\n"
+               "                         repeat it for a row of up to 8 coplanar panels (one route, valve shut over gaps)\n"
                "  --start x,y,z          where the approach starts, m (1.5 m above the panel centre)\n"
                "  --standoff-m H         nozzle distance from the panel plane, m (0.25)\n"
                "  --nozzle single|bar    the paper's jet with 7 cm sweeps, or a bar (single)\n"
@@ -98,14 +104,16 @@ Options parse(int argc, char** argv) {
     if (i + 1 >= argc) fail("option '" + a + "' needs a value (or is unknown); see --help");
     const std::string v = argv[++i];
     if (a == "--corners") {
+      if (o.panels.size() >= static_cast<std::size_t>(kMaxPanels)) fail("at most 8 panels (--corners given too often)");
+      std::array<V3, 4> corners{};
       std::size_t pos = 0;
       for (std::size_t k = 0; k < 4; ++k) {
         const std::size_t at = v.find(';', pos);
         if ((k == 3) != (at == std::string::npos)) fail("--corners needs 4 points x,y,z separated by ';'");
-        o.corners[k] = point("--corners", v.substr(pos, k == 3 ? std::string::npos : at - pos));
+        corners[k] = point("--corners", v.substr(pos, k == 3 ? std::string::npos : at - pos));
         pos = at + 1;
       }
-      o.have_corners = true;
+      o.panels.push_back(corners);
     } else if (a == "--start") {
       o.start = point("--start", v);
       o.have_start = true;
@@ -153,7 +161,7 @@ Options parse(int argc, char** argv) {
       fail("unknown option '" + a + "'; see --help");
     }
   }
-  if (!o.have_corners) fail("--corners is required; see --help");
+  if (o.panels.empty()) fail("--corners is required; see --help");
   return o;
 }
 
@@ -162,11 +170,17 @@ Options parse(int argc, char** argv) {
 int main(int argc, char** argv) {
   cli::program = "plan_coverage";
   const Options o = parse(argc, argv);
-  pvcoat::geometry::Panel<double> panel;
-  Status s = panel.from_corners(o.corners);
-  if (s != Status::kOk) fail(std::string("the corners are not one panel: ") + pvcoat::to_string(s));
+  Row panel;  // one panel is a row of one, planned in that panel's own frame
+  Status s = Status::kOk;
+  for (std::size_t j = 0; j < o.panels.size(); ++j) {
+    if ((s = panel.add_from_corners(o.panels[j])) != Status::kOk) {
+      fail("the corners of panel " + std::to_string(j + 1) + " are not one panel: " + pvcoat::to_string(s));
+    }
+  }
   V3 centre = V3::Zero();
-  for (const V3& c : panel.corners_w()) centre += 0.25 * c;
+  for (int j = 0; j < panel.panel_count(); ++j) {
+    for (const V3& c : panel.panel(j).corners_w()) centre += c / (4.0 * panel.panel_count());
+  }
   const V3 start = o.have_start ? o.start : V3(centre + 1.5 * V3::UnitZ());
 
   pvcoat::planning::CoverageOptions<double> cov;
@@ -186,8 +200,12 @@ int main(int argc, char** argv) {
     if (!d.ok()) fail(std::string("no sweep spacing for the bar: ") + pvcoat::to_string(d.status));
     cov.swath_m = d.value;
   }
-  auto path = std::make_unique<pvcoat::planning::CoveragePath<double, kMaxLegs>>();
-  if ((s = path->plan(panel, start, cov)) != Status::kOk) fail(std::string("no coverage plan: ") + pvcoat::to_string(s));
+  auto path = std::make_unique<pvcoat::planning::CoveragePath<double, kMaxLegs, kMaxPanels>>();
+  if ((s = path->plan(panel, start, cov)) != Status::kOk) {
+    fail(std::string("no coverage plan: ") + pvcoat::to_string(s) +
+         (panel.panel_count() > 1 && s == Status::kDegenerate ? " (are the panels one plane, within 3 cm?)" : "") +
+         (panel.panel_count() > 1 && s == Status::kOutOfRange ? " (is a gap too narrow for the valve leads?)" : ""));
+  }
 
   // Liquid: the paper's tank with --tank-ml in it.
   pvcoat::payload::TankSpec<double> tank;
@@ -229,11 +247,11 @@ int main(int argc, char** argv) {
   }
 
   double valve_s = 0.0;
-  for (int k = 0; k < path->flown_sweep_count(); ++k) valve_s += path->valve_window(k).flow_s;
-  std::printf("# plan: %d sweeps %.1f cm apart (%d flown), %.1f s, valve open %.1f s, %s\n", path->sweep_count(),
-              100.0 * path->sweep_spacing_m(), path->flown_sweep_count(), path->duration_s(), valve_s,
-              o.bar ? "bar" : "single jet");
-  for (int k = 0; k < path->flown_sweep_count(); ++k) {
+  for (int k = 0; k < path->valve_window_count(); ++k) valve_s += path->valve_window(k).flow_s;
+  std::printf("# plan: %d sweeps %.1f cm apart (%d flown), %.1f s, valve open %.1f s, %s, %d panel(s)\n",
+              path->sweep_count(), 100.0 * path->sweep_spacing_m(), path->flown_sweep_count(), path->duration_s(),
+              valve_s, o.bar ? "bar" : "single jet", panel.panel_count());
+  for (int k = 0; k < path->valve_window_count(); ++k) {
     const auto& w = path->valve_window(k);
     std::printf("# valve sweep %d: open %.3f s, close %.3f s\n", w.sweep, w.open_cmd_s, w.close_cmd_s);
   }

@@ -48,7 +48,8 @@ struct PanelCase {
 const PanelCase kCases[] = {{2.3, 1.1, 0.3, 12.4 * kPiD / 180.0},
                             {1.6, 1.0, 1.2, 25.0 * kPiD / 180.0},
                             {3.0, 0.8, -0.5, 0.0},
-                            {1.0, 0.95, 2.5, 0.1}};
+                            {1.0, 0.95, 2.5, 0.1},
+                            {1.7, 1.0, 30.0 * kPiD / 180.0, 35.0 * kPiD / 180.0}};
 
 /// Corners of a length x width panel centred at c: long side along yaw, tilted
 /// about it; returns the short-side unit axis too.
@@ -261,6 +262,199 @@ TYPED_TEST(PlanningTest, BadInputIsRefusedAndThePlanKept) {
   EXPECT_EQ(sp.p_w, smp.p_w);
   EXPECT_EQ(sp.v_w, smp.v_w);
   EXPECT_EQ(sp.a_w, smp.a_w);
+}
+
+// ---------------------------------------------------------------------------
+// Rows of panels (geometry::PanelArray): one route, the valve shut over gaps
+
+/// A row of n panels (each `along` wide on the row axis, `across` deep) with
+/// `gap` between neighbours, the row axis at `yaw` and the whole row tilted by
+/// `tilt` about it, centred at c. Returns the row axis too.
+template <typename S, int N>
+pvcoat::geometry::PanelArray<S, N> make_row(int n, double along, double across, double gap, double yaw, double tilt,
+                                            const Eigen::Vector3d& c, Eigen::Vector3d* row_axis = nullptr) {
+  const Eigen::Vector3d a(std::cos(yaw), std::sin(yaw), 0.0);
+  const Eigen::Vector3d b0(-std::sin(yaw), std::cos(yaw), 0.0);
+  const Eigen::Vector3d b = std::cos(tilt) * b0 + std::sin(tilt) * Eigen::Vector3d::UnitZ();
+  pvcoat::geometry::PanelArray<S, N> row;
+  for (int j = 0; j < n; ++j) {
+    const Eigen::Vector3d cj = c + (j - 0.5 * (n - 1)) * (along + gap) * a;
+    // Corners listed out of order on purpose: from_corners takes any order.
+    const std::array<Vector3<S>, 4> k = {(cj - 0.5 * along * a - 0.5 * across * b).cast<S>(),
+                                         (cj + 0.5 * along * a + 0.5 * across * b).cast<S>(),
+                                         (cj + 0.5 * along * a - 0.5 * across * b).cast<S>(),
+                                         (cj - 0.5 * along * a + 0.5 * across * b).cast<S>()};
+    EXPECT_EQ(row.add_from_corners(k), Status::kOk);
+  }
+  if (row_axis != nullptr) *row_axis = a;
+  return row;
+}
+
+TYPED_TEST(PlanningTest, RowOfPanelsIsOneRouteAlongTheRowWithTheValveShutOverTheGaps) {
+  using S = TypeParam;
+  pvcoat::sim::Random rng(11);
+  const double tol = std::is_same<S, float>::value ? 2e-5 : 1e-9;
+  const double along = 1.0, across = 1.7, gap = 0.3, lead = 0.08;
+  Eigen::Vector3d axis;
+  const auto row = make_row<S, 4>(3, along, across, gap, 30.0 * kPiD / 180.0, 20.0 * kPiD / 180.0,
+                                  Eigen::Vector3d(0.5, -1.0, 1.2), &axis);
+  auto path = std::make_unique<CoveragePath<S>>();
+  CoverageOptions<S> opt;
+  opt.open_lead_s = opt.close_lead_s = S(lead);
+  ASSERT_EQ(path->plan(row, Vector3<S>(S(-3), S(-3), S(2)), opt), Status::kOk);
+  const double swath = static_cast<double>(opt.swath_m);
+  // The strips span the row's depth; each sweep crosses all three panels.
+  EXPECT_EQ(path->sweep_count(), static_cast<int>(std::ceil(across / swath)));
+  ASSERT_EQ(path->flown_sweep_count(), path->sweep_count());
+  ASSERT_EQ(path->valve_window_count(), 3 * path->sweep_count());
+  EXPECT_NEAR(std::abs(path->sweep_axis_w().template cast<double>().dot(axis)), 1.0, 1e-5);
+  for (int k = 0; k < path->flown_sweep_count(); ++k) {
+    const auto& sp = path->sweep_span(k);
+    EXPECT_EQ(sp.window_count, 3);
+    EXPECT_EQ(sp.first_window, 3 * k);
+    EXPECT_NEAR(static_cast<double>(sp.on_panel_m), 3 * along, 1e-4);
+  }
+  // Impact lines of the sweeps, each at the standoff from the row's plane.
+  std::vector<std::array<Eigen::Vector3d, 2>> lines;
+  const auto& plane = row.panel(0).plane();
+  for (int i = 0; i < path->leg_count(); ++i) {
+    const auto& leg = path->leg(i);
+    if (leg.kind != LegKind::kSweep) continue;
+    const Vector3<S> a = leg.start_w, b = leg.start_w + leg.profile.length_m * leg.dir_w;
+    EXPECT_NEAR(static_cast<double>(plane.signed_distance_m(a)), static_cast<double>(opt.standoff_m), 1e-5);
+    lines.push_back({plane.point_below_w(a).template cast<double>(), plane.point_below_w(b).template cast<double>()});
+  }
+  ASSERT_EQ(static_cast<int>(lines.size()), path->sweep_count());
+  // Every point of every panel within half a swath of an impact line.
+  double worst = 0;
+  for (int j = 0; j < row.panel_count(); ++j) {
+    const auto& c = row.panel(j).corners_w();
+    for (int k = 0; k < 2000; ++k) {
+      const S s = S(rng.uniform()), t = S(rng.uniform());
+      const Eigen::Vector3d x = (c[0] + s * (c[1] - c[0]) + t * (c[3] - c[0])).template cast<double>();  // fitted: in order
+      double d = 1e9;
+      for (const auto& l : lines) d = std::min(d, seg_dist(x, l[0], l[1]));
+      worst = std::max(worst, d);
+    }
+  }
+  EXPECT_LE(worst, 0.5 * swath + tol);
+  // Open at t  <=>  the impact at t + lead is over a panel (not a gap), away
+  // from the switches themselves.
+  auto over_row = [&](const Vector2<S>& xy, S& edge) {
+    bool over = false;
+    edge = std::numeric_limits<S>::infinity();
+    for (int j = 0; j < row.panel_count(); ++j) {
+      over = over || row.panel(j).footprint().contains(xy);
+      edge = std::min(edge, std::abs(row.panel(j).footprint().max_edge_distance(xy)));
+    }
+    return over;
+  };
+  Eigen::Vector3d mid = Eigen::Vector3d::Zero();  // the middle panel's centre
+  for (const auto& x : row.panel(1).corners_w()) mid += 0.25 * x.template cast<double>();
+  const double T = static_cast<double>(path->duration_s()), dt = 1e-3;
+  int mismatches = 0, gap_samples = 0;
+  CoverageSample<S> now, later;
+  for (double t = static_cast<double>(path->approach_end_s()); t < T - lead; t += dt) {
+    ASSERT_EQ(path->sample(S(t), now), Status::kOk);
+    ASSERT_EQ(path->sample(S(t + lead), later), Status::kOk);
+    if (now.kind != LegKind::kSweep) {
+      EXPECT_FALSE(now.valve_open);
+      continue;
+    }
+    S edge;
+    const bool over = over_row(later.p_w.template head<2>(), edge);
+    if (now.valve_open != over && !(static_cast<double>(edge) < 0.3 * dt + 1e-5)) ++mismatches;
+    // Between two panels' projections: a gap the valve must be shut over.
+    const Eigen::Vector3d q = plane.point_below_w(later.p_w).template cast<double>();
+    const double u = (q - mid).dot(axis);
+    if (std::abs(std::abs(u) - 0.5 * (along + gap)) < 0.4 * gap) ++gap_samples;
+  }
+  EXPECT_EQ(mismatches, 0);
+  EXPECT_GT(gap_samples, 100);  // the check above did see gaps
+  // Every switch puts the impact exactly on a panel edge.
+  const double edge_tol = std::is_same<S, float>::value ? 1e-4 : 1e-9;
+  for (int k = 0; k < path->valve_window_count(); ++k) {
+    const auto& w = path->valve_window(k);
+    if (k > 0) {
+      EXPECT_GT(w.open_cmd_s, path->valve_window(k - 1).close_cmd_s);
+    }
+    for (double tc : {static_cast<double>(w.open_cmd_s), static_cast<double>(w.close_cmd_s)}) {
+      ASSERT_EQ(path->sample(S(tc + lead), later), Status::kOk);
+      S edge;
+      (void)over_row(later.p_w.template head<2>(), edge);
+      EXPECT_NEAR(static_cast<double>(edge), 0.0, edge_tol);
+    }
+  }
+}
+
+TYPED_TEST(PlanningTest, RowPanelsThatTouchShareOneValveWindowPerSweep) {
+  using S = TypeParam;
+  const auto row = make_row<S, 4>(3, 1.0, 1.7, 0.0, -0.7, 0.2, Eigen::Vector3d(0, 0, 1.0));
+  auto path = std::make_unique<CoveragePath<S>>();
+  ASSERT_EQ(path->plan(row, Vector3<S>(S(-3), S(0), S(2)), CoverageOptions<S>{}), Status::kOk);
+  ASSERT_EQ(path->valve_window_count(), path->flown_sweep_count());
+  for (int k = 0; k < path->flown_sweep_count(); ++k) {
+    EXPECT_EQ(path->sweep_span(k).window_count, 1);
+    EXPECT_NEAR(static_cast<double>(path->valve_window(k).on_panel_m), 3.0, 1e-4);
+  }
+}
+
+TYPED_TEST(PlanningTest, RowBadInputIsRefusedAndThePlanKept) {
+  using S = TypeParam;
+  const Vector3<S> start(S(-3), S(0), S(2));
+  auto path = std::make_unique<CoveragePath<S, 256, 3>>();
+  CoverageOptions<S> opt;
+  const auto row = make_row<S, 4>(3, 1.0, 1.7, 0.3, 0.4, 0.2, Eigen::Vector3d(0, 0, 1.0));
+  ASSERT_EQ(path->plan(row, start, opt), Status::kOk);
+  const S duration = path->duration_s();
+  const int windows = path->valve_window_count();
+  // An empty row; more panels than the path holds.
+  EXPECT_EQ(path->plan(pvcoat::geometry::PanelArray<S, 4>{}, start, opt), Status::kNotInitialized);
+  const auto four = make_row<S, 4>(4, 1.0, 1.7, 0.3, 0.4, 0.2, Eigen::Vector3d(0, 0, 1.0));
+  EXPECT_EQ(path->plan(four, start, opt), Status::kCapacityFull);
+  // A panel 10 cm above its neighbours' plane: no common standoff.
+  auto step = row;
+  std::array<Vector3<S>, 4> c = step.panel(1).corners_w();
+  for (auto& x : c) x.z() += S(0.1);
+  pvcoat::geometry::Panel<S> raised;
+  ASSERT_EQ(raised.from_corners(c), Status::kOk);
+  ASSERT_EQ(step.set(1, raised), Status::kOk);
+  EXPECT_EQ(path->plan(step, start, opt), Status::kDegenerate);
+  CoverageOptions<S> loose = opt;
+  loose.row_flatness_m = S(0.2);  // ... unless the user accepts it
+  auto other = std::make_unique<CoveragePath<S, 256, 3>>();
+  EXPECT_EQ(other->plan(step, start, loose), Status::kOk);
+  // A gap the valve cannot close over: it would reopen (open lead 0.2 s)
+  // before it has closed (close lead 0, 2 cm gap at 0.3 m/s = 67 ms).
+  const auto narrow = make_row<S, 4>(3, 1.0, 1.7, 0.02, 0.4, 0.2, Eigen::Vector3d(0, 0, 1.0));
+  CoverageOptions<S> leads = opt;
+  leads.open_lead_s = S(0.2);
+  leads.close_lead_s = S(0);
+  leads.overrun_m = S(0.3);
+  EXPECT_EQ(path->plan(narrow, start, leads), Status::kOutOfRange);
+  CoverageOptions<S> bad = opt;
+  bad.row_flatness_m = S(-0.01);
+  EXPECT_EQ(path->plan(row, start, bad), Status::kInvalidParameter);
+  bad.row_flatness_m = std::numeric_limits<S>::quiet_NaN();
+  EXPECT_EQ(path->plan(row, start, bad), Status::kNonFinite);
+  EXPECT_EQ(path->duration_s(), duration);
+  EXPECT_EQ(path->valve_window_count(), windows);
+}
+
+TYPED_TEST(PlanningTest, PlansLongerThanTheScalarResolvesToAMillisecondAreOutOfRange) {
+  using S = TypeParam;
+  // An approach of 1.8e5 m at 0.5 m/s: T ~ 3.6e5 s, where float resolves
+  // 2^-23 T ~ 43 ms (a 7 cm sweep's valve window is ~0.2 s); double 1e-10 s.
+  const Panel<S> panel = make_panel<S>(kCases[0], Eigen::Vector3d(9e4, 0, 0.8));
+  auto path = std::make_unique<CoveragePath<S>>();
+  const Status s = path->plan(panel, Vector3<S>(S(-9e4), S(0), S(1)), CoverageOptions<S>{});
+  if (std::is_same<S, float>::value) {
+    EXPECT_EQ(s, Status::kOutOfRange);
+    EXPECT_FALSE(path->valid());
+  } else {
+    ASSERT_EQ(s, Status::kOk);
+    EXPECT_GT(static_cast<double>(path->duration_s()), 1.8e5 / 0.5);
+  }
 }
 
 TYPED_TEST(PlanningTest, PlanAndSampleDoNotAllocate) {

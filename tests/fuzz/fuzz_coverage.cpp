@@ -22,6 +22,13 @@
 //    [v_min, v_max'] (L2), finite non-negative films, the release within the
 //    budget (the tank cannot give more than it holds), a finite max film; and
 //    its speeds plan a coverage path that again meets every invariant above.
+//  - Rows (a PanelArray of up to 4 panels into a path for 3: fuzzed panels,
+//    or one panel repeated with fuzzed in-plane offsets, a real row): on kOk
+//    the spans partition the valve windows in time order, a sweep's windows
+//    are disjoint (the valve shuts over every gap), each lies inside its sweep
+//    leg, and every sample is finite and within the speed and acceleration
+//    bounds; a rejection leaves the path as it was; an empty row is
+//    kNotInitialized and more panels than MaxPanels kCapacityFull.
 //  - Sweep spacing: a CV finite and >= 0; a maximal spacing in (0, 10] m whose
 //    CV meets the target (the definition of the result).
 #include <algorithm>
@@ -35,6 +42,7 @@
 
 #include "fuzz/fuzz_input.hpp"
 #include "pvcoat/geometry/panel.hpp"
+#include "pvcoat/geometry/panel_array.hpp"
 #include "pvcoat/payload/blowdown_model.hpp"
 #include "pvcoat/payload/nozzle_layout.hpp"
 #include "pvcoat/payload/spray_footprint.hpp"
@@ -236,6 +244,86 @@ void coverage(Input& in) {
 }
 
 template <typename Scalar>
+void row(Input& in) {
+  using V = pvcoat::Vector3<Scalar>;
+  using Path = pl::CoveragePath<Scalar, kLegs, 3>;
+  static Path path;
+  path = Path{};
+  pvcoat::geometry::PanelArray<Scalar, 4> panels;
+  const auto first = make_panel<Scalar>(in);
+  const int n = in.integer(0, 4);
+  const bool copies = in.flag();
+  for (int j = 0; j < n; ++j) {
+    if (copies && first.valid()) {
+      const auto& c = first.corners_w();
+      const V off = Scalar(j) * (num<Scalar>(in, -3.0, 3.0) * (c[1] - c[0]) + num<Scalar>(in, -0.5, 0.5) * (c[3] - c[0]));
+      std::array<V, 4> cj = c;
+      for (auto& x : cj) x += off;
+      (void)panels.add_from_corners(cj);
+    } else {
+      const auto p = make_panel<Scalar>(in);
+      if (p.valid()) (void)panels.add(p);
+    }
+  }
+  if (in.flag()) {  // a valid earlier plan, so that a rejection has something to keep
+    pvcoat::geometry::Panel<Scalar> p0;
+    PVCOAT_FUZZ_CHECK(p0.from_centre(V(0, 0, 0), Scalar(1), Scalar(1), Scalar(0.1)) == Status::kOk);
+    pl::CoverageOptions<Scalar> o0;
+    o0.swath_m = Scalar(0.2);
+    PVCOAT_FUZZ_CHECK(path.plan(p0, V(0, 0, 1), o0) == Status::kOk);
+  }
+  const V start = first.valid() && in.flag() ? V(first.corners_w()[0] + vec3<Scalar>(in, -3.0, 3.0))
+                                              : vec3<Scalar>(in, -5.0, 5.0);
+  auto opt = make_options<Scalar>(in);
+  if (in.flag()) opt.row_flatness_m = num<Scalar>(in, -0.1, 1.1);
+  const Snapshot<Path> before(path);
+  const Status s = path.plan(panels, start, opt);
+  if (s != Status::kOk) {
+    PVCOAT_FUZZ_CHECK(before.same(path));
+    if (panels.panel_count() == 0) PVCOAT_FUZZ_CHECK(s == Status::kNotInitialized);
+    if (panels.panel_count() > 3) PVCOAT_FUZZ_CHECK(s == Status::kCapacityFull);
+    return;
+  }
+  PVCOAT_FUZZ_CHECK(panels.panel_count() >= 1 && panels.panel_count() <= 3);
+  const Scalar T = path.duration_s();
+  PVCOAT_FUZZ_CHECK(path.valid() && finite(T) && T > Scalar(0));
+  PVCOAT_FUZZ_CHECK(path.flown_sweep_count() >= 1 && path.first_sweep() + path.flown_sweep_count() <= path.sweep_count());
+  int next_window = 0;
+  for (int k = 0; k < path.flown_sweep_count(); ++k) {
+    const auto& sp = path.sweep_span(k);
+    PVCOAT_FUZZ_CHECK(sp.sweep == path.first_sweep() + k && sp.first_window == next_window);
+    PVCOAT_FUZZ_CHECK(sp.window_count >= 1 && sp.window_count <= panels.panel_count());
+    Scalar on = Scalar(0);
+    for (int m = sp.first_window; m < sp.first_window + sp.window_count; ++m) {
+      const auto& w = path.valve_window(m);
+      PVCOAT_FUZZ_CHECK(w.sweep == sp.sweep && finite(w.on_s_m) && w.on_s_m >= Scalar(0));
+      PVCOAT_FUZZ_CHECK(finite(w.on_panel_m) && w.on_panel_m > Scalar(0) && finite(w.flow_s) && w.flow_s >= Scalar(0));
+      PVCOAT_FUZZ_CHECK(w.open_cmd_s < w.close_cmd_s && w.open_cmd_s >= Scalar(0) && w.close_cmd_s <= T);
+      if (m > 0) {  // shut between two crossings of one sweep, closed between sweeps
+        const Scalar prev = path.valve_window(m - 1).close_cmd_s;
+        PVCOAT_FUZZ_CHECK(m > sp.first_window ? w.open_cmd_s > prev : w.open_cmd_s >= prev);
+      }
+      pl::CoverageSample<Scalar> smp;
+      PVCOAT_FUZZ_CHECK(path.sample(Scalar(0.5) * (w.open_cmd_s + w.close_cmd_s), smp) == Status::kOk);
+      PVCOAT_FUZZ_CHECK(smp.valve_open && smp.kind == pl::LegKind::kSweep);
+      on += w.on_panel_m;
+    }
+    PVCOAT_FUZZ_CHECK(std::abs(on - sp.on_panel_m) <= Scalar(64) * eps<Scalar>() * (sp.on_panel_m + Scalar(1)));
+    next_window += sp.window_count;
+  }
+  PVCOAT_FUZZ_CHECK(next_window == path.valve_window_count());
+  const Scalar v_max = std::max(opt.transit_speed_m_s, opt.sweep_speed_m_s), a_max = opt.max_accel_m_s2;
+  for (int i = 0; i <= 64; ++i) {
+    pl::CoverageSample<Scalar> smp;
+    PVCOAT_FUZZ_CHECK(path.sample(T * static_cast<Scalar>(i) / Scalar(64), smp) == Status::kOk);
+    PVCOAT_FUZZ_CHECK(smp.p_w.allFinite() && smp.v_w.allFinite() && smp.a_w.allFinite());
+    PVCOAT_FUZZ_CHECK(smp.v_w.norm() <= v_max * (Scalar(1) + Scalar(1e-4)));
+    PVCOAT_FUZZ_CHECK(smp.a_w.norm() <= a_max * (Scalar(1) + Scalar(1e-4)));
+    if (smp.valve_open) PVCOAT_FUZZ_CHECK(smp.kind == pl::LegKind::kSweep);
+  }
+}
+
+template <typename Scalar>
 void liquid(Input& in) {
   using V = pvcoat::Vector3<Scalar>;
   using Path = pl::CoveragePath<Scalar, kLegs>;
@@ -381,7 +469,8 @@ void spacing(Input& in) {
 template <typename Scalar>
 void run(Input& in, int mode) {
   switch (mode) {
-    case 0: case 1: coverage<Scalar>(in); break;
+    case 0: coverage<Scalar>(in); break;
+    case 1: row<Scalar>(in); break;
     case 2: liquid<Scalar>(in); break;
     case 3: profile<Scalar>(in); break;
     default: spacing<Scalar>(in); break;

@@ -945,8 +945,10 @@ class CoatingMission {
     const planning::Leg<Scalar>& leg = path_.leg(sweep_leg_);
     const int w = leg.sweep - path_.first_sweep();
     if (leg.kind != planning::LegKind::kSweep || w < 0 || w >= path_.flown_sweep_count()) return false;
-    const Scalar s_on = opt_.coverage.overrun_m;
-    const Scalar s_off = s_on + path_.valve_window(w).on_panel_m;
+    // The sweep's first panel crossing (the mission flies one panel: its only one).
+    const planning::ValveWindow<Scalar>& win = path_.valve_window(path_.sweep_span(w).first_window);
+    const Scalar s_on = win.on_s_m;
+    const Scalar s_off = s_on + win.on_panel_m;
     // The leg as flown: moved up by surface tracking's shift.
     const Vector3<Scalar> r =
         est_.p_w - (leg.start_w + Vector3<Scalar>(Scalar(0), Scalar(0), surface_dz_) + surface_du_ * path_.sweep_axis_w());

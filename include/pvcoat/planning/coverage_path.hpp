@@ -1,7 +1,8 @@
-// pvcoat/planning/coverage_path.hpp — the coating flight over one panel:
-// boustrophedon sweeps along the panel's short side, stepped along its long
-// side, at a fixed distance from the fitted plane, with approach and exit
-// legs, a trapezoidal speed profile per leg and the valve schedule.
+// pvcoat/planning/coverage_path.hpp — the coating flight over one panel or a
+// row of panels: boustrophedon sweeps along the panel's short side (a row's
+// axis), stepped along its long side (across the row), at a fixed distance
+// from the fitted plane, with approach and exit legs, a trapezoidal speed
+// profile per leg and the valve schedule.
 //
 // Paper Sec. III (Control): "a simple coverage trajectory based on the corner
 // positions of the PV panel", "waypoints at a fixed distance from the fitted
@@ -25,6 +26,16 @@
 // still `standoff_m` from the plane along its normal. kPanelNormal puts the
 // setpoint at q + standoff n instead (a nozzle tilted with the panel).
 //
+// Rows (a geometry::PanelArray, or any Surface with several panels): the
+// panels share one plane (its normal is the mean of theirs; every corner
+// within row_flatness_m of it, else kDegenerate) and u is the principal axis
+// of the panel centres in that plane, so one sweep line crosses the whole row.
+// The strips span the union of the panels along v; each sweep flies from the
+// first panel edge to the last plus the overrun, and the valve opens once per
+// panel crossing (crossings that touch or overlap are merged) and is closed
+// over every gap between panels; a gap too narrow for the two leads is
+// kOutOfRange. A Panel alone is planned in its own frame as described above.
+//
 // Valve (paper Sec. II-B: a solenoid valve to the nozzle): the command opens
 // `open_lead_s` before the impact point crosses onto the panel and closes
 // `close_lead_s` before it leaves, so that the valve's opening delay and the
@@ -47,24 +58,28 @@
 //   swath_m [1e-3, 10] m, standoff_m [1e-3, 100] m, overrun_m [0, 100] m,
 //   approach_height_m and exit_climb_m [0, 1e3] m, speeds and max_accel
 //   [1e-3, 100] (m/s, m/s^2), valve leads [0, 1] s, |yaw_rad| <= 1e4 rad,
-//   first_sweep and sweep_limit >= 0 (0: to the last sweep); a first_sweep
-//   at or past the panel's last sweep is kOutOfRange.
+//   first_sweep and sweep_limit >= 0 (0: to the last sweep), row_flatness_m
+//   [0, 1] m; a first_sweep at or past the panel's last sweep is kOutOfRange.
 // The number of sweeps is compared with MaxLegs in floating point, before any
 // conversion to int (kCapacityFull). The start and the panel corners must lie
 // within 1e5 m of the world origin per axis and every leg within the profile's
-// 1e6 m (trapezoidal_profile.hpp); kOutOfRange otherwise.
+// 1e6 m (trapezoidal_profile.hpp), and the plan's duration T resolved to 1 ms
+// by the Scalar (T eps <= 1e-3 s: 2.3 h in float); kOutOfRange otherwise.
 #pragma once
 
 #include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
+#include <type_traits>
 
 #include "pvcoat/core/finite.hpp"
 #include "pvcoat/core/scalar.hpp"
 #include "pvcoat/core/status.hpp"
 #include "pvcoat/core/types.hpp"
 #include "pvcoat/geometry/panel.hpp"
+#include "pvcoat/geometry/surface.hpp"
 #include "pvcoat/planning/trapezoidal_profile.hpp"
 
 namespace pvcoat::planning {
@@ -88,11 +103,14 @@ struct CoverageOptions {
   JetDirection jet = JetDirection::kWorldVertical;
   int first_sweep = 0;   // first sweep (of the whole panel's) this plan flies
   int sweep_limit = 0;   // at most this many sweeps; 0: all from first_sweep
+  // A row's largest corner distance from the panels' common plane (m): rows
+  // are flown at one standoff, so a step between panels beyond this is refused.
+  Scalar row_flatness_m = Scalar(0.03);
 
   Status validate() const {
     const Scalar v[] = {swath_m, standoff_m, overrun_m, approach_height_m, exit_climb_m,
                         sweep_speed_m_s, transit_speed_m_s, max_accel_m_s2, open_lead_s,
-                        close_lead_s, yaw_rad};
+                        close_lead_s, yaw_rad, row_flatness_m};
     for (Scalar x : v) {
       if (!is_finite(x)) return Status::kNonFinite;
     }
@@ -108,7 +126,8 @@ struct CoverageOptions {
         !(overrun_m <= Scalar(100)) || !(approach_height_m <= Scalar(1e3)) ||
         !(exit_climb_m <= Scalar(1e3)) || !within(sweep_speed_m_s, Scalar(1e-3), Scalar(100)) ||
         !within(transit_speed_m_s, Scalar(1e-3), Scalar(100)) ||
-        !within(max_accel_m_s2, Scalar(1e-3), Scalar(100)) || !within(yaw_rad, Scalar(1e4))) {
+        !within(max_accel_m_s2, Scalar(1e-3), Scalar(100)) || !within(yaw_rad, Scalar(1e4)) ||
+        !within(row_flatness_m, Scalar(0), Scalar(1))) {
       return Status::kInvalidParameter;
     }
     return Status::kOk;
@@ -125,8 +144,8 @@ struct Leg {
   int sweep = -1;  // sweep index for kSweep legs
 };
 
-/// A valve command interval [open_cmd_s, close_cmd_s) for one sweep, and
-/// what the liquid budget needs of it.
+/// A valve command interval [open_cmd_s, close_cmd_s) for one panel crossing
+/// of a sweep, and what the liquid budget needs of it.
 template <typename Scalar>
 struct ValveWindow {
   Scalar open_cmd_s = Scalar(0);
@@ -135,7 +154,18 @@ struct ValveWindow {
   /// time when the leads equal its opening and closing delays.
   Scalar flow_s = Scalar(0);
   Scalar on_panel_m = Scalar(0);  // length of the sweep line over the panel
+  Scalar on_s_m = Scalar(0);      // arc length along the sweep leg where the crossing starts
   int sweep = 0;                  // index among the panel's sweeps
+};
+
+/// One flown sweep: its index and its panel crossings (valve windows
+/// [first_window, first_window + window_count)).
+template <typename Scalar>
+struct SweepSpan {
+  int sweep = 0;
+  int first_window = 0;
+  int window_count = 0;
+  Scalar on_panel_m = Scalar(0);  // sum of the crossings' lengths (m)
 };
 
 /// What the controller and the valve get at time t.
@@ -152,54 +182,80 @@ struct CoverageSample {
   LegKind kind = LegKind::kApproach;
 };
 
-template <typename Scalar, int MaxLegs = 256>
+template <typename Scalar, int MaxLegs = 256, int MaxPanels = 8>
 class CoveragePath {
   static_assert(MaxLegs >= 4, "a coverage path needs room for approach, one sweep and exit");
+  static_assert(MaxPanels >= 1, "a coverage path needs room for one panel");
   static constexpr std::size_t kCap = static_cast<std::size_t>(MaxLegs);
   static constexpr Scalar kMaxCoordinate = Scalar(1e5);  // m, per axis
 
  public:
   using Sample = CoverageSample<Scalar>;
 
-  /// Plans the coverage of `panel` starting from start_w. kNotInitialized for
-  /// an invalid panel; kNonFinite; kInvalidParameter for bad options;
-  /// kCapacityFull when the sweeps need more than MaxLegs legs; kOutOfRange
-  /// when a valve lead does not fit in the overrun, a point lies outside the
-  /// ranges of the header comment or first_sweep is past the last sweep;
-  /// kDegenerate when a sweep is too short to fly. sweep_speeds_m_s, when
-  /// given, holds n_speeds >= sweep_count() cruise speeds indexed by the
-  /// panel's sweep index (each in [1e-3, 100] m/s; kInvalidParameter if too
-  /// few or out of range, kNonFinite). The previous plan is kept on failure.
-  Status plan(const geometry::Panel<Scalar>& panel, const Vector3<Scalar>& start_w,
-              const CoverageOptions<Scalar>& opt, const Scalar* sweep_speeds_m_s = nullptr,
-              int n_speeds = 0) {
-    if (!panel.valid()) return Status::kNotInitialized;
+  /// Plans the coverage of `surface` (a Panel, or a PanelArray row of up to
+  /// MaxPanels) starting from start_w. kNotInitialized for a surface without
+  /// panels or with an invalid one; kNonFinite; kInvalidParameter for bad
+  /// options; kCapacityFull when the sweeps need more than MaxLegs legs or
+  /// valve windows, or the surface has more than MaxPanels panels;
+  /// kOutOfRange when a valve lead does not fit in the overrun or in a gap, a
+  /// point lies outside the ranges of the header comment or first_sweep is
+  /// past the last sweep; kDegenerate when a sweep is too short to fly, a
+  /// sweep line crosses no panel, or a row's panels are farther than
+  /// row_flatness_m from their common plane. sweep_speeds_m_s, when given,
+  /// holds n_speeds >= sweep_count() cruise speeds indexed by the sweep index
+  /// (each in [1e-3, 100] m/s; kInvalidParameter if too few or out of range,
+  /// kNonFinite). The previous plan is kept on failure.
+  template <typename SurfaceT>
+  Status plan(const SurfaceT& surface, const Vector3<Scalar>& start_w, const CoverageOptions<Scalar>& opt,
+              const Scalar* sweep_speeds_m_s = nullptr, int n_speeds = 0) {
+    static_assert(geometry::is_surface_v<SurfaceT>, "CoveragePath::plan takes a Surface (geometry/surface.hpp)");
+    static_assert(std::is_same<typename SurfaceT::Scalar, Scalar>::value,
+                  "the surface's Scalar must be the path's Scalar");
+    const int n_panels = surface.panel_count();
+    if (n_panels < 1) return Status::kNotInitialized;
+    if (n_panels > MaxPanels) return Status::kCapacityFull;
+    for (int j = 0; j < n_panels; ++j) {
+      if (!surface.panel(j).valid()) return Status::kNotInitialized;
+    }
     if (!all_finite(start_w)) return Status::kNonFinite;
     const Status os = opt.validate();
     if (os != Status::kOk) return os;
     if (!all_within(start_w, kMaxCoordinate)) return Status::kOutOfRange;
-    for (const auto& corner : panel.corners_w()) {
-      if (!all_within(corner, kMaxCoordinate)) return Status::kOutOfRange;
+    for (int j = 0; j < n_panels; ++j) {
+      for (const auto& corner : surface.panel(j).corners_w()) {
+        if (!all_within(corner, kMaxCoordinate)) return Status::kOutOfRange;
+      }
     }
 
-    // In-plane frame from the corners: the shorter pair of opposite edges is u.
-    const auto& c = panel.corners_w();
-    const Vector3<Scalar> n = panel.plane().normal_w;
-    const Vector3<Scalar> ea = Scalar(0.5) * ((c[1] - c[0]) - (c[3] - c[2]));
-    const Vector3<Scalar> eb = Scalar(0.5) * ((c[2] - c[1]) - (c[0] - c[3]));
-    Vector3<Scalar> u = ea.norm() <= eb.norm() ? ea : eb;
+    Vector3<Scalar> n, u, origin;
+    if (n_panels == 1) {
+      // In-plane frame from the corners: the shorter pair of opposite edges is u.
+      const auto& c = surface.panel(0).corners_w();
+      n = surface.panel(0).plane().normal_w;
+      const Vector3<Scalar> ea = Scalar(0.5) * ((c[1] - c[0]) - (c[3] - c[2]));
+      const Vector3<Scalar> eb = Scalar(0.5) * ((c[2] - c[1]) - (c[0] - c[3]));
+      u = ea.norm() <= eb.norm() ? ea : eb;
+      origin = Scalar(0.25) * (c[0] + c[1] + c[2] + c[3]);
+    } else {
+      const Status rs = row_frame(surface, opt.row_flatness_m, n, u, origin);
+      if (rs != Status::kOk) return rs;
+    }
     u = (u - n * n.dot(u)).normalized();
     Vector3<Scalar> v = n.cross(u);
-    const Vector3<Scalar> origin = Scalar(0.25) * (c[0] + c[1] + c[2] + c[3]);
-    std::array<Vector2<Scalar>, 4> q;
+    std::array<std::array<Vector2<Scalar>, 4>, static_cast<std::size_t>(MaxPanels)> quads;
     auto to_uv = [&](const Vector3<Scalar>& p) {
       return Vector2<Scalar>((p - origin).dot(u), (p - origin).dot(v));
     };
-    for (std::size_t k = 0; k < 4; ++k) q[k] = to_uv(c[k]);
-    Scalar v_lo = q[0].y(), v_hi = q[0].y();
-    for (const auto& x : q) {
-      v_lo = x.y() < v_lo ? x.y() : v_lo;
-      v_hi = x.y() > v_hi ? x.y() : v_hi;
+    for (int j = 0; j < n_panels; ++j) {
+      const auto& c = surface.panel(j).corners_w();
+      for (std::size_t k = 0; k < 4; ++k) quads[idx(j)][k] = to_uv(c[k]);
+    }
+    Scalar v_lo = quads[0][0].y(), v_hi = quads[0][0].y();
+    for (int j = 0; j < n_panels; ++j) {
+      for (const auto& x : quads[idx(j)]) {
+        v_lo = x.y() < v_lo ? x.y() : v_lo;
+        v_hi = x.y() > v_hi ? x.y() : v_hi;
+      }
     }
     // Step uphill (paper Fig. 11); on a level panel away from the start.
     const Scalar rise = v.z() * (v_hi - v_lo);
@@ -208,7 +264,9 @@ class CoveragePath {
     if (flip_v) {  // rotate the frame by 180 deg about n: (u, v) -> (-u, -v)
       u = -u;
       v = -v;
-      for (auto& x : q) x = -x;
+      for (int j = 0; j < n_panels; ++j) {
+        for (auto& x : quads[idx(j)]) x = -x;
+      }
       const Scalar t = v_lo;
       v_lo = -v_hi;
       v_hi = -t;
@@ -245,7 +303,8 @@ class CoveragePath {
 
     std::array<Leg<Scalar>, kCap> legs;
     std::array<ValveWindow<Scalar>, kCap> valve;
-    int nl = 0, nv = 0;
+    std::array<SweepSpan<Scalar>, kCap> spans;
+    int nl = 0, nv = 0, ns = 0;
     Scalar t = Scalar(0);
     Status st = Status::kOk;
     // Returns false when the leg is too short to fly (and was skipped).
@@ -270,8 +329,28 @@ class CoveragePath {
     const Scalar vt = opt.transit_speed_m_s;
     for (int k = first; k < end; ++k) {
       const Scalar vk = v_lo + (static_cast<Scalar>(k) + Scalar(0.5)) * spacing;
-      Scalar u_lo = Scalar(0), u_hi = Scalar(0);
-      if (!interval_at(q, vk, u_lo, u_hi)) return Status::kDegenerate;
+      // The panels' u-intervals on this sweep line, in increasing u, merged
+      // where they overlap (liquid lands once where footprints overlap).
+      std::array<Vector2<Scalar>, static_cast<std::size_t>(MaxPanels)> iv;
+      int n_iv = 0;
+      for (int j = 0; j < n_panels; ++j) {
+        Scalar lo = Scalar(0), hi = Scalar(0);
+        if (!interval_at(quads[idx(j)], vk, lo, hi)) continue;
+        int m = n_iv++;
+        for (; m > 0 && iv[idx(m - 1)].x() > lo; --m) iv[idx(m)] = iv[idx(m - 1)];
+        iv[idx(m)] = Vector2<Scalar>(lo, hi);
+      }
+      if (n_iv == 0) return Status::kDegenerate;
+      int n_merged = 1;
+      for (int m = 1; m < n_iv; ++m) {
+        Vector2<Scalar>& last = iv[idx(n_merged - 1)];
+        if (iv[idx(m)].x() <= last.y()) {
+          last.y() = iv[idx(m)].y() > last.y() ? iv[idx(m)].y() : last.y();
+        } else {
+          iv[idx(n_merged++)] = iv[idx(m)];
+        }
+      }
+      const Scalar u_lo = iv[0].x(), u_hi = iv[idx(n_merged - 1)].y();
       const Scalar ua = forward ? u_lo - opt.overrun_m : u_hi + opt.overrun_m;
       const Scalar ub = forward ? u_hi + opt.overrun_m : u_lo - opt.overrun_m;
       const Vector3<Scalar> a = setpoint_at(ua, vk), b = setpoint_at(ub, vk);
@@ -288,30 +367,51 @@ class CoveragePath {
       if (!add_leg(a, b, LegKind::kSweep, k, vs)) return Status::kDegenerate;
       if (st != Status::kOk) return st;
       const Leg<Scalar>& sw = legs[static_cast<std::size_t>(nl - 1)];
-      // Arc length where the impact point crosses onto and off the panel.
-      const Scalar s_on = opt.overrun_m, s_off = opt.overrun_m + (u_hi - u_lo);
-      ValveWindow<Scalar> w;
-      w.open_cmd_s = sw.t0_s + sw.profile.time_at(s_on) - opt.open_lead_s;
-      w.close_cmd_s = sw.t0_s + sw.profile.time_at(s_off) - opt.close_lead_s;
-      w.flow_s = sw.profile.time_at(s_off) - sw.profile.time_at(s_on);
-      w.on_panel_m = u_hi - u_lo;
-      w.sweep = k;
-      if (w.open_cmd_s < sw.t0_s || w.close_cmd_s > sw.t0_s + sw.profile.duration_s ||
-          !(w.close_cmd_s > w.open_cmd_s)) {
-        return Status::kOutOfRange;
+      SweepSpan<Scalar> span;
+      span.sweep = k;
+      span.first_window = nv;
+      for (int m = 0; m < n_merged; ++m) {
+        // Panel crossings in flight order; arc lengths where the impact point
+        // crosses onto and off each one.
+        const Vector2<Scalar>& x = iv[idx(forward ? m : n_merged - 1 - m)];
+        const Scalar s_on = opt.overrun_m + (forward ? x.x() - u_lo : u_hi - x.y());
+        const Scalar s_off = s_on + (x.y() - x.x());
+        if (nv >= MaxLegs) return Status::kCapacityFull;
+        ValveWindow<Scalar> w;
+        w.open_cmd_s = sw.t0_s + sw.profile.time_at(s_on) - opt.open_lead_s;
+        w.close_cmd_s = sw.t0_s + sw.profile.time_at(s_off) - opt.close_lead_s;
+        w.flow_s = sw.profile.time_at(s_off) - sw.profile.time_at(s_on);
+        w.on_panel_m = x.y() - x.x();
+        w.on_s_m = s_on;
+        w.sweep = k;
+        // The valve must close over every gap (kOutOfRange when the leads
+        // make it reopen before it has closed).
+        const Scalar t_min = m == 0 ? sw.t0_s : valve[idx(nv - 1)].close_cmd_s;
+        if (!(w.open_cmd_s >= t_min) || w.close_cmd_s > sw.t0_s + sw.profile.duration_s ||
+            !(w.close_cmd_s > w.open_cmd_s) || (m > 0 && !(w.open_cmd_s > t_min))) {
+          return Status::kOutOfRange;
+        }
+        valve[idx(nv++)] = w;
+        span.on_panel_m = m == 0 ? w.on_panel_m : span.on_panel_m + w.on_panel_m;
       }
-      valve[static_cast<std::size_t>(nv++)] = w;
+      span.window_count = n_merged;
+      spans[idx(ns++)] = span;
       prev = b;
       forward = !forward;
     }
     (void)add_leg(prev, prev + opt.exit_climb_m * Vector3<Scalar>::UnitZ(), LegKind::kExit, -1, vt);
     if (st != Status::kOk) return st;
     if (nl == 0) return Status::kDegenerate;
+    // Times are Scalars: past T eps = 1 ms the valve windows would be timed
+    // coarser than the solenoid switches (float: plans longer than 2.3 h).
+    if (!(t * std::numeric_limits<Scalar>::epsilon() <= Scalar(1e-3))) return Status::kOutOfRange;
 
     legs_ = legs;
     valve_ = valve;
+    spans_ = spans;
     n_legs_ = nl;
     n_valve_ = nv;
+    n_spans_ = ns;
     n_sweeps_ = n_sweeps;
     first_sweep_ = first;
     spacing_m_ = spacing;
@@ -385,10 +485,14 @@ class CoveragePath {
   /// from first_sweep() (all unless the options limit it).
   int sweep_count() const { return n_sweeps_; }
   int first_sweep() const { return first_sweep_; }
-  int flown_sweep_count() const { return n_valve_; }
+  int flown_sweep_count() const { return n_spans_; }
   /// Distance between neighbouring sweep lines (m), <= the swath.
   Scalar sweep_spacing_m() const { return spacing_m_; }
-  /// Window of the k-th flown sweep, k in [0, flown_sweep_count()).
+  /// The k-th flown sweep's panel crossings, k in [0, flown_sweep_count()).
+  const SweepSpan<Scalar>& sweep_span(int k) const { return spans_[idx(k)]; }
+  /// Valve windows in time order, one per panel crossing of each flown sweep
+  /// (one per sweep over a single panel), k in [0, valve_window_count()).
+  int valve_window_count() const { return n_valve_; }
   const ValveWindow<Scalar>& valve_window(int k) const { return valve_[idx(k)]; }
   /// In-plane unit axes: sweep direction (short side) and step direction (long side).
   const Vector3<Scalar>& sweep_axis_w() const { return u_w_; }
@@ -403,6 +507,62 @@ class CoveragePath {
 
  private:
   static constexpr std::size_t idx(int i) { return static_cast<std::size_t>(i); }
+
+  /// The common frame of a row (see the header comment): n the normalised sum
+  /// of the panels' upward normals, origin the mean corner, u the principal
+  /// axis of the panel centres in the plane (the panel's short side when the
+  /// centres do not spread). kDegenerate when the normals cancel or a corner
+  /// lies farther than flatness_m from the plane.
+  template <typename SurfaceT>
+  static Status row_frame(const SurfaceT& surface, Scalar flatness_m, Vector3<Scalar>& n, Vector3<Scalar>& u,
+                          Vector3<Scalar>& origin) {
+    const int np = surface.panel_count();
+    Vector3<Scalar> ns = Vector3<Scalar>::Zero(), o = Vector3<Scalar>::Zero();
+    for (int j = 0; j < np; ++j) {
+      const Vector3<Scalar>& nj = surface.panel(j).plane().normal_w;
+      ns += nj.z() < Scalar(0) ? Vector3<Scalar>(-nj) : nj;
+      for (const auto& c : surface.panel(j).corners_w()) o += c;
+    }
+    const Scalar ns_norm = ns.norm();
+    if (!(ns_norm > Scalar(0.5) * static_cast<Scalar>(np))) return Status::kDegenerate;
+    const Vector3<Scalar> nn = ns / ns_norm;
+    if (!(nn.z() > Scalar(1e-3))) return Status::kDegenerate;  // a vertical row cannot be sprayed from above
+    o /= static_cast<Scalar>(4 * np);
+    for (int j = 0; j < np; ++j) {
+      for (const auto& c : surface.panel(j).corners_w()) {
+        if (!(std::abs((c - o).dot(nn)) <= flatness_m)) return Status::kDegenerate;
+      }
+    }
+    // In-plane basis (e1, e2) from world x (world y when the plane faces x).
+    const Vector3<Scalar> ref = std::abs(nn.x()) < Scalar(0.9) ? Vector3<Scalar>::UnitX() : Vector3<Scalar>::UnitY();
+    const Vector3<Scalar> e1 = (ref - nn * nn.dot(ref)).normalized();
+    const Vector3<Scalar> e2 = nn.cross(e1);
+    // Second moments of the centres about their mean; principal axis angle
+    // theta = atan2(2 s_xy, s_xx - s_yy) / 2 (the major axis of a 2-D scatter).
+    Scalar sxx = Scalar(0), syy = Scalar(0), sxy = Scalar(0);
+    for (int j = 0; j < np; ++j) {
+      const auto& c = surface.panel(j).corners_w();
+      const Vector3<Scalar> d = Scalar(0.25) * (c[0] + c[1] + c[2] + c[3]) - o;
+      const Scalar x = d.dot(e1), y = d.dot(e2);
+      sxx += x * x;
+      syy += y * y;
+      sxy += x * y;
+    }
+    const auto& c0 = surface.panel(0).corners_w();
+    const Vector3<Scalar> ea = Scalar(0.5) * ((c0[1] - c0[0]) - (c0[3] - c0[2]));
+    const Vector3<Scalar> eb = Scalar(0.5) * ((c0[2] - c0[1]) - (c0[0] - c0[3]));
+    const Scalar short_side = ea.norm() <= eb.norm() ? ea.norm() : eb.norm();
+    const Scalar spread2 = (sxx + syy) / static_cast<Scalar>(np);
+    if (spread2 > Scalar(1e-4) * short_side * short_side) {
+      const Scalar th = Scalar(0.5) * std::atan2(Scalar(2) * sxy, sxx - syy);
+      u = std::cos(th) * e1 + std::sin(th) * e2;
+    } else {
+      u = ea.norm() <= eb.norm() ? ea : eb;
+    }
+    n = nn;
+    origin = o;
+    return Status::kOk;
+  }
 
   /// u-interval of the quadrilateral q at v = vk (edges crossing the line).
   static bool interval_at(const std::array<Vector2<Scalar>, 4>& q, Scalar vk, Scalar& u_lo, Scalar& u_hi) {
@@ -426,7 +586,8 @@ class CoveragePath {
 
   std::array<Leg<Scalar>, kCap> legs_{};
   std::array<ValveWindow<Scalar>, kCap> valve_{};
-  int n_legs_ = 0, n_valve_ = 0, n_sweeps_ = 0, first_sweep_ = 0;
+  std::array<SweepSpan<Scalar>, kCap> spans_{};
+  int n_legs_ = 0, n_valve_ = 0, n_spans_ = 0, n_sweeps_ = 0, first_sweep_ = 0;
   Scalar spacing_m_ = Scalar(0), duration_s_ = Scalar(0), yaw_rad_ = Scalar(0);
   Vector3<Scalar> u_w_ = Vector3<Scalar>::UnitX(), v_w_ = Vector3<Scalar>::UnitY();
   Vector3<Scalar> start_w_ = Vector3<Scalar>::Zero(), end_w_ = Vector3<Scalar>::Zero();

@@ -143,15 +143,15 @@ namespace detail {
 /// (L3): the unheld speeds along the tank's course when every sweep releases
 /// its share of film h (as it does once no sweep is held), over the sweeps
 /// the budget feeds that way.
-template <typename Scalar, int MaxLegs, int MaxSweeps>
-void unheld_flow_ratios(const CoveragePath<Scalar, MaxLegs>& path, const payload::BlowdownModel<Scalar>& model,
+template <typename Scalar, int MaxLegs, int MaxPanels, int MaxSweeps>
+void unheld_flow_ratios(const CoveragePath<Scalar, MaxLegs, MaxPanels>& path, const payload::BlowdownModel<Scalar>& model,
                         Scalar v0_m3, Scalar budget_m3, Scalar flow_scale, Scalar h_m, Scalar v_min, Scalar v_max,
                         int first, LiquidPlan<Scalar, MaxSweeps>& out) {
   const Scalar d = path.sweep_spacing_m();
   Scalar V = v0_m3, release = Scalar(0);
   Scalar v_hi = Scalar(0), v_lo = std::numeric_limits<Scalar>::infinity();
   for (int k = first; k < path.sweep_count(); ++k) {
-    const Scalar L = path.valve_window(k).on_panel_m;
+    const Scalar L = path.sweep_span(k).on_panel_m;
     const Scalar dv = h_m * d * L;
     const Scalar t = model.open_time_between_s(V, V - dv);
     if (!(t > Scalar(0)) || !(release + dv <= budget_m3)) break;
@@ -168,8 +168,8 @@ void unheld_flow_ratios(const CoveragePath<Scalar, MaxLegs>& path, const payload
 
 /// One pass over the sweeps at film h from liquid V0 (L1), writing speeds and
 /// films when `out` is given. Returns the sweeps fed; `release` their total.
-template <typename Scalar, int MaxLegs, int MaxSweeps>
-int feed_sweeps(const CoveragePath<Scalar, MaxLegs>& path, const payload::BlowdownModel<Scalar>& model,
+template <typename Scalar, int MaxLegs, int MaxPanels, int MaxSweeps>
+int feed_sweeps(const CoveragePath<Scalar, MaxLegs, MaxPanels>& path, const payload::BlowdownModel<Scalar>& model,
                 Scalar v0_m3, Scalar budget_m3, Scalar flow_scale, Scalar h_m, Scalar v_min, Scalar v_max,
                 int first, Scalar& release, int& limited, LiquidPlan<Scalar, MaxSweeps>* out) {
   const Scalar d = path.sweep_spacing_m();
@@ -178,7 +178,7 @@ int feed_sweeps(const CoveragePath<Scalar, MaxLegs>& path, const payload::Blowdo
   limited = 0;
   int fed = 0;
   for (int k = first; k < path.sweep_count(); ++k) {
-    const Scalar L = path.valve_window(k).on_panel_m;
+    const Scalar L = path.sweep_span(k).on_panel_m;
     const Scalar dv_target = h_m * d * L;
     const Scalar t_model = model.open_time_between_s(V, V - dv_target);
     if (!(t_model >= Scalar(0))) break;  // the film asks for liquid beyond the stall (B2)
@@ -220,8 +220,8 @@ int feed_sweeps(const CoveragePath<Scalar, MaxLegs>& path, const payload::Blowdo
 /// below 1 mm/s (an overrun too short to reach a cruise); kCapacityFull as
 /// the policies say. `out` is written on kOk and kCapacityFull (then it says
 /// what would fit), untouched otherwise.
-template <typename Scalar, int MaxLegs, int MaxSweeps>
-Status plan_liquid(const CoveragePath<Scalar, MaxLegs>& path, const CoverageOptions<Scalar>& coverage,
+template <typename Scalar, int MaxLegs, int MaxPanels, int MaxSweeps>
+Status plan_liquid(const CoveragePath<Scalar, MaxLegs, MaxPanels>& path, const CoverageOptions<Scalar>& coverage,
                    const payload::BlowdownModel<Scalar>& model, Scalar liquid_m3, Scalar flow_scale,
                    const ApplicationOptions<Scalar>& opt, LiquidPlan<Scalar, MaxSweeps>& out) {
   static_assert(MaxSweeps >= 1, "a liquid plan needs room for one sweep");
@@ -259,12 +259,12 @@ Status plan_liquid(const CoveragePath<Scalar, MaxLegs>& path, const CoverageOpti
   const int remaining = p.sweeps - first;
 
   auto fed_at = [&](Scalar h_m, Scalar& rel, int& lim) {
-    return detail::feed_sweeps<Scalar, MaxLegs, MaxSweeps>(path, model, v0, p.budget_m3, flow_scale, h_m, v_min,
+    return detail::feed_sweeps<Scalar, MaxLegs, MaxPanels, MaxSweeps>(path, model, v0, p.budget_m3, flow_scale, h_m, v_min,
                                                            v_max, first, rel, lim, nullptr);
   };
   // max_film_um: bisection on the largest h feeding every remaining sweep.
   Scalar area = Scalar(0);
-  for (int k = first; k < p.sweeps; ++k) area += path.sweep_spacing_m() * path.valve_window(k).on_panel_m;
+  for (int k = first; k < p.sweeps; ++k) area += path.sweep_spacing_m() * path.sweep_span(k).on_panel_m;
   Scalar rel = Scalar(0);
   int lim = 0;
   Scalar h_lo = Scalar(0), h_hi = p.budget_m3 / area;
@@ -287,7 +287,7 @@ Status plan_liquid(const CoveragePath<Scalar, MaxLegs>& path, const CoverageOpti
       opt.policy == LiquidPolicy::kFitTank && p.max_film_um < opt.film_um ? p.max_film_um : opt.film_um;
   const Scalar h = p.planned_film_um * Scalar(1e-6);
   for (int k = 0; k < p.sweeps; ++k) p.speed_m_s[static_cast<std::size_t>(k)] = v_max;  // unfed: any valid speed
-  p.sweeps_fed = detail::feed_sweeps<Scalar, MaxLegs, MaxSweeps>(path, model, v0, p.budget_m3, flow_scale, h,
+  p.sweeps_fed = detail::feed_sweeps<Scalar, MaxLegs, MaxPanels, MaxSweeps>(path, model, v0, p.budget_m3, flow_scale, h,
                                                                  v_min, v_max, first, p.release_m3,
                                                                  p.speed_limited, &p);
   detail::unheld_flow_ratios(path, model, v0, p.budget_m3, flow_scale, target_m, v_min, v_max, first, p);
@@ -295,12 +295,12 @@ Status plan_liquid(const CoveragePath<Scalar, MaxLegs>& path, const CoverageOpti
   // Loads at the target film: this one, then full tanks from where it stops.
   const Scalar full = model.liquid_m3(model.initial_state());
   const Scalar full_budget = (Scalar(1) - opt.reserve_fraction) * (full - model.stall_liquid_m3());
-  int at = first + detail::feed_sweeps<Scalar, MaxLegs, MaxSweeps>(path, model, v0, p.budget_m3, flow_scale,
+  int at = first + detail::feed_sweeps<Scalar, MaxLegs, MaxPanels, MaxSweeps>(path, model, v0, p.budget_m3, flow_scale,
                                                                    target_m, v_min, v_max, first, rel, lim,
                                                                    nullptr);
   p.loads = 1;
   while (at < p.sweeps) {
-    const int n = detail::feed_sweeps<Scalar, MaxLegs, MaxSweeps>(path, model, full, full_budget, flow_scale,
+    const int n = detail::feed_sweeps<Scalar, MaxLegs, MaxPanels, MaxSweeps>(path, model, full, full_budget, flow_scale,
                                                                   target_m, v_min, v_max, at, rel, lim, nullptr);
     if (n == 0) {
       p.loads = 0;
