@@ -82,12 +82,21 @@ struct GroundEffectCompensationParams {
 };
 
 namespace detail {
-/// 1 - rho r^2 / 16 * w with w = sum alpha_k / h_eff_k^2, clamped to [floor, 1].
+/// rho r^2 / 16 of eq. (6): the ratio's loss per unit of alpha / h^2.
+template <typename Scalar>
+inline Scalar weight_gain(const GroundEffectCompensationParams<Scalar>& p) {
+  const Scalar r = p.model.rotor_radius_m;
+  return p.model.rho * r * r / Scalar(16);
+}
+/// 1 - gain * w with w = sum alpha_k / h_eff_k^2, clamped to [floor, 1]
+/// (gain and floor kept by the policy: they change only with the params).
+template <typename Scalar>
+inline Scalar ratio_from_weight(Scalar w, Scalar gain, Scalar floor) {
+  return clamp(Scalar(1) - gain * w, floor, Scalar(1));
+}
 template <typename Scalar>
 inline Scalar ratio_from_weight(Scalar w, const GroundEffectCompensationParams<Scalar>& p) {
-  const Scalar r = p.model.rotor_radius_m;
-  const Scalar ratio = Scalar(1) - p.model.rho * r * r / Scalar(16) * w;
-  return clamp(ratio, p.ratio_floor(), Scalar(1));
+  return ratio_from_weight(w, weight_gain(p), p.ratio_floor());
 }
 /// The clipped height of eq. (6), kept >= min_height_m.
 template <typename Scalar>
@@ -144,6 +153,8 @@ class GroundEffectCompensation {
       return Status::kInvalidParameter;
     }
     params_ = p;
+    gain_ = detail::weight_gain(p);
+    floor_ = p.ratio_floor();
     params_set_ = true;
     return Status::kOk;
   }
@@ -192,10 +203,11 @@ class GroundEffectCompensation {
   Status rotor_force_ratio(const Vector3<Scalar>& p_w, const Quaternion<Scalar>& q_wb,
                            const Vector3<Scalar>& p_des_w, Vector4<Scalar>& ratio) const {
     if (!configured()) return Status::kNotInitialized;
-    if (!all_finite(p_w) || !all_finite(q_wb) || !all_finite(p_des_w)) return Status::kNonFinite;
-    if (!all_within(p_w, kMaxPosition) || !all_within(p_des_w, kMaxPosition)) {
-      return Status::kOutOfRange;
-    }
+    // One pass over the 10 inputs (as control::Cascade::check): v * 0 is 0
+    // for finite v and NaN otherwise, so the sum is 0 exactly when all are.
+    const Scalar z = (p_w * Scalar(0)).sum() + (q_wb.coeffs() * Scalar(0)).sum() + (p_des_w * Scalar(0)).sum();
+    if (!exactly_equal(z, Scalar(0))) return Status::kNonFinite;
+    if (!(p_w.cwiseAbs().cwiseMax(p_des_w.cwiseAbs()).maxCoeff() <= kMaxPosition)) return Status::kOutOfRange;
     if (!(std::abs(q_wb.norm() - Scalar(1)) <= ScalarTraits<Scalar>::kUnitNormBand)) return Status::kInvalidParameter;
     if (!enabled_) {
       ratio.setOnes();
@@ -221,7 +233,7 @@ class GroundEffectCompensation {
         weight += a / (he * he);
       }
       if (sum_alpha > Scalar(1)) weight /= sum_alpha;
-      out(i) = detail::ratio_from_weight(weight, params_);
+      out(i) = detail::ratio_from_weight(weight, gain_, floor_);
     }
     ratio = out;
     return Status::kOk;
@@ -234,6 +246,7 @@ class GroundEffectCompensation {
 
   Surface surface_{};
   Params params_{};
+  Scalar gain_ = Scalar(0), floor_ = Scalar(1);  // of params_ (configure)
   model::RotorLayout<Scalar> rotors_{};
   Scalar vehicle_radius_m_ = Scalar(0);
   bool params_set_ = false;

@@ -150,7 +150,7 @@ class Mixer {
     // and saturate as before. Demands inside the bounds are untouched bit for bit.
     const Scalar t = clamp(thrust_n, -thrust_bound_n_, thrust_bound_n_);
     Vector3<Scalar> tau = torque_b;
-    const Scalar rp = std::fmax(std::abs(tau(0)), std::abs(tau(1)));
+    const Scalar rp = max_of(std::abs(tau(0)), std::abs(tau(1)));
     if (rp > roll_pitch_bound_nm_) tau.template head<2>() *= roll_pitch_bound_nm_ / rp;
     tau(2) = clamp(tau(2), -yaw_bound_nm_, yaw_bound_nm_);
 
@@ -169,20 +169,20 @@ class Mixer {
     const Scalar y = std::abs(q);
     const int p0 = cw_up ? cw_[0] : ccw_[0], p1 = cw_up ? cw_[1] : ccw_[1];
     const int n0 = cw_up ? ccw_[0] : cw_[0], n1 = cw_up ? ccw_[1] : cw_[1];
-    const Scalar bP_min = std::fmin(base(p0), base(p1));
-    const Scalar bP_max = std::fmax(base(p0), base(p1));
-    const Scalar bN_min = std::fmin(base(n0), base(n1));
-    const Scalar bN_max = std::fmax(base(n0), base(n1));
+    const Scalar bP_min = min_of(base(p0), base(p1));
+    const Scalar bP_max = max_of(base(p0), base(p1));
+    const Scalar bN_min = min_of(base(n0), base(n1));
+    const Scalar bN_max = max_of(base(n0), base(n1));
     const Scalar pL = f_min_ - bP_min, pH = f_max_ - bP_max;  // sigma = delta + u
     const Scalar nL = f_min_ - bN_min, nH = f_max_ - bN_max;  // d = delta - u
     // Extreme sigma + d over the box cut by 0 <= sigma - d <= 2y (non-empty
     // because step 1 keeps each pair's spread within the range).
-    const Scalar sum_min = std::fmax(pL, nL) + std::fmax(nL, pL - Scalar(2) * y);
-    const Scalar sum_max = std::fmin(pH, nH + Scalar(2) * y) + std::fmin(nH, pH);
+    const Scalar sum_min = max_of(pL, nL) + max_of(nL, pL - Scalar(2) * y);
+    const Scalar sum_max = min_of(pH, nH + Scalar(2) * y) + min_of(nH, pH);
     const Scalar lo = sum_min / Scalar(2), hi = sum_max / Scalar(2);
     const Scalar delta = lo > Scalar(0) ? lo : (hi < Scalar(0) ? hi : Scalar(0));
     if (!exactly_equal(delta, Scalar(0)) || !exactly_equal(t, thrust_n)) sat |= kSaturationThrust;
-    Scalar u = std::fmin(y, std::fmin(pH - delta, delta - nL));
+    Scalar u = min_of(y, min_of(pH - delta, delta - nL));
     u = clamp(u, Scalar(0), y);
     if (u < y) sat |= kSaturationYaw;
     const Scalar s = y > Scalar(0) ? u / y : Scalar(1);

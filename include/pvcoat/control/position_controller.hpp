@@ -300,7 +300,7 @@ class PositionController {
     const Scalar xy2 = f.x() * f.x() + f.y() * f.y();
     const Scalar xy_tilt = f.z() * tan_max_tilt_;
     const Scalar xy_thrust2 = limits_.max_thrust_n * limits_.max_thrust_n - f.z() * f.z();
-    const Scalar xy_max2 = std::fmin(xy_tilt * xy_tilt, std::fmax(xy_thrust2, Scalar(0)));
+    const Scalar xy_max2 = min_of(xy_tilt * xy_tilt, max_of(xy_thrust2, Scalar(0)));
     if (xy2 > xy_max2) {
       const Scalar k = std::sqrt(xy_max2 / xy2);
       f.x() *= k;

@@ -47,6 +47,18 @@ constexpr Scalar clamp(Scalar x, Scalar lo, Scalar hi) {
   return x < lo ? lo : (x > hi ? hi : x);
 }
 
+/// min / max of finite values (callers check finiteness): std::fmin / fmax
+/// are calls into libm for their NaN rule, which a checked loop-rate path
+/// never needs (about 13 instructions a call, inlined here to 1-2).
+template <typename Scalar>
+constexpr Scalar min_of(Scalar a, Scalar b) {
+  return b < a ? b : a;
+}
+template <typename Scalar>
+constexpr Scalar max_of(Scalar a, Scalar b) {
+  return b > a ? b : a;
+}
+
 template <typename Scalar>
 constexpr Scalar square(Scalar x) {
   return x * x;

@@ -164,6 +164,7 @@ class ConvexPolygon {
     for (int i = 0; i < m; ++i) {
       const Scalar d = (v[idx(i)] - centre_).norm();
       radius_ = d > radius_ ? d : radius_;
+      centred_offsets_[idx(i)] = normals_[idx(i)].dot(v[idx(i)] - centre_);
     }
     return Status::kOk;
   }
@@ -181,6 +182,9 @@ class ConvexPolygon {
   const Point& edge_normal(int i) const { return normals_[idx(i)]; }
   /// n_i . v_i: a point x is inside edge i's half-plane when n_i . x <= offset.
   Scalar edge_offset(int i) const { return offsets_[idx(i)]; }
+  /// n_i . (v_i - bounding_centre()): the offset relative to the centre, of
+  /// the polygon's size rather than of its distance from the origin.
+  Scalar edge_offset_from_centre(int i) const { return centred_offsets_[idx(i)]; }
   Scalar area() const { return area_; }
   /// Vertex mean and the radius of the circle about it that holds every vertex.
   const Point& bounding_centre() const { return centre_; }
@@ -204,6 +208,7 @@ class ConvexPolygon {
   std::array<Point, kCap> vertices_{};
   std::array<Point, kCap> normals_{};
   std::array<Scalar, kCap> offsets_{};
+  std::array<Scalar, kCap> centred_offsets_{};
   Point centre_ = Point::Zero();
   Scalar area_ = Scalar(0);
   Scalar radius_ = Scalar(0);

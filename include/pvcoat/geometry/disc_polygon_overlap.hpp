@@ -14,7 +14,10 @@
 // polygon inside the disc (all pieces inside: the shoelace area), disc inside
 // the polygon (all sectors: pi r^2).
 // Fast paths, exact as well: the disc beyond one edge line -> 0; the disc on
-// the inner side of every edge line -> pi r^2; exactly one edge line crossing
+// the inner side of every edge line -> pi r^2 (first screened with one dot
+// product per edge relative to the polygon's centre, whose verdicts beyond a
+// rounding margin are the ones the exact distances give, so the result is the
+// same bit for bit); exactly one edge line crossing
 // the disc -> pi r^2 minus one circular segment, A = r^2 acos(d/r) - d sqrt(r^2 - d^2)
 // (the circular-segment area: sector r^2 theta/2 minus the triangle under the chord).
 //
@@ -34,6 +37,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include "pvcoat/core/finite.hpp"
@@ -105,6 +109,22 @@ inline Scalar disc_polygon_overlap_area_unchecked(const Vector2<Scalar>& centre,
   if (n < 3) return Scalar(0);
   const Scalar r2 = r * r;
   const Scalar disc_area = kPi<Scalar> * r2;
+  // Screening: s_i = n_i . (c - m) - n_i . (v_i - m), m the bounding centre,
+  // rounds by a few eps (|c - m| + |v_i - m|) plus the normal's eps |edge|
+  // (edge <= 2 R); 64 eps (|c - m|_1 + R + r) bounds that and the exact
+  // distances' own rounding below with room to spare, so a disc screened
+  // inside (or beyond a line) is one the loop below finds inside (beyond).
+  const Vector2<Scalar> dc = centre - poly.bounding_centre();
+  const Scalar margin = Scalar(64) * std::numeric_limits<Scalar>::epsilon() *
+                        (std::abs(dc.x()) + std::abs(dc.y()) + poly.bounding_radius() + r);
+  const Scalar r_in = r + margin;
+  bool inside = true;
+  for (int i = 0; i < n; ++i) {
+    const Scalar s = poly.edge_normal(i).dot(dc) - poly.edge_offset_from_centre(i);
+    if (s >= r_in) return Scalar(0);
+    inside = inside && s <= -r_in;
+  }
+  if (inside) return disc_area;
   // Fast paths from the signed distances to the edge lines (outside > 0).
   int crossing = 0;
   Scalar crossing_depth = Scalar(0);
