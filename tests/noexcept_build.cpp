@@ -35,6 +35,12 @@ template class pvcoat::payload::BlowdownModel<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::payload::ConstantFlowMassEstimator<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::payload::BlowdownMassEstimator<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::payload::ThrustCorrectedMassEstimator<PVCOAT_NOEXCEPT_SCALAR>;
+// The flight controller's clock (payload/time_base.hpp).
+template class pvcoat::payload::ValveTimer<PVCOAT_NOEXCEPT_SCALAR, pvcoat::payload::MicrosecondTime>;
+template class pvcoat::payload::ValveClock<PVCOAT_NOEXCEPT_SCALAR, pvcoat::payload::MicrosecondTime>;
+template class pvcoat::payload::ConstantFlowMassEstimator<PVCOAT_NOEXCEPT_SCALAR, pvcoat::payload::MicrosecondTime>;
+template class pvcoat::payload::BlowdownMassEstimator<PVCOAT_NOEXCEPT_SCALAR, pvcoat::payload::MicrosecondTime>;
+template class pvcoat::payload::ThrustCorrectedMassEstimator<PVCOAT_NOEXCEPT_SCALAR, pvcoat::payload::MicrosecondTime>;
 template class pvcoat::sim::TankPlant<PVCOAT_NOEXCEPT_SCALAR>;
 template class pvcoat::perception::RansacPlaneFitter<PVCOAT_NOEXCEPT_SCALAR, 1024>;
 template class pvcoat::perception::PanelFusion<PVCOAT_NOEXCEPT_SCALAR>;

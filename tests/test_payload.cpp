@@ -2,11 +2,14 @@
 // (sim/tank_plant.hpp): analytic and independently integrated solutions,
 // exact valve-time integration, identification from a simulated bench test,
 // and closed-loop flights in sim::Plant for the thrust-based correction.
+#include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <limits>
 #include <string>
 #include <type_traits>
+#include <utility>
 #include <vector>
 
 #include <gtest/gtest.h>
@@ -420,6 +423,324 @@ TYPED_TEST(PayloadTest, ValveLatencyAndMerging) {
   ASSERT_EQ(v.open_time_s(6.515, out), Status::kOk);
   EXPECT_NEAR(out, S(1.490), S(1e-5));
   EXPECT_EQ(v.configure({S(-1), S(0)}), Status::kInvalidParameter);
+}
+
+// ---------------------------------------------------------------------------
+// The microsecond time policy (payload/time_base.hpp): the flight
+// controller's integer clock, with no double in a float build.
+
+// A valve sequence in integer microseconds: 2000 pulses of 1..40 ms open and
+// 1..60 ms closed (so that 20 ms of close delay merges some), updates every
+// 2 ms that fall anywhere inside them. `t0_us` offsets every stamp.
+struct UsEvent {
+  std::int64_t t_us;
+  int kind;  // 0 update, 1 open, 2 close
+};
+std::vector<UsEvent> valve_sequence_us(std::int64_t t0_us, unsigned seed) {
+  sim::Random rng(seed);
+  std::vector<UsEvent> ev;
+  std::int64_t t = 100000, next_update = 2000;
+  auto updates_until = [&](std::int64_t t_end) {
+    for (; next_update < t_end; next_update += 2000) ev.push_back({t0_us + next_update, 0});
+  };
+  for (int i = 0; i < 2000; ++i) {
+    const std::int64_t to = t;
+    t += std::int64_t(rng.uniform(1000.0, 40000.0));
+    const std::int64_t tc = t;
+    t += std::int64_t(rng.uniform(1000.0, 60000.0));
+    updates_until(to);
+    ev.push_back({t0_us + to, 1});
+    updates_until(tc);
+    ev.push_back({t0_us + tc, 2});
+  }
+  updates_until(t + 1000000);
+  return ev;
+}
+
+// The exact open time of such a sequence: pulses [t_o + d_o, t_c + d_c],
+// merged where one starts before the last has stopped, summed in int64.
+std::int64_t exact_open_us(const std::vector<UsEvent>& ev, std::int64_t d_open_us, std::int64_t d_close_us) {
+  std::int64_t sum = 0, prev_end = std::numeric_limits<std::int64_t>::min(), start = 0;
+  for (const UsEvent& e : ev) {
+    if (e.kind == 1) start = std::max(e.t_us + d_open_us, prev_end);
+    if (e.kind == 2) {
+      const std::int64_t end = e.t_us + d_close_us;
+      if (end > start) sum += end - start;
+      prev_end = std::max(prev_end, end);
+    }
+  }
+  return sum;
+}
+
+TYPED_TEST(PayloadTest, MicrosecondOpenTimeIsTheExactIntegerSumOfThePulses) {
+  using S = TypeParam;
+  using Us = payload::MicrosecondTime;
+  // 12 ms and 20 ms are whole microseconds in float too (0.012f * 1e6 =
+  // 12000.0004, rounded at configure()), so the reference is exact.
+  const payload::ValveLatency<S> lat{S(0.012), S(0.020)};
+  // At 1.7e15 us (Unix time in us), where a float stamp in seconds has an
+  // ulp of 128 s and a double one of 0.24 us: the integer clock is exact
+  // anywhere in its range.
+  for (std::int64_t t0 : {std::int64_t(0), std::int64_t(1700000000000000)}) {
+    const auto ev = valve_sequence_us(t0, 11);
+    payload::ValveTimer<S, Us> v;
+    ASSERT_EQ(v.configure(lat, t0), Status::kOk);
+    for (const UsEvent& e : ev) {
+      if (e.kind != 0) {
+        ASSERT_EQ(v.command(e.t_us, e.kind == 1), Status::kOk);
+      }
+    }
+    const std::int64_t expected = exact_open_us(ev, 12000, 20000);
+    ASSERT_GT(expected, std::int64_t(30000000));  // > 2^24 us: beyond float's exact integers
+    std::int64_t open_us = -1;
+    ASSERT_EQ(v.open_time(ev.back().t_us, open_us), Status::kOk);
+    EXPECT_EQ(open_us, expected);
+    // In Scalar seconds: one conversion of the exact sum, within 1 ulp.
+    S open_s = S(-1);
+    ASSERT_EQ(v.open_time_s(ev.back().t_us, open_s), Status::kOk);
+    const double ref_s = double(expected) / 1e6;
+    EXPECT_NEAR(double(open_s), ref_s, ref_s * double(std::numeric_limits<S>::epsilon()));
+  }
+}
+
+TYPED_TEST(PayloadTest, MicrosecondAndSecondsEstimatorsAgreeOnTheSameValveSequence) {
+  using S = TypeParam;
+  using Us = payload::MicrosecondTime;
+  const payload::TankSpec<S> tank;
+  const S f = S(2e-6);
+  const payload::ValveLatency<S> lat{S(0.012), S(0.020)};
+  payload::ConstantFlowMassEstimator<S> paper_s;
+  payload::ConstantFlowMassEstimator<S, Us> paper_us;
+  payload::BlowdownMassEstimator<S> blow_s;
+  payload::BlowdownMassEstimator<S, Us> blow_us;
+  payload::ThrustCorrectedMassEstimator<S> corr_s;
+  payload::ThrustCorrectedMassEstimator<S, Us> corr_us;
+  ASSERT_EQ(paper_s.configure(tank, f, lat), Status::kOk);
+  ASSERT_EQ(paper_us.configure(tank, f, lat), Status::kOk);
+  ASSERT_EQ(blow_s.configure(tank, payload::BlowdownParams<S>{}, lat), Status::kOk);
+  ASSERT_EQ(blow_us.configure(tank, payload::BlowdownParams<S>{}, lat), Status::kOk);
+  const payload::ThrustCorrectionOptions<S> opt;
+  ASSERT_EQ(corr_s.configure(tank, payload::BlowdownParams<S>{}, lat, opt), Status::kOk);
+  ASSERT_EQ(corr_us.configure(tank, payload::BlowdownParams<S>{}, lat, opt), Status::kOk);
+  const auto ev = valve_sequence_us(0, 5);
+  int n_updates = 0;
+  for (const UsEvent& e : ev) {
+    // The seconds stamp the flight stack would pass: one rounding of the
+    // integer (|t| < 200 s: 1.4e-14 s).
+    const double t_s = double(e.t_us) * 1e-6;
+    if (e.kind == 0) {
+      ASSERT_EQ(paper_s.update(t_s), Status::kOk);
+      ASSERT_EQ(paper_us.update(e.t_us), Status::kOk);
+      ASSERT_EQ(blow_s.update(t_s), Status::kOk);
+      ASSERT_EQ(blow_us.update(e.t_us), Status::kOk);
+      ASSERT_EQ(corr_s.predict(t_s), Status::kOk);
+      ASSERT_EQ(corr_us.predict(e.t_us), Status::kOk);
+      ++n_updates;
+    } else {
+      ASSERT_EQ(paper_s.command_valve(t_s, e.kind == 1), Status::kOk);
+      ASSERT_EQ(paper_us.command_valve(e.t_us, e.kind == 1), Status::kOk);
+      ASSERT_EQ(blow_s.command_valve(t_s, e.kind == 1), Status::kOk);
+      ASSERT_EQ(blow_us.command_valve(e.t_us, e.kind == 1), Status::kOk);
+      ASSERT_EQ(corr_s.command_valve(t_s, e.kind == 1), Status::kOk);
+      ASSERT_EQ(corr_us.command_valve(e.t_us, e.kind == 1), Status::kOk);
+    }
+  }
+  EXPECT_EQ(paper_us.time(), ev.back().t_us);
+  EXPECT_EQ(paper_s.time_s(), double(ev.back().t_us) * 1e-6);
+  const double open = double(exact_open_us(ev, 12000, 20000)) / 1e6;
+  ASSERT_LT(double(f) * open, double(tank.initial_liquid_m3));  // the tank never empties
+  // Open time. Double: each of the 4000 pulse edges carries the stamps'
+  // rounding (1.4e-14 s): below 1e-10 s. Float: both are the exact total to
+  // within a few ulp (the seconds log Kahan-sums float pulse lengths, each
+  // rounded once; the microsecond one rounds the exact sum once): 4 ulp of
+  // the ~40 s total (ulp 3.8e-6 s).
+  const double eps = double(std::numeric_limits<S>::epsilon());
+  const double tol_open = kIsFloat<S> ? 4 * eps * open : 1e-10;
+  EXPECT_NEAR(double(paper_us.open_time_s()), open, tol_open);
+  EXPECT_NEAR(double(paper_s.open_time_s()), open, tol_open);
+  EXPECT_NEAR(double(blow_us.open_time_s()), open, tol_open);
+  // Paper eq. (7): the open-time difference times rho f, plus the rounding
+  // of the masses themselves (half an ulp of 1.6 kg each).
+  const double m_ulp = eps * 2.0;
+  EXPECT_NEAR(double(paper_us.mass_kg()), double(paper_s.mass_kg()), 1000.0 * double(f) * 2 * tol_open + m_ulp);
+  // Blowdown and the filter's prediction: advanced once per update by the
+  // open-time increment; each advance rounds the gas volume to half an ulp
+  // (BlowdownAdvanceIsASemigroup: 0.73e-11 m^3 in float), independently in
+  // the two estimators, so at most 2 per update in liquid; and the increments
+  // themselves differ by the open-time rounding above, times the flow
+  // (<= 3.9e-6 m^3/s).
+  const double tol_liquid = double(n_updates) * 2 * (kIsFloat<S> ? 0.73e-11 : 1.4e-20) + 3.9e-6 * 2 * tol_open;
+  EXPECT_NEAR(double(blow_us.remaining_liquid_m3()), double(blow_s.remaining_liquid_m3()), tol_liquid);
+  EXPECT_NEAR(double(corr_us.remaining_liquid_m3()), double(corr_s.remaining_liquid_m3()), tol_liquid);
+  std::printf("[us vs s, %s] open time %.9f s: |us - exact| %.2e s, |s - exact| %.2e s; liquid |us - s| blowdown "
+              "%.2e, filter %.2e m^3 (tolerance %.2e)\n",
+              kIsFloat<S> ? "float" : "double", open, std::abs(double(paper_us.open_time_s()) - open),
+              std::abs(double(paper_s.open_time_s()) - open),
+              std::abs(double(blow_us.remaining_liquid_m3()) - double(blow_s.remaining_liquid_m3())),
+              std::abs(double(corr_us.remaining_liquid_m3()) - double(corr_s.remaining_liquid_m3())), tol_liquid);
+  // The filter with measurements: hover thrust and no acceleration, both
+  // clocks fed the same samples at 500 Hz for 2 s with the valve open.
+  payload::ThrustMeasurement<S> z;
+  z.thrust_cmd_n = corr_s.mass_kg() * kGravity<S>;
+  std::int64_t t_us = ev.back().t_us;
+  ASSERT_EQ(corr_s.command_valve(double(t_us) * 1e-6, true), Status::kOk);
+  ASSERT_EQ(corr_us.command_valve(t_us, true), Status::kOk);
+  for (int k = 0; k < 1000; ++k) {
+    t_us += 2000;
+    z.accel_z_w_m_s2 = S(0.05) * S(k % 5 - 2);  // vibration
+    ASSERT_EQ(corr_s.update(double(t_us) * 1e-6, z), Status::kOk);
+    ASSERT_EQ(corr_us.update(t_us, z), Status::kOk);
+  }
+  EXPECT_EQ(corr_us.gated_count(), corr_s.gated_count());
+  // The inputs differ by rounding only (the 2 ms gap is exact in us and one
+  // rounding of a double difference in seconds; the open-time increments by
+  // a few ulp), and the measurement updates damp what that leaves in the
+  // mass: measured 6 ulp (float) and 16 ulp (double) of the 1.6 kg mass;
+  // bound 64 ulp.
+  EXPECT_NEAR(double(corr_us.mass_kg()), double(corr_s.mass_kg()), 64 * eps * double(corr_s.mass_kg()));
+  std::printf("[us vs s, %s] filter after 1000 fused samples: |mass us - s| %.2e kg\n",
+              kIsFloat<S> ? "float" : "double", std::abs(double(corr_us.mass_kg()) - double(corr_s.mass_kg())));
+}
+
+TYPED_TEST(PayloadTest, MicrosecondSecondsConversionHasNoGapItCannotTake) {
+  using S = TypeParam;
+  using Us = payload::MicrosecondTime;
+  // Through int32 below 2^31 us and through two 32-bit halves beyond (a
+  // first update long after configure()): within 2 ulp of the exact value
+  // everywhere, correctly rounded where d_us is exact in S.
+  const double eps = double(std::numeric_limits<S>::epsilon());
+  for (std::int64_t d : {std::int64_t(0), std::int64_t(1), std::int64_t(2000), std::int64_t(16777216),
+                         std::int64_t(2147483647), std::int64_t(2147483648), std::int64_t(3600000000),
+                         std::int64_t(1) << 40, (std::int64_t(1) << 61) + 12345, Us::kMaxAbs * 2}) {
+    for (std::int64_t sign : {1, -1}) {
+      const std::int64_t x = sign * d;
+      const double exact = double(x) / 1e6;
+      EXPECT_NEAR(double(Us::seconds<S>(x)), exact, 2 * eps * std::abs(exact)) << x;
+    }
+  }
+  EXPECT_EQ(Us::seconds<S>(2000), S(0.002));
+  EXPECT_EQ(Us::seconds<S>(16777215), S(16777215) / S(1e6));
+  // An estimator configured at boot and first updated an hour later: the
+  // valve never opened, so nothing leaves, and the update is accepted.
+  payload::ThrustCorrectedMassEstimator<S, Us> corr;
+  const S m0 = corr.mass_kg();
+  ASSERT_EQ(corr.predict(std::int64_t(3600000000)), Status::kOk);
+  EXPECT_EQ(corr.mass_kg(), m0);
+  EXPECT_EQ(corr.time(), std::int64_t(3600000000));
+}
+
+// Seconds passed to a microsecond estimator would convert implicitly to
+// int64 (1.5 s -> 1 us) and be accepted: the overload is deleted instead.
+template <typename E, typename T, typename = void>
+struct takes_time : std::false_type {};
+template <typename E, typename T>
+struct takes_time<E, T,
+                  std::void_t<decltype(std::declval<E&>().update(std::declval<T>(),
+                                                                 std::declval<payload::ThrustMeasurement<float>>())),
+                              decltype(std::declval<E&>().predict(std::declval<T>())),
+                              decltype(std::declval<E&>().command_valve(std::declval<T>(), true))>>
+    : std::true_type {};
+static_assert(takes_time<payload::ThrustCorrectedMassEstimator<float, payload::MicrosecondTime>, std::int64_t>::value &&
+                  takes_time<payload::ThrustCorrectedMassEstimator<float, payload::MicrosecondTime>, int>::value,
+              "a microsecond estimator takes integer stamps");
+static_assert(!takes_time<payload::ThrustCorrectedMassEstimator<float, payload::MicrosecondTime>, double>::value &&
+                  !takes_time<payload::ThrustCorrectedMassEstimator<float, payload::MicrosecondTime>, float>::value,
+              "a microsecond estimator refuses floating-point seconds");
+static_assert(takes_time<payload::ThrustCorrectedMassEstimator<float>, double>::value &&
+                  takes_time<payload::ThrustCorrectedMassEstimator<float>, float>::value,
+              "the default estimator takes double seconds");
+template <typename E, typename T, typename = void>
+struct takes_time_1 : std::false_type {};
+template <typename E, typename T>
+struct takes_time_1<E, T,
+                    std::void_t<decltype(std::declval<E&>().update(std::declval<T>())),
+                                decltype(std::declval<E&>().command_valve(std::declval<T>(), true))>>
+    : std::true_type {};
+static_assert(takes_time_1<payload::BlowdownMassEstimator<float, payload::MicrosecondTime>, std::int64_t>::value &&
+                  !takes_time_1<payload::BlowdownMassEstimator<float, payload::MicrosecondTime>, double>::value &&
+                  takes_time_1<payload::ConstantFlowMassEstimator<double, payload::MicrosecondTime>, std::int64_t>::value &&
+                  !takes_time_1<payload::ConstantFlowMassEstimator<double, payload::MicrosecondTime>, double>::value &&
+                  takes_time_1<payload::ConstantFlowMassEstimator<double>, double>::value,
+              "the microsecond estimators refuse floating-point seconds; the default ones take them");
+// The estimators with a time policy still satisfy the mass policy concept.
+static_assert(payload::is_mass_policy_v<payload::ThrustCorrectedMassEstimator<float, payload::MicrosecondTime>, float>,
+              "a microsecond estimator is a mass policy");
+
+TYPED_TEST(PayloadTest, MicrosecondBadInputLeavesStateUnchanged) {
+  using S = TypeParam;
+  using Us = payload::MicrosecondTime;
+  const S nan = std::numeric_limits<S>::quiet_NaN();
+  payload::ConstantFlowMassEstimator<S, Us> paper;
+  payload::BlowdownMassEstimator<S, Us> blow;
+  payload::ThrustCorrectedMassEstimator<S, Us> corr;
+  ASSERT_EQ(paper.command_valve(1000000, true), Status::kOk);
+  ASSERT_EQ(blow.command_valve(1000000, true), Status::kOk);
+  ASSERT_EQ(corr.command_valve(1000000, true), Status::kOk);
+  payload::ThrustMeasurement<S> z;
+  z.thrust_cmd_n = S(15);
+  ASSERT_EQ(paper.update(10000000), Status::kOk);
+  ASSERT_EQ(blow.update(10000000), Status::kOk);
+  ASSERT_EQ(corr.update(10000000, z), Status::kOk);
+  ASSERT_GT(paper.open_time_s(), S(8.9));  // liquid has left
+  const S m_paper = paper.mass_kg(), m_blow = blow.mass_kg();
+  const auto x_corr = corr.state();
+  const auto P_corr = corr.covariance();
+
+  // Time going backwards, by one microsecond and to the extremes.
+  for (std::int64_t t : {std::int64_t(9999999), std::int64_t(0), -Us::kMaxAbs}) {
+    EXPECT_EQ(paper.update(t), Status::kOutOfOrder);
+    EXPECT_EQ(blow.update(t), Status::kOutOfOrder);
+    EXPECT_EQ(corr.update(t, z), Status::kOutOfOrder);
+    EXPECT_EQ(corr.predict(t), Status::kOutOfOrder);
+    EXPECT_EQ(paper.command_valve(t, false), Status::kOutOfOrder);
+    EXPECT_EQ(blow.command_valve(t, false), Status::kOutOfOrder);
+    EXPECT_EQ(corr.command_valve(t, false), Status::kOutOfOrder);
+  }
+  // Beyond the accepted 2^61 us: a difference with such a stamp could overflow int64.
+  for (std::int64_t t : {Us::kMaxAbs + 1, std::numeric_limits<std::int64_t>::max()}) {
+    EXPECT_EQ(paper.update(t), Status::kOutOfRange);
+    EXPECT_EQ(blow.update(t), Status::kOutOfRange);
+    EXPECT_EQ(corr.update(t, z), Status::kOutOfRange);
+    EXPECT_EQ(corr.predict(t), Status::kOutOfRange);
+    EXPECT_EQ(paper.command_valve(t, false), Status::kOutOfRange);
+    EXPECT_EQ(blow.command_valve(t, false), Status::kOutOfRange);
+    EXPECT_EQ(corr.command_valve(t, false), Status::kOutOfRange);
+  }
+  auto bad = z;
+  bad.accel_z_w_m_s2 = nan;
+  EXPECT_EQ(corr.update(11000000, bad), Status::kNonFinite);
+  bad = z;
+  bad.thrust_cmd_n = S(-1);
+  EXPECT_EQ(corr.update(11000000, bad), Status::kOutOfRange);
+
+  EXPECT_EQ(paper.mass_kg(), m_paper);
+  EXPECT_EQ(blow.mass_kg(), m_blow);
+  EXPECT_EQ(corr.state(), x_corr);
+  EXPECT_EQ(corr.covariance(), P_corr);
+  EXPECT_EQ(paper.time(), std::int64_t(10000000));
+  EXPECT_EQ(blow.time(), std::int64_t(10000000));
+  EXPECT_EQ(corr.time(), std::int64_t(10000000));
+  EXPECT_TRUE(paper.valve().commanded_open());
+  EXPECT_EQ(paper.valve().last_command_time(), std::int64_t(1000000));
+
+  // A configuration at an out-of-range origin keeps the old one.
+  EXPECT_EQ(paper.configure(payload::TankSpec<S>{}, S(1e-6), {}, -Us::kMaxAbs - 1), Status::kOutOfRange);
+  EXPECT_EQ(blow.configure(payload::TankSpec<S>{}, payload::BlowdownParams<S>{}, {}, Us::kMaxAbs + 1),
+            Status::kOutOfRange);
+  EXPECT_EQ(corr.configure(payload::TankSpec<S>{}, payload::BlowdownParams<S>{}, payload::ValveLatency<S>{},
+                           payload::ThrustCorrectionOptions<S>{}, std::numeric_limits<std::int64_t>::min()),
+            Status::kOutOfRange);
+  EXPECT_EQ(paper.mass_kg(), m_paper);
+  EXPECT_EQ(blow.mass_kg(), m_blow);
+  EXPECT_EQ(corr.state(), x_corr);
+  EXPECT_EQ(paper.time(), std::int64_t(10000000));
+  // The accepted range's ends are accepted.
+  payload::ValveTimer<S, Us> v;
+  EXPECT_EQ(v.configure({}, -Us::kMaxAbs), Status::kOk);
+  EXPECT_EQ(v.command(Us::kMaxAbs, true), Status::kOk);
+  std::int64_t open_us = -1;
+  EXPECT_EQ(v.open_time(Us::kMaxAbs, open_us), Status::kOk);
+  EXPECT_EQ(open_us, std::int64_t(0));
 }
 
 TYPED_TEST(PayloadTest, EstimatorsClampAtDryMassAndReportEmpty) {

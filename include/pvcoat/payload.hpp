@@ -10,5 +10,6 @@
 #include "pvcoat/payload/spray_footprint.hpp"
 #include "pvcoat/payload/tank_spec.hpp"
 #include "pvcoat/payload/thrust_corrected_mass_estimator.hpp"
+#include "pvcoat/payload/time_base.hpp"
 #include "pvcoat/payload/valve_clock.hpp"
 #include "pvcoat/payload/valve_timer.hpp"

@@ -3,12 +3,15 @@
 the linked image, as a flight-controller build would see it.
 
 Fails (exit 1) when malloc/free, printf or the C++ exception runtime is linked,
-or when a soft-double routine (__aeabi_d*, float<->double conversions) is called
-from anywhere but the payload estimators' double-seconds time base (the one
-known place; it is listed in the report). Prints text/data/bss and, from GCC's
--fcallgraph-info, the worst stack depth from each entry point. Exit 77 (CTest
-SKIP) when arm-none-eabi-g++ is not installed (Debian: gcc-arm-none-eabi,
-libnewlib-arm-none-eabi, libstdc++-arm-none-eabi-dev; .ci/deps installs them).
+or when any soft-double routine (__aeabi_d*, float<->double and integer<->double
+conversions) or int64<->float conversion (__aeabi_l2f, __aeabi_f2lz, ...) is
+linked or called: the flight path is float on an FPU that has single precision
+only, and its mass estimator runs on integer microseconds
+(payload::MicrosecondTime), so nothing is exempt. Prints text/data/bss and,
+from GCC's -fcallgraph-info, the worst stack depth from each entry point.
+Exit 77 (CTest SKIP) when arm-none-eabi-g++ is not installed (Debian:
+gcc-arm-none-eabi, libnewlib-arm-none-eabi, libstdc++-arm-none-eabi-dev;
+.ci/deps installs them).
 """
 import argparse
 import os
@@ -28,10 +31,10 @@ CXXFLAGS = ["-Os", "-std=c++17", "-DNDEBUG", "-fno-exceptions", "-fno-rtti", "-f
 ENTRIES = ["pvcoat_fw_configure", "pvcoat_fw_step", "pvcoat_fw_fit_plane"]
 FORBIDDEN = re.compile(r"^(malloc|_malloc_r|free|_free_r|calloc|realloc|.*printf.*|puts|__cxa_.*|_Unwind_.*|"
                        r"__gxx_personality.*|abort|__assert.*|_Znw.*|_Zdl.*|_Zna.*|_Zda.*)$")
-SOFT_DOUBLE = re.compile(r"__aeabi_(d[a-z]+|f2d|i2d|ui2d|l2d|ul2d|d2f|d2iz|d2uiz|d2lz|d2ulz)\b")
-# The one known soft-double user: time kept as double seconds by the payload
-# clock (payload/valve_clock.hpp, valve_timer.hpp) and the estimators on it.
-ALLOWED_SOFT_DOUBLE = re.compile(r"pvcoat::payload::|pvcoat_fw_step|pvcoat_fw_configure")
+# Library arithmetic the FPU would do in hardware if the code stayed in float
+# and int32: soft-double, and int64<->float conversions (a microsecond stamp
+# converted whole instead of as a narrowed difference, payload/time_base.hpp).
+SOFT_DOUBLE = re.compile(r"__aeabi_(d[a-z]+|f2d|i2d|ui2d|l2d|ul2d|d2f|d2iz|d2uiz|d2lz|d2ulz|l2f|ul2f|f2lz|f2ulz)\b")
 
 
 def run(cmd, **kw):
@@ -121,14 +124,15 @@ def main():
     print(f"  not counted, no frame size stated ({len(notes)}):",
           " ".join(n for n in notes if len(n) < 12), "and constructor aliases")
     for f, k in sorted(callers.items()):
-        print(f"soft-double: {k} call(s) in {f[:140]}")
-    unexpected = [f for f in callers if not ALLOWED_SOFT_DOUBLE.search(f)]
+        print(f"soft-double / int64-float: {k} call(s) in {f[:140]}")
+    linked = sorted(s for s in syms if SOFT_DOUBLE.fullmatch(s))
     ok = True
     if bad:
         print("FAIL: linked symbols a flight controller must not need:", ", ".join(bad))
         ok = False
-    if unexpected:
-        print("FAIL: soft-double outside the payload time base:", "; ".join(f[:140] for f in unexpected))
+    if callers or linked:
+        print("FAIL: soft-double / int64-float library arithmetic in the flight path:",
+              "; ".join([*linked, *(f[:140] for f in sorted(callers))]))
         ok = False
     print("PASS" if ok else "FAIL")
     return 0 if ok else 1

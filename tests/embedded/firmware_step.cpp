@@ -1,8 +1,9 @@
 // tests/embedded/firmware_step.cpp — the float flight path as a Cortex-M4F
 // flight controller runs it, cross-compiled and linked by
-// tests/embedded/check.cmake: one rate-loop step (cascade with per-rotor
+// tests/embedded/check_firmware.py: one rate-loop step (cascade with per-rotor
 // ground-effect compensation over the panel and the thrust-corrected mass
-// estimator as its mass policy, mixer inside) and the panel plane fit from a
+// estimator on the flight controller's microsecond clock as its mass policy,
+// mixer inside) and the panel plane fit from a
 // depth cloud. The check reads the linked image: no malloc, printf, C++
 // exception or soft-double routine may be reachable from these entry points.
 //
@@ -21,7 +22,9 @@ namespace {
 
 using S = float;
 using Compensation = pvcoat::aero::GroundEffectCompensation<pvcoat::geometry::Panel<S>>;
-using MassEstimator = pvcoat::payload::ThrustCorrectedMassEstimator<S>;
+// Microsecond time (payload/time_base.hpp): double-seconds stamps would be
+// soft-double on this FPU, which is single precision only.
+using MassEstimator = pvcoat::payload::ThrustCorrectedMassEstimator<S, pvcoat::payload::MicrosecondTime>;
 using FlightCascade = pvcoat::control::Cascade<S, Compensation, MassEstimator>;
 constexpr int kCloudPoints = 256;  // one depth tile, as the panel detector crops it
 
@@ -33,7 +36,7 @@ struct Inputs {
   FlightCascade::Setpoint sp;
   pvcoat::payload::ThrustMeasurement<S> thrust;
   pvcoat::Vector3<S> cloud_c[kCloudPoints];
-  std::uint32_t time_us;
+  std::int64_t time_us;  // the flight controller's timer (PX4: hrt_absolute_time())
 };
 volatile std::uint8_t g_input_bytes[sizeof(Inputs)];
 volatile S g_omega_out[4];
@@ -69,10 +72,9 @@ extern "C" __attribute__((noinline, used)) std::uint8_t pvcoat_fw_configure() {
 /// The 500 Hz rate-loop task: mass prediction and update, then the cascade step.
 extern "C" __attribute__((noinline, used)) void pvcoat_fw_step() {
   const Inputs& in = inputs();
-  // Time as the flight controller keeps it (integer microseconds), converted once.
-  const double t_s = static_cast<double>(in.time_us) * 1e-6;
+  // Time as the flight controller keeps it, integer microseconds, unconverted.
   MassEstimator& mass = g_cascade.mass_policy();
-  if (mass.predict(t_s) == pvcoat::Status::kOk) (void)mass.update(t_s, in.thrust);
+  if (mass.predict(in.time_us) == pvcoat::Status::kOk) (void)mass.update(in.time_us, in.thrust);
   FlightCascade::Output out;
   const pvcoat::Status s = g_cascade.step(in.x, in.sp, S(0.002), out);
   for (int i = 0; i < 4; ++i) g_omega_out[i] = out.omega_rad_s(i);

@@ -24,10 +24,15 @@
 //    symmetric with a non-negative diagonal, flow scale >= 0;
 //  - the blowdown model: gas volume within [initial gas, container] and
 //    pressure finite and positive after any advance;
-//  - fits: kOk only with finite, positive, valid parameters.
+//  - fits: kOk only with finite, positive, valid parameters;
+//  - the thrust-corrected filter on integer microseconds (MicrosecondTime),
+//    with stamps near and beyond the accepted 2^61 us and the int64 limits:
+//    time() exactly the last accepted stamp and never backwards, the same
+//    bounds and the same "rejected changes nothing".
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <cstring>
 #include <type_traits>
 
@@ -310,6 +315,78 @@ void run_thrust_corrected(Input& in) {
   }
 }
 
+/// Next stamp in integer microseconds: mostly forward by up to `step_us`,
+/// sometimes the same, backwards, or near and beyond the accepted 2^61 us.
+inline std::int64_t next_time_us(Input& in, std::int64_t t, std::int64_t step_us) {
+  const int k = in.integer(0, 31);
+  constexpr std::int64_t kMax = pvcoat::payload::MicrosecondTime::kMaxAbs;
+  if (k == 0) return static_cast<std::int64_t>(in.in_range(-1e9, 1e9));  // any, often backwards
+  if (k == 1) return t;
+  if (k == 2) return in.flag() ? kMax - in.integer(0, 1000) : kMax + in.integer(1, 1000);
+  if (k == 3) return in.flag() ? std::numeric_limits<std::int64_t>::max() : std::numeric_limits<std::int64_t>::min();
+  if (t > kMax - step_us) return t;  // stay clear of the accepted range's end
+  return t + static_cast<std::int64_t>(in.in_range(0.0, static_cast<double>(step_us)));
+}
+
+/// The thrust-corrected estimator on the integer clock (payload/time_base.hpp):
+/// the same invariants as above, with time() exact and never backwards.
+template <typename S>
+void run_thrust_corrected_us(Input& in) {
+  using E = ThrustCorrectedMassEstimator<S, pvcoat::payload::MicrosecondTime>;
+  E e;
+  TankSpec<S> tank{};
+  int ops = 0;
+  while (!in.empty() && ops++ < 200) {
+    const E before = e;
+    const int op = in.integer(0, 7);
+    Status s = Status::kOk;
+    if (op == 0) {
+      const TankSpec<S> nt = fuzz_tank<S>(in);
+      const BlowdownParams<S> bp = fuzz_blowdown<S>(in);
+      const ValveLatency<S> lat = fuzz_latency<S>(in);
+      const std::int64_t t0 = next_time_us(in, 0, 1000000000);
+      s = e.configure(nt, bp, lat, ThrustCorrectionOptions<S>{}, t0);
+      if (s == Status::kOk) {
+        tank = nt;
+        PVCOAT_FUZZ_CHECK(e.time() == t0 && !e.valve().commanded_open());
+      }
+    } else if (op == 1) {
+      const std::int64_t t = next_time_us(in, e.time(), 1000000);
+      s = e.command_valve(t, in.flag());
+      if (s == Status::kOk) PVCOAT_FUZZ_CHECK(e.time() == t);
+    } else if (op == 2) {
+      const std::int64_t t = next_time_us(in, e.time(), 5000000);
+      s = e.predict(t);
+      if (s == Status::kOk) PVCOAT_FUZZ_CHECK(e.time() == t);
+    } else {
+      ThrustMeasurement<S> z;
+      z.thrust_cmd_n = e.mass_kg() * pvcoat::kGravity<S> * num<S>(in, 0.8, 1.2);
+      z.ge_ratio = num<S>(in, 0.9, 1.2);
+      z.q_wb = pvcoat::Quaternion<S>(num<S>(in, 0.9, 1.0), num<S>(in, -0.2, 0.2), num<S>(in, -0.2, 0.2),
+                                     num<S>(in, -1.0, 1.0));
+      z.q_wb.normalize();
+      z.accel_z_w_m_s2 = num<S>(in, -2.0, 2.0);
+      const std::int64_t t = next_time_us(in, e.time(), 20000);
+      s = e.update(t, z);
+      if (s == Status::kOk) PVCOAT_FUZZ_CHECK(e.time() == t);
+    }
+    if (s != Status::kOk) {
+      PVCOAT_FUZZ_CHECK(e.time() == before.time() && same_bits(e.mass_kg(), before.mass_kg()));
+      PVCOAT_FUZZ_CHECK(e.valve().commanded_open() == before.valve().commanded_open());
+      PVCOAT_FUZZ_CHECK(same_bits(e.state(), before.state()) && same_bits(e.covariance(), before.covariance()));
+    }
+    PVCOAT_FUZZ_CHECK(e.time() >= before.time() || (op == 0 && s == Status::kOk));
+    const auto& P = e.covariance();
+    PVCOAT_FUZZ_CHECK(e.state().allFinite() && P.allFinite());
+    PVCOAT_FUZZ_CHECK((P - P.transpose()).cwiseAbs().maxCoeff() <= S(1e-6) * (S(1) + P.cwiseAbs().maxCoeff()));
+    PVCOAT_FUZZ_CHECK((P.diagonal().array() >= S(0)).all());
+    const double tol = 16 * eps<S>() * double(tank.initial_mass_kg());
+    PVCOAT_FUZZ_CHECK(std::isfinite(e.mass_kg()) && double(e.mass_kg()) >= double(tank.dry_mass_kg) - tol &&
+                      double(e.mass_kg()) <= double(tank.initial_mass_kg()) + tol);
+    PVCOAT_FUZZ_CHECK(e.remaining_liquid_m3() >= S(0) && std::isfinite(e.remaining_liquid_m3()));
+  }
+}
+
 template <typename S>
 void run_model(Input& in) {
   BlowdownModel<S> m;
@@ -389,7 +466,7 @@ void run_constant_mass(Input& in) {
 
 template <typename S>
 void run(Input& in) {
-  const int what = in.integer(0, 5);
+  const int what = in.integer(0, 6);
   if (what == 0) {
     run_estimator<S, ConstantFlow<S>>(in, [](Input& i, ConstantFlow<S>& e, const TankSpec<S>& tank,
                                              const ValveLatency<S>& lat, double t0) {
@@ -406,6 +483,8 @@ void run(Input& in) {
     run_model<S>(in);
   } else if (what == 4) {
     run_fits<S>(in);
+  } else if (what == 6) {
+    run_thrust_corrected_us<S>(in);
   } else {
     run_constant_mass<S>(in);
   }

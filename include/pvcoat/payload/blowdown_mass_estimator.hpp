@@ -8,7 +8,9 @@
 // isothermal advance is a closed form, so the result does not depend on how
 // the pulses fall between updates; the polytropic RK4 one does to O(h^4).
 //
-// Satisfies the MassPolicy concept (payload/mass_policy.hpp).
+// Satisfies the MassPolicy concept (payload/mass_policy.hpp). TimePolicy
+// (payload/time_base.hpp): SecondsTime (double s, default) or MicrosecondTime
+// (std::int64_t us, no double in a float build).
 #pragma once
 
 #include <cmath>
@@ -17,27 +19,30 @@
 #include "pvcoat/payload/blowdown_model.hpp"
 #include "pvcoat/payload/mass_policy.hpp"
 #include "pvcoat/payload/tank_spec.hpp"
+#include "pvcoat/payload/time_base.hpp"
 #include "pvcoat/payload/valve_clock.hpp"
 #include "pvcoat/payload/valve_timer.hpp"
 
 namespace pvcoat::payload {
 
-template <typename Scalar>
+template <typename Scalar, typename TimePolicy = SecondsTime>
 class BlowdownMassEstimator {
  public:
+  using Clock = ValveClock<Scalar, TimePolicy>;
+  using Point = typename Clock::Point;
   using State = GasState<Scalar>;
 
   BlowdownMassEstimator() { configure(TankSpec<Scalar>{}, BlowdownParams<Scalar>{}); }
 
   /// Adopts the tank, the (identified) blowdown parameters and the valve
-  /// latency; restarts full at t0_s. Unchanged on failure.
+  /// latency; restarts full at t0. Unchanged on failure.
   Status configure(const TankSpec<Scalar>& tank, const BlowdownParams<Scalar>& params,
-                   const ValveLatency<Scalar>& latency = {}, double t0_s = 0.0) {
+                   const ValveLatency<Scalar>& latency = {}, Point t0 = Point(0)) {
     BlowdownModel<Scalar> model;
     Status s = model.configure(tank, params);
     if (s != Status::kOk) return s;
-    ValveClock<Scalar> clock;
-    s = clock.configure(latency, t0_s);
+    Clock clock;
+    s = clock.configure(latency, t0);
     if (s != Status::kOk) return s;
     model_ = model;
     clock_ = clock;
@@ -45,20 +50,27 @@ class BlowdownMassEstimator {
     return Status::kOk;
   }
 
-  /// Valve command (true = open) at t_s >= the last input time.
-  Status command_valve(double t_s, bool open) { return clock_.command(t_s, open); }
+  /// Valve command (true = open) at t >= the last input time.
+  Status command_valve(Point t, bool open) { return clock_.command(t, open); }
 
-  /// Brings the tank state to time t_s >= the last input time.
-  Status update(double t_s) {
-    Scalar open_s;
-    const Status s = clock_.open_time_at(t_s, open_s);
+  /// Brings the tank state to time t >= the last input time.
+  Status update(Point t) {
+    typename Clock::Duration open;
+    const Status s = clock_.open_time_at(t, open);
     if (s != Status::kOk) return s;
-    const State x = model_.advance(x_, open_s - clock_.open_time_s());
+    const State x = model_.advance(x_, clock_.open_seconds_since(open));
     if (!std::isfinite(x.gas_m3) || !std::isfinite(x.pressure_pa)) return Status::kNonFinite;
     x_ = x;
-    clock_.advance(t_s, open_s);
+    clock_.advance(t, open);
     return Status::kOk;
   }
+
+  /// A floating-point time for integer stamps (MicrosecondTime) is refused
+  /// at compile time, not truncated (time_base.hpp).
+  template <typename T, if_float_for_integer_time_t<T, Point> = 0>
+  Status command_valve(T, bool) = delete;
+  template <typename T, if_float_for_integer_time_t<T, Point> = 0>
+  Status update(T) = delete;
 
   Scalar mass_kg() const { return model_.tank().mass_with_liquid_kg(model_.liquid_m3(x_)); }
   Scalar remaining_liquid_m3() const { return model_.liquid_m3(x_); }
@@ -69,14 +81,18 @@ class BlowdownMassEstimator {
   Scalar jet_force_n() const { return model_.jet_force_n(x_); }
   bool flowing() const { return clock_.flowing() && !model_.exhausted(x_); }
   Scalar open_time_s() const { return clock_.open_time_s(); }
-  double time_s() const { return clock_.time_s(); }
+  Point time() const { return clock_.time(); }
+  template <typename P = TimePolicy, if_seconds_time_t<P> = 0>
+  double time_s() const {
+    return clock_.time();
+  }
   const State& gas_state() const { return x_; }
   const BlowdownModel<Scalar>& model() const { return model_; }
-  const ValveTimer<Scalar>& valve() const { return clock_.timer(); }
+  const ValveTimer<Scalar, TimePolicy>& valve() const { return clock_.timer(); }
 
  private:
   BlowdownModel<Scalar> model_{};
-  ValveClock<Scalar> clock_{};
+  Clock clock_{};
   State x_{};
 };
 

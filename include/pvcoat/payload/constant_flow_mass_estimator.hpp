@@ -5,7 +5,9 @@
 // latency). The estimate is clamped at the dry mass: the tank cannot give more
 // liquid than it holds.
 //
-// Satisfies the MassPolicy concept (payload/mass_policy.hpp).
+// Satisfies the MassPolicy concept (payload/mass_policy.hpp). TimePolicy
+// (payload/time_base.hpp): SecondsTime (double s, default) or MicrosecondTime
+// (std::int64_t us, no double in a float build).
 //
 // Its limit is the constant f. In the paper's sealed 250 ml tank the gas
 // (100 ml at 240 kPa gauge) expands to 250 ml as the liquid leaves, so
@@ -22,6 +24,7 @@
 #include "pvcoat/core/status.hpp"
 #include "pvcoat/payload/mass_policy.hpp"
 #include "pvcoat/payload/tank_spec.hpp"
+#include "pvcoat/payload/time_base.hpp"
 #include "pvcoat/payload/valve_clock.hpp"
 #include "pvcoat/payload/valve_timer.hpp"
 
@@ -32,21 +35,24 @@ namespace pvcoat::payload {
 template <typename Scalar>
 constexpr Scalar kDefaultFlowRateM3PerS = Scalar(3.84e-6);
 
-template <typename Scalar>
+template <typename Scalar, typename TimePolicy = SecondsTime>
 class ConstantFlowMassEstimator {
  public:
+  using Clock = ValveClock<Scalar, TimePolicy>;
+  using Point = typename Clock::Point;
+
   ConstantFlowMassEstimator() { configure(TankSpec<Scalar>{}, kDefaultFlowRateM3PerS<Scalar>); }
 
   /// Adopts the tank, the bench-measured flow f (m^3/s, >= 0) and the valve
-  /// latency, and restarts full at time t0_s. Unchanged on failure.
+  /// latency, and restarts full at time t0. Unchanged on failure.
   Status configure(const TankSpec<Scalar>& tank, Scalar flow_rate_m3_s,
-                   const ValveLatency<Scalar>& latency = {}, double t0_s = 0.0) {
+                   const ValveLatency<Scalar>& latency = {}, Point t0 = Point(0)) {
     Status s = tank.validate();
     if (s != Status::kOk) return s;
-    if (!std::isfinite(flow_rate_m3_s) || !std::isfinite(t0_s)) return Status::kNonFinite;
+    if (!std::isfinite(flow_rate_m3_s) || !TimePolicy::finite(t0)) return Status::kNonFinite;
     if (!(flow_rate_m3_s >= Scalar(0))) return Status::kInvalidParameter;
-    ValveClock<Scalar> clock;
-    s = clock.configure(latency, t0_s);
+    Clock clock;
+    s = clock.configure(latency, t0);
     if (s != Status::kOk) return s;
     tank_ = tank;
     flow_m3_s_ = flow_rate_m3_s;
@@ -54,11 +60,18 @@ class ConstantFlowMassEstimator {
     return Status::kOk;
   }
 
-  /// Valve command (true = open) at t_s >= the last input time.
-  Status command_valve(double t_s, bool open) { return clock_.command(t_s, open); }
+  /// Valve command (true = open) at t >= the last input time.
+  Status command_valve(Point t, bool open) { return clock_.command(t, open); }
 
-  /// Brings the estimate to time t_s >= the last input time.
-  Status update(double t_s) { return clock_.update(t_s); }
+  /// Brings the estimate to time t >= the last input time.
+  Status update(Point t) { return clock_.update(t); }
+
+  /// A floating-point time for integer stamps (MicrosecondTime) is refused
+  /// at compile time, not truncated (time_base.hpp).
+  template <typename T, if_float_for_integer_time_t<T, Point> = 0>
+  Status command_valve(T, bool) = delete;
+  template <typename T, if_float_for_integer_time_t<T, Point> = 0>
+  Status update(T) = delete;
 
   /// Paper eq. (7), clamped at the dry mass.
   Scalar mass_kg() const { return tank_.mass_with_liquid_kg(remaining_liquid_m3()); }
@@ -66,10 +79,14 @@ class ConstantFlowMassEstimator {
   bool empty() const { return !(unclamped_liquid_m3() > Scalar(0)); }
   /// Delta t of eq. (7) at the last update.
   Scalar open_time_s() const { return clock_.open_time_s(); }
-  double time_s() const { return clock_.time_s(); }
+  Point time() const { return clock_.time(); }
+  template <typename P = TimePolicy, if_seconds_time_t<P> = 0>
+  double time_s() const {
+    return clock_.time();
+  }
   Scalar flow_rate_m3_s() const { return flow_m3_s_; }
   const TankSpec<Scalar>& tank() const { return tank_; }
-  const ValveTimer<Scalar>& valve() const { return clock_.timer(); }
+  const ValveTimer<Scalar, TimePolicy>& valve() const { return clock_.timer(); }
 
  private:
   Scalar unclamped_liquid_m3() const {
@@ -78,7 +95,7 @@ class ConstantFlowMassEstimator {
 
   TankSpec<Scalar> tank_{};
   Scalar flow_m3_s_ = Scalar(0);
-  ValveClock<Scalar> clock_{};
+  Clock clock_{};
 };
 
 static_assert(is_mass_policy_template_v<ConstantFlowMassEstimator>,

@@ -52,7 +52,10 @@ template <typename M, typename S>
 constexpr bool has_vehicle_mass_v = detail::has_vehicle_mass<M, S>::value;
 
 /// is_mass_policy_v for both scalars every component is instantiated with.
-template <template <typename> class M>
+/// Variadic so that it takes the estimators, whose second parameter (the
+/// time policy) has a default: C++17 compilers differ on matching such a
+/// template to a one-parameter template template parameter (P0522).
+template <template <typename...> class M>
 constexpr bool is_mass_policy_template_v =
     is_mass_policy_v<M<float>, float> && is_mass_policy_v<M<double>, double>;
 

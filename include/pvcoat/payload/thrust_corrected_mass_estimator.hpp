@@ -43,7 +43,9 @@
 // gating); pvcoat estimates mass instead, because the mass's dynamics are
 // known (the outflow model) and that is what separates it from thrust errors.
 //
-// Satisfies the MassPolicy concept (payload/mass_policy.hpp).
+// Satisfies the MassPolicy concept (payload/mass_policy.hpp). TimePolicy
+// (payload/time_base.hpp): SecondsTime (double s, default) or MicrosecondTime
+// (std::int64_t us: a float build, e.g. a Cortex-M4F, with no double in it).
 //
 // What shows it (tests/test_payload.cpp, against sim::TankPlant, whose
 // physics and parameters differ from the models here; the estimators are
@@ -65,6 +67,7 @@
 #include "pvcoat/payload/blowdown_model.hpp"
 #include "pvcoat/payload/mass_policy.hpp"
 #include "pvcoat/payload/tank_spec.hpp"
+#include "pvcoat/payload/time_base.hpp"
 #include "pvcoat/payload/valve_clock.hpp"
 #include "pvcoat/payload/valve_timer.hpp"
 
@@ -130,9 +133,12 @@ struct ThrustMeasurement {
   Scalar accel_z_w_m_s2 = Scalar(0);
 };
 
-template <typename Scalar>
+template <typename Scalar, typename TimePolicy = SecondsTime>
 class ThrustCorrectedMassEstimator {
  public:
+  using Clock = ValveClock<Scalar, TimePolicy>;
+  using Point = typename Clock::Point;
+  using Duration = typename Clock::Duration;
   using Vec = Vector4<Scalar>;
   using Mat = Matrix4<Scalar>;
   enum Index { kMass = 0, kFlow = 1, kThrust = 2, kGe = 3 };
@@ -143,17 +149,17 @@ class ThrustCorrectedMassEstimator {
   }
 
   /// Adopts the tank, the identified blowdown parameters, valve latency and
-  /// filter tuning; restarts full at t0_s. Unchanged on failure.
+  /// filter tuning; restarts full at t0. Unchanged on failure.
   Status configure(const TankSpec<Scalar>& tank, const BlowdownParams<Scalar>& blowdown,
                    const ValveLatency<Scalar>& latency, const ThrustCorrectionOptions<Scalar>& p,
-                   double t0_s = 0.0) {
+                   Point t0 = Point(0)) {
     BlowdownModel<Scalar> model;
     Status s = model.configure(tank, blowdown);
     if (s != Status::kOk) return s;
     s = p.validate();
     if (s != Status::kOk) return s;
-    ValveClock<Scalar> clock;
-    s = clock.configure(latency, t0_s);
+    Clock clock;
+    s = clock.configure(latency, t0);
     if (s != Status::kOk) return s;
     model_ = model;
     clock_ = clock;
@@ -167,7 +173,7 @@ class ThrustCorrectedMassEstimator {
     P_ = Vec(square(p.sigma_mass_kg), square(p.sigma_flow_scale), square(p.sigma_thrust_scale),
              square(p.sigma_ge_error))
              .asDiagonal();
-    t_meas_s_ = t0_s;
+    t_meas_ = t0;
     have_thrust_ = false;
     thrust_lag_n_ = Scalar(0);
     thrust_prev_n_ = Scalar(0);
@@ -178,40 +184,40 @@ class ThrustCorrectedMassEstimator {
     return Status::kOk;
   }
 
-  /// Valve command (true = open) at t_s >= the last input time.
-  Status command_valve(double t_s, bool open) {
-    // Bring the tank to the command time first (predict() checks t_s), so
+  /// Valve command (true = open) at t >= the last input time.
+  Status command_valve(Point t, bool open) {
+    // Bring the tank to the command time first (predict() checks t), so
     // the flow before it uses the old valve state.
-    const Status s0 = predict(t_s);
+    const Status s0 = predict(t);
     if (s0 != Status::kOk) return s0;
-    return clock_.command(t_s, open);
+    return clock_.command(t, open);
   }
 
-  /// Model-only step to t_s >= the last input time.
-  Status predict(double t_s) {
-    Scalar open_s;
+  /// Model-only step to t >= the last input time.
+  Status predict(Point t) {
+    Duration open;
     Vec x;
     Mat P;
     GasState<Scalar> g;
-    const Status s = predicted(t_s, open_s, x, P, g);
+    const Status s = predicted(t, open, x, P, g);
     if (s != Status::kOk) return s;
     if (!finite(x, P)) return Status::kNonFinite;
     x_ = x;
     P_ = P;
-    clock_.advance(t_s, open_s);
+    clock_.advance(t, open);
     return Status::kOk;
   }
 
-  /// Predicts to t_s and fuses one measurement. kOk also when the measurement
+  /// Predicts to t and fuses one measurement. kOk also when the measurement
   /// was gated or skipped (see gated_count(), measurement_used()). kNonFinite,
   /// kOutOfOrder, or kOutOfRange outside thrust [0, 1e7] N, |a_z| <= 1e3 m/s^2,
   /// ge_ratio [0.5, 2] or a quaternion norm off 1 by more than 1e-3.
-  Status update(double t_s, const ThrustMeasurement<Scalar>& z) {
-    if (!std::isfinite(t_s) || !std::isfinite(z.thrust_cmd_n) || !std::isfinite(z.ge_ratio) ||
+  Status update(Point t, const ThrustMeasurement<Scalar>& z) {
+    if (!TimePolicy::finite(t) || !std::isfinite(z.thrust_cmd_n) || !std::isfinite(z.ge_ratio) ||
         !z.q_wb.coeffs().allFinite() || !std::isfinite(z.accel_z_w_m_s2)) {
       return Status::kNonFinite;
     }
-    if (t_s < clock_.time_s()) return Status::kOutOfOrder;
+    if (t < clock_.time()) return Status::kOutOfOrder;
     // Physical ranges (kOutOfRange): thrust in [0, 1e7] N and |a_z| <= 1e3 m/s^2,
     // the cascade's bounds; an acceleration of 1.8e308 m/s^2 squared its
     // innovation to an infinite NIS that stayed behind kOk.
@@ -220,15 +226,16 @@ class ThrustCorrectedMassEstimator {
         std::abs(z.q_wb.norm() - Scalar(1)) > ScalarTraits<Scalar>::kUnitNormBand) {
       return Status::kOutOfRange;
     }
-    Scalar open_s;
+    Duration open;
     Vec x;
     Mat P;
     GasState<Scalar> g;
-    const Status s = predicted(t_s, open_s, x, P, g);
+    const Status s = predicted(t, open, x, P, g);
     if (s != Status::kOk) return s;
 
     // Thrust through the believed motor lag, the previous command held (ZOH).
-    const Scalar gap = Scalar(t_s - t_meas_s_);
+    // The difference of stamps first (exact in microseconds), then Scalar.
+    const Scalar gap = TimePolicy::template seconds<Scalar>(TimePolicy::template between<Scalar>(t, t_meas_));
     Scalar thrust_lag = z.thrust_cmd_n;
     Scalar decay = decay_, decay_gap = decay_gap_s_;
     if (have_thrust_ && gap <= params_.max_gap_s && params_.thrust_lag_s > Scalar(0)) {
@@ -252,7 +259,7 @@ class ThrustCorrectedMassEstimator {
       const Scalar ge = Scalar(1) + (Scalar(1) + c) * (z.ge_ratio - Scalar(1));
       // Jet (B4) if the valve passes liquid now.
       Scalar jet = Scalar(0), djet_dk = Scalar(0), djet_dm = Scalar(0);
-      if (clock_.timer().flowing(t_s) && !model_.exhausted(g)) {
+      if (clock_.timer().flowing(t) && !model_.exhausted(g)) {
         const Scalar j1 = model_.jet_force_n(g);  // at k = 1
         jet = k * j1;
         djet_dk = j1;
@@ -299,8 +306,8 @@ class ThrustCorrectedMassEstimator {
 
     x_ = x;
     P_ = P;
-    clock_.advance(t_s, open_s);
-    t_meas_s_ = t_s;
+    clock_.advance(t, open);
+    t_meas_ = t;
     thrust_lag_n_ = thrust_lag;
     thrust_prev_n_ = z.thrust_cmd_n;
     have_thrust_ = true;
@@ -311,6 +318,15 @@ class ThrustCorrectedMassEstimator {
     gated_ = gated;
     return Status::kOk;
   }
+
+  /// A floating-point time for integer stamps (MicrosecondTime) is refused
+  /// at compile time, not truncated (time_base.hpp).
+  template <typename T, if_float_for_integer_time_t<T, Point> = 0>
+  Status command_valve(T, bool) = delete;
+  template <typename T, if_float_for_integer_time_t<T, Point> = 0>
+  Status update(T, const ThrustMeasurement<Scalar>&) = delete;
+  template <typename T, if_float_for_integer_time_t<T, Point> = 0>
+  Status predict(T) = delete;
 
   Scalar mass_kg() const { return x_(kMass); }
   Scalar sigma_mass_kg() const { return std::sqrt(P_(kMass, kMass)); }
@@ -328,21 +344,25 @@ class ThrustCorrectedMassEstimator {
   int gated_count() const { return gated_; }
   /// Normalised innovation squared of the last measurement.
   Scalar last_nis() const { return last_nis_; }
-  double time_s() const { return clock_.time_s(); }
+  Point time() const { return clock_.time(); }
+  template <typename P = TimePolicy, if_seconds_time_t<P> = 0>
+  double time_s() const {
+    return clock_.time();
+  }
   const BlowdownModel<Scalar>& model() const { return model_; }
-  const ValveTimer<Scalar>& valve() const { return clock_.timer(); }
+  const ValveTimer<Scalar, TimePolicy>& valve() const { return clock_.timer(); }
 
  private:
   Scalar liquid_of(Scalar m) const { return held_liquid_m3((m - m_dry_) * inv_rho_); }
 
-  /// The prediction from the last input to t_s (checked), not committed:
-  /// cumulative open time at t_s, state, covariance and tank state.
-  Status predicted(double t_s, Scalar& open_s, Vec& x, Mat& P, GasState<Scalar>& g) const {
-    const Status s = clock_.open_time_at(t_s, open_s);
+  /// The prediction from the last input to t (checked), not committed:
+  /// cumulative open time at t, state, covariance and tank state.
+  Status predicted(Point t, Duration& open, Vec& x, Mat& P, GasState<Scalar>& g) const {
+    const Status s = clock_.open_time_at(t, open);
     if (s != Status::kOk) return s;
     x = x_;
     P = P_;
-    propagate(open_s - clock_.open_time_s(), Scalar(t_s - clock_.time_s()), x, P, g);
+    propagate(clock_.open_seconds_since(open), clock_.seconds_since(t), x, P, g);
     return Status::kOk;
   }
 
@@ -396,11 +416,11 @@ class ThrustCorrectedMassEstimator {
   }
 
   BlowdownModel<Scalar> model_{};
-  ValveClock<Scalar> clock_{};
+  Clock clock_{};
   ThrustCorrectionOptions<Scalar> params_{};
   Vec x_ = Vec::Zero();
   Mat P_ = Mat::Identity();
-  double t_meas_s_ = 0.0;
+  Point t_meas_ = Point(0);
   bool have_thrust_ = false;
   Scalar thrust_lag_n_ = Scalar(0);
   Scalar thrust_prev_n_ = Scalar(0);
