@@ -188,6 +188,39 @@ TEST(GroundEffectCompensationPolicy, BelievedThrustGainIsTheInverseRatioAndRefus
   EXPECT_EQ(pvcoat::aero::believed_thrust_gain(comp, p, q, Vector4<double>(0, 0, 0, 0), gain), Status::kDegenerate);
   EXPECT_EQ(gain, -1.0);
 }
+// Found by tests/fuzz/fuzz_ground_effect.cpp: four rotor forces of
+// 4.9e-324 N (the smallest double) gave a gain of 2 with every ratio 0.66,
+// outside [1, 1 / floor]: F / ratio was subnormal and rounded back to F.
+template <typename S>
+void expect_gain_of_tiny_forces_is_the_inverse_ratio() {
+  Panel<S> panel;
+  ASSERT_EQ(panel.from_centre(Vector3<S>(S(0), S(0), S(0.1)), S(1.1), S(2.3), S(0)), Status::kOk);
+  GroundEffectCompensation<Panel<S>> comp(panel);
+  ASSERT_EQ(comp.configure(pvcoat::aero::GroundEffectCompensationParams<S>{}, pvcoat::model::QuadrotorParams<S>{}),
+            Status::kOk);
+  const Vector3<S> p(S(0.05), S(-0.1), S(0.3));
+  const Quaternion<S> q = Quaternion<S>::Identity();
+  Vector4<S> ratio;
+  ASSERT_EQ(comp.rotor_force_ratio(p, q, p, ratio), Status::kOk);
+  ASSERT_LT(ratio.maxCoeff(), S(0.99));  // in ground effect: the check can fail
+  const S tiny = std::numeric_limits<S>::denorm_min();
+  const std::array<Vector4<S>, 3> forces = {Vector4<S>::Constant(tiny), Vector4<S>(tiny, S(3) * tiny, S(0), S(2) * tiny),
+                                            Vector4<S>::Constant(std::numeric_limits<S>::min())};
+  for (const Vector4<S>& f : forces) {
+    S gain = S(-1);
+    ASSERT_EQ(pvcoat::aero::believed_thrust_gain(comp, p, q, f, gain), Status::kOk);
+    // The same weights at 1 N: the exact gain, independently of the scaling.
+    const Vector4<S> w = f / f.maxCoeff();
+    S ref_num = S(0);
+    for (int i = 0; i < 4; ++i) ref_num += w(i) / ratio(i);
+    EXPECT_NEAR(double(gain), double(ref_num / w.sum()), 8 * double(std::numeric_limits<S>::epsilon()));
+  }
+}
+TEST(GroundEffectCompensationPolicy, BelievedThrustGainOfSubnormalForcesIsTheInverseRatio) {
+  expect_gain_of_tiny_forces_is_the_inverse_ratio<float>();
+  expect_gain_of_tiny_forces_is_the_inverse_ratio<double>();
+}
+
 TEST(GroundEffectCompensationPolicy, TiltedPanelAndRolledVehicleMatchHandGeometry) {
   // The paper's E2: surface tilted 12.4 deg, rising along +y.
   const double t = 12.4 * kPiD / 180.0;

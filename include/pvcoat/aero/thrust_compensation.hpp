@@ -21,6 +21,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 #include <type_traits>
 #include <utility>
 
@@ -97,10 +98,21 @@ Status believed_thrust_gain(const Compensation& c, const Vector3<Scalar>& p_w, c
   Vector4<Scalar> ratio = Vector4<Scalar>::Ones();
   const Status s = c.rotor_force_ratio(p_w, q_wb, p_w, ratio);
   if (s != Status::kOk) return s;
-  const Scalar den = force_n.sum();
+  Vector4<Scalar> f = force_n;
+  // Forces so small that F_i / ratio_i would be subnormal lose their digits
+  // there (4.9e-324 / 0.66 rounds back to 4.9e-324: a gain of 2 for 1.5), so
+  // they are first scaled by a power of two, exactly; the gain is a ratio of
+  // sums and stays the same. Ordinary forces are untouched.
+  const Scalar f_max = f.maxCoeff();
+  if (f_max > Scalar(0) && f_max < std::numeric_limits<Scalar>::min() / std::numeric_limits<Scalar>::epsilon()) {
+    int e = 0;
+    (void)std::frexp(f_max, &e);
+    for (int i = 0; i < 4; ++i) f(i) = std::ldexp(f(i), -e);  // f_max in [0.5, 1)
+  }
+  const Scalar den = f.sum();
   if (!(den > Scalar(0))) return Status::kDegenerate;
   Scalar num = Scalar(0);
-  for (int i = 0; i < 4; ++i) num += force_n(i) / ratio(i);
+  for (int i = 0; i < 4; ++i) num += f(i) / ratio(i);
   const Scalar g = num / den;
   if (!std::isfinite(g)) return Status::kNonFinite;
   gain = g;
