@@ -356,9 +356,52 @@ TEST(Msckf, BadInputIsRejectedAndLeavesStateUnchanged) {
   MsckfFrameStats st;
   ASSERT_EQ(f->update(0.002, one, 2, &st), Status::kOk);
   EXPECT_EQ(st.observations_rejected, 1);
+  EXPECT_EQ(st.observations_outside, 1);
   ASSERT_EQ(f->propagate(0.004, Eigen::Vector3d::Zero(), g), Status::kOk);
   ASSERT_EQ(f->update(0.004, nullptr, 0, &st), Status::kOk);
   EXPECT_EQ(st.candidates, 0);
+  EXPECT_EQ(st.tracks_single_view, 1);  // counted, not silently dropped
+  EXPECT_EQ(f->num_tracks(), 0);
+  EXPECT_TRUE(all_finite(f->covariance()));
+}
+
+// Every observation the filter does not store is counted once, by reason, and
+// every candidate it leaves out for the per-update budget too (issue: nothing
+// dropped without a count). A frame of more new ids than kTracks, with
+// duplicates, points outside the image and ids near the 32-bit limit.
+TEST(Msckf, DroppedObservationsAndCandidatesAreCountedByReason) {
+  auto f = std::make_unique<SmallFilter>();
+  ASSERT_EQ(f->configure(filter_options()), Status::kOk);
+  ASSERT_EQ(f->initialize(0.0, ImuState<double>{}), Status::kOk);
+  constexpr int kTracks = pvcoat::testing::SmallMsckfConfig::kTracks;
+  constexpr int kBudget = pvcoat::testing::SmallMsckfConfig::kFeaturesPerUpdate;
+  constexpr int kNew = kTracks + 44, kDup = 10, kOutside = 3;
+  std::vector<FeatureObservation<double>> obs;
+  for (int i = 0; i < kNew; ++i) {  // a 20 x 15 grid inside the 640 x 480 image
+    const std::uint32_t id = i % 2 == 0 ? std::uint32_t(i) : 0xFFFFFFFFu - std::uint32_t(i);
+    obs.push_back({id, 0, 20.0 + 30.0 * (i % 20), 20.0 + 30.0 * (i / 20)});
+  }
+  for (int i = 0; i < kDup; ++i) obs.push_back(obs[std::size_t(i)]);  // (id, camera) again
+  for (int i = 0; i < kOutside; ++i) obs.push_back({std::uint32_t(100000 + i), 1, -1.0 - i, 10.0});
+  const Eigen::Vector3d g(0, 0, 9.81);
+  MsckfFrameStats st;
+  ASSERT_EQ(f->propagate(0.002, Eigen::Vector3d::Zero(), g), Status::kOk);
+  ASSERT_EQ(f->update(0.002, obs.data(), int(obs.size()), &st), Status::kOk);
+  EXPECT_EQ(st.observations_outside, kOutside);
+  EXPECT_EQ(st.observations_duplicate, kDup);  // the first ten ids were stored: their repeats are duplicates
+  EXPECT_EQ(st.observations_over_capacity, kNew - kTracks);
+  EXPECT_EQ(st.observations_rejected, st.observations_outside + st.observations_duplicate + st.observations_over_capacity);
+  EXPECT_EQ(f->num_tracks(), kTracks);
+  // The stored tracks seen again, then lost together: kTracks candidates of
+  // two views each, of which the update uses at most kBudget.
+  ASSERT_EQ(f->propagate(0.004, Eigen::Vector3d::Zero(), g), Status::kOk);
+  ASSERT_EQ(f->update(0.004, obs.data(), kNew, &st), Status::kOk);
+  EXPECT_EQ(st.observations_over_capacity, kNew - kTracks);
+  ASSERT_EQ(f->propagate(0.006, Eigen::Vector3d::Zero(), g), Status::kOk);
+  ASSERT_EQ(f->update(0.006, nullptr, 0, &st), Status::kOk);
+  EXPECT_EQ(st.candidates, kTracks);
+  EXPECT_EQ(st.candidates_over_budget, kTracks - kBudget);
+  EXPECT_EQ(st.tracks_single_view, 0);
   EXPECT_EQ(f->num_tracks(), 0);
   EXPECT_TRUE(all_finite(f->covariance()));
 }

@@ -349,6 +349,13 @@ struct Harness {
       PVCOAT_FUZZ_CHECK(f.time_s() >= before.t);
       PVCOAT_FUZZ_CHECK(f.num_clones() >= 1);
       PVCOAT_FUZZ_CHECK(st.observations_rejected >= 0 && st.observations_rejected <= n);
+      // Every dropped observation counted once, by its reason; every candidate
+      // beyond the per-update budget counted.
+      PVCOAT_FUZZ_CHECK(st.observations_outside >= 0 && st.observations_duplicate >= 0 &&
+                        st.observations_over_capacity >= 0 && st.tracks_single_view >= 0);
+      PVCOAT_FUZZ_CHECK(st.observations_rejected ==
+                        st.observations_outside + st.observations_duplicate + st.observations_over_capacity);
+      PVCOAT_FUZZ_CHECK(st.candidates_over_budget == std::max(0, st.candidates - FuzzConfig::kFeaturesPerUpdate));
       PVCOAT_FUZZ_CHECK(st.candidates >= 0 && st.triangulation_failed >= 0 && st.gated_out >= 0);
       PVCOAT_FUZZ_CHECK(st.features_used >= 0 && st.features_used <= st.candidates &&
                         st.features_used <= FuzzConfig::kFeaturesPerUpdate);

@@ -127,8 +127,15 @@ struct MsckfOptions {
 
 /// What happened in one update() call (diagnostics; the filter does no I/O).
 struct MsckfFrameStats {
-  int observations_rejected = 0;  // outside the image, undistortion failed, duplicate, no room
+  // Every observation is stored or counted once here: rejected = outside +
+  // duplicate + over_capacity.
+  int observations_rejected = 0;       // not stored, for any of the reasons below
+  int observations_outside = 0;        // outside the image or undistortion failed
+  int observations_duplicate = 0;      // (id, camera) already in this frame: the first one is kept
+  int observations_over_capacity = 0;  // a new id while all kTracks tracks are in use
   int candidates = 0;             // tracks ready for an update
+  int candidates_over_budget = 0; // candidates beyond kFeaturesPerUpdate (the shortest): not used
+  int tracks_single_view = 0;     // lost with one view, which constrains nothing: dropped
   int triangulation_failed = 0;
   int gated_out = 0;              // chi2 test failed
   int features_used = 0;

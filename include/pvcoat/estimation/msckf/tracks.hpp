@@ -49,14 +49,19 @@ struct TrackSelection {
       Vector2<Scalar> xn;
       if (!cam.in_image(uv) || cam.undistort(uv, xn) != Status::kOk) {
         ++stats.observations_rejected;
+        ++stats.observations_outside;
         continue;
       }
+      // A landmark is marginalised in the first frame that does not see it
+      // (LandmarkUpdate::add_rows), so an id found here was seen in the
+      // previous frame: a returning id never reaches a landmark.
       if constexpr (LandmarksT::MaxLandmarks > 0) {
         const int j = lm_.find(o.id);
         if (j >= 0) {
           auto& l = lm_.landmarks_[ui(j)];
           if (l.seen_seq[o.cam] == seq) {
             ++stats.observations_rejected;
+            ++stats.observations_duplicate;
           } else {
             l.xn[o.cam] = xn;
             l.seen_seq[o.cam] = seq;
@@ -64,16 +69,21 @@ struct TrackSelection {
           continue;
         }
       }
+      // cleanup() erases a track in the first frame without it, so an id
+      // found here was seen in the previous frame: an id that returns after
+      // a gap starts a new track (the gap is not bridged).
       int ti = tracks_.find(o.id);
       if (ti < 0) ti = tracks_.insert(o.id);
       if (ti < 0) {
         ++stats.observations_rejected;
+        ++stats.observations_over_capacity;
         continue;
       }
       auto& t = tracks_.track(ti);
       auto& slot_obs = t.obs[ui(slot)][o.cam];
       if (slot_obs.seq == seq) {
         ++stats.observations_rejected;
+        ++stats.observations_duplicate;
         continue;
       }
       slot_obs.xn = xn;
@@ -107,7 +117,10 @@ struct TrackSelection {
                              (t.obs[ui(old)][0].seq == old_seq || t.obs[ui(old)][1].seq == old_seq);
       if (!lost && !at_oldest) continue;
       const int nv = count_views(t, window_);
-      if (nv < 2) continue;  // a single observation constrains nothing
+      if (nv < 2) {  // a single observation constrains nothing
+        if (lost) ++stats.tracks_single_view;
+        continue;
+      }
       cand_[ui(n)] = {nv, ti, !lost};
       ++n;
     }
@@ -115,6 +128,7 @@ struct TrackSelection {
     std::sort(cand_.begin(), cand_.begin() + n,
               [](const Cand& a, const Cand& b) { return a.views > b.views; });
     const int n_sel = std::min(n, MaxFeaturesPerUpdate);
+    stats.candidates_over_budget = n - n_sel;
     for (int k = 0; k < n_sel; ++k) {
       selected_[ui(k)] = cand_[ui(k)].track;
       alive_[ui(k)] = cand_[ui(k)].alive;
