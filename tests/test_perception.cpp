@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -388,6 +389,30 @@ TYPED_TEST(PerceptionTest, FusionIsTheInformationWeightedMean) {
     EXPECT_TRUE(near(c[static_cast<std::size_t>(k)].template cast<double>(), truth[static_cast<std::size_t>(k)] + 0.8 * shift,
                      std::is_same<S, float>::value ? 2e-5 : 1e-12));
   }
+}
+
+// Found by tests/fuzz/fuzz_perception.cpp: a view reporting rms 3.4e38 m
+// was accepted with weight n / rms^2 = 0 in float; after it the fused plane
+// was 0 / 0 = NaN behind kOk. Such a view is now kOutOfRange, and a floor of
+// the rms that would overflow the weight is an invalid option.
+TYPED_TEST(PerceptionTest, FusionRefusesResidualsThatMakeTheWeightZeroOrInfinite) {
+  using S = TypeParam;
+  pvcoat::sim::Random rng(3);
+  const Rect3 r = make_rect(Eigen::Vector3d(2, 1, 0.7), 2.3, 1.1, 0.5, 0.2);
+  PanelFusion<S> f;
+  ASSERT_EQ(f.configure({}), Status::kOk);
+  ASSERT_EQ(f.add(view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng), 100, S(0.01)), Status::kOk);
+  const auto before = f.corners_w();
+  for (const S rms : {std::numeric_limits<S>::max() / S(2), S(1.5)}) {
+    EXPECT_EQ(f.add(view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng), 100, rms), Status::kOutOfRange);
+  }
+  EXPECT_EQ(f.accepted_views(), 1);
+  for (int k = 0; k < 4; ++k) EXPECT_EQ(f.corners_w()[static_cast<std::size_t>(k)], before[static_cast<std::size_t>(k)]);
+  ASSERT_EQ(f.add(view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng), 100, S(1)), Status::kOk);  // the limit itself
+  EXPECT_TRUE(f.plane().normal_w.allFinite());
+  pvcoat::perception::PanelFusionOptions<S> opt;
+  opt.min_rms_m = S(1e-30);  // 100 / 1e-60 is inf in float
+  EXPECT_EQ(f.configure(opt), Status::kInvalidParameter);
 }
 
 TYPED_TEST(PerceptionTest, FusionRejectsOutliersConvergesAndRestarts) {

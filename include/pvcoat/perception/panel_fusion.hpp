@@ -55,8 +55,13 @@ struct PanelFusionOptions {
   Scalar converged_m = Scalar(0.02);
   int max_consecutive_rejections = 3;
   /// Floor of a view's RMS in its weight (m): a fit on few points can report
-  /// a near-zero residual that would give one view all the weight.
+  /// a near-zero residual that would give one view all the weight. In
+  /// [1e-6, 1] m, so that n / rms^2 stays finite in float.
   Scalar min_rms_m = Scalar(0.002);
+  /// Largest RMS a view may report (m): a plane that far from its points is
+  /// no panel, and n / rms^2 of rms near the float limit was 0 (all weights
+  /// 0, the fused plane 0 / 0).
+  static constexpr Scalar kMaxRms = Scalar(1);
 
   Status validate() const {
     if (!is_finite(gate_m) || !is_finite(gate_normal_rad) || !is_finite(converged_m) ||
@@ -64,7 +69,8 @@ struct PanelFusionOptions {
       return Status::kNonFinite;
     }
     if (!(gate_m > Scalar(0)) || !(gate_normal_rad > Scalar(0)) || min_views < 1 ||
-        !(converged_m > Scalar(0)) || max_consecutive_rejections < 1 || !(min_rms_m > Scalar(0))) {
+        !(converged_m > Scalar(0)) || max_consecutive_rejections < 1 || !(min_rms_m >= Scalar(1e-6)) ||
+        !(min_rms_m <= kMaxRms)) {
       return Status::kInvalidParameter;
     }
     return Status::kOk;
@@ -96,7 +102,8 @@ class PanelFusion {
   }
 
   /// Fuses one view with inlier_count inliers of residual rms_m. kNonFinite /
-  /// kInvalidParameter (inlier_count < 3, rms < 0) leave the estimate as it was.
+  /// kInvalidParameter (inlier_count < 3, rms < 0) / kOutOfRange (rms above
+  /// kMaxRms) leave the estimate as it was.
   Status add(const PanelCorners<Scalar>& view, int inlier_count, Scalar rms_m,
              FusionOutcome* outcome = nullptr) {
     for (const auto& c : view.corners_w) {
@@ -108,6 +115,7 @@ class PanelFusion {
     if (inlier_count < 3 || rms_m < Scalar(0) || !(view.plane.normal_w.norm() > Scalar(0.5))) {
       return Status::kInvalidParameter;
     }
+    if (!(rms_m <= PanelFusionOptions<Scalar>::kMaxRms)) return Status::kOutOfRange;
     {
       geometry::Panel<Scalar> as_panel;
       const Status ps = as_panel.from_corners(view.corners_w);
