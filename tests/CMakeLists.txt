@@ -18,6 +18,7 @@ add_executable(pvcoat_tests
   test_msckf_calibration.cpp
   test_msckf_consistency.cpp
   test_msckf_landmarks.cpp
+  test_msckf_streams.cpp
   test_mission.cpp
   test_model.cpp
   test_mixer.cpp
@@ -83,7 +84,8 @@ set(PVCOAT_MONTE_CARLO_TESTS
     "Msckf.NeesOverMonteCarloRunsIsConsistent:SimFixture.*:Msckf.KeyframeWindowKeepsItsSpacingAndStaysConsistent"
     ":Msckf.SlamLandmarksAreConsistentAndAddInformation:Msckf.OnlineExtrinsicTranslationIsConsistent"
     ":Msckf.GatingKeepsRmseWithTenPercentGrossOutlierTracks:Msckf.LandmarkLinearityBoundDecidesPromotion"
-    ":CalibrationTyped/*.OnlineCalibrationConvergesFromWrongExtrinsicRotationAndTimeOffset")
+    ":CalibrationTyped/*.OnlineCalibrationConvergesFromWrongExtrinsicRotationAndTimeOffset"
+    ":Msckf.DefaultFilterIsConsistentOnOtherSimulatorsStreamsOverTwentySeeds")
 string(JOIN "" PVCOAT_MONTE_CARLO_FILTER ${PVCOAT_MONTE_CARLO_TESTS})
 gtest_discover_tests(pvcoat_tests DISCOVERY_TIMEOUT 60 TEST_FILTER "-${PVCOAT_MONTE_CARLO_FILTER}"
                      PROPERTIES LABELS unit)

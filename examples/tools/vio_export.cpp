@@ -4,6 +4,9 @@
 //
 //   vio_export --out DIR [--duration S] [--seed N] [--time-offset-ms T]
 //              [--written-time-offset-ms W] [--noise-inflation K]
+//              [--trajectory square|walk] [--stream tracker|first-visible]
+//              [--features-per-camera N] [--imu-rate-hz R] [--stamp-resolution-ns Q]
+//              [--start-ns T0]
 //
 //   DIR/imu0/data.csv                         EuRoC IMU (timestamp ns, gyro xyz, accel xyz)
 //   DIR/features.csv                          timestamp_ns,cam_id,feature_id,u,v (distorted px)
@@ -12,8 +15,13 @@
 //   DIR/imu.yaml                              Kalibr imu (noise densities, random walks)
 //   DIR/state_groundtruth_estimate0/data.csv  EuRoC ground truth (t, p, q wxyz, v, bg, ba)
 //
-// The flight is sim::square_flight with the EuRoC-class IMU and the D455-like
-// stereo rig of E5. Camera frames are stamped on the camera clock,
+// The flight is sim::square_flight (or sim::walking_loop) with the EuRoC-class
+// IMU and the D455-like stereo rig of E5. --stream first-visible writes what
+// OpenVINS' simulator writes (sim/stereo_feature_simulator.hpp): each camera
+// the first N visible points of the map, a point's id its place in the map,
+// so ids return after gaps. --stamp-resolution-ns rounds every timestamp to
+// a multiple of Q ns, as streams stamped in rounded double seconds are, and
+// --imu-rate-hz sets a rate whose step is not a whole number of ns. Camera frames are stamped on the camera clock,
 // t_cam = t_imu - T (Kalibr: t_imu = t_cam + timeshift_cam_imu), and the
 // camchain states W (default W = T; W = 0 hides the offset from the filter).
 // imu.yaml holds the true noise times K (default 1.2), as a user would
@@ -82,6 +90,13 @@ int usage(std::FILE* to, int status) {
                "  --time-offset-ms T        true camera-to-IMU clock offset, |T| < 50 (default 0)\n"
                "  --written-time-offset-ms W  offset the camchain states (default T; 0 hides it)\n"
                "  --noise-inflation K       imu.yaml holds the true noise times K (default 1.2)\n"
+               "  --trajectory square|walk  E5's square flight (default) or laps of a walk (sim::walking_loop)\n"
+               "  --stream tracker|first-visible  a tracker's ids (default) or, per camera, the first N\n"
+               "                            visible map points with ids that return after gaps\n"
+               "  --features-per-camera N   tracker: landmarks at once; first-visible: per camera (default 250)\n"
+               "  --imu-rate-hz R           IMU rate, 100..2000 (default 500; the camera runs at 30)\n"
+               "  --stamp-resolution-ns Q   round every timestamp to a multiple of Q ns, 1..1e6 (default 1)\n"
+               "  --start-ns T0             first IMU timestamp, ns >= 0 (default 1403636579758555392)\n"
                "  --help                    this text\n");
   return status;
 }
@@ -90,6 +105,8 @@ int main(int argc, char** argv) {
   std::string out;
   double duration_s = 60.0, offset_ms = 0.0, inflation = 1.2;
   double written_ms = std::nan("");
+  double imu_rate_hz = 500.0, features = 250.0, stamp_q_ns = 1.0, start_ns = 1403636579758555392.0;
+  bool walk = false, first_visible = false;
   std::uint64_t seed = 1;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -107,6 +124,21 @@ int main(int argc, char** argv) {
     else if (a == "--time-offset-ms") ok = num(offset_ms) && std::abs(offset_ms) < 50.0;
     else if (a == "--written-time-offset-ms") ok = num(written_ms);
     else if (a == "--noise-inflation") ok = num(inflation) && inflation > 0;
+    else if (a == "--imu-rate-hz") ok = num(imu_rate_hz) && imu_rate_hz >= 100.0 && imu_rate_hz <= 2000.0;
+    else if (a == "--features-per-camera") ok = num(features) && features >= 1 && features <= 250 &&
+                                                 std::floor(features) == features;
+    else if (a == "--stamp-resolution-ns") ok = num(stamp_q_ns) && stamp_q_ns >= 1.0 && stamp_q_ns <= 1e6 &&
+                                                 std::floor(stamp_q_ns) == stamp_q_ns;
+    else if (a == "--start-ns") ok = num(start_ns) && start_ns >= 0.0 && start_ns < 4e18;
+    else if (a == "--trajectory" && v) {
+      const std::string t = argv[++i];
+      ok = t == "square" || t == "walk";
+      walk = t == "walk";
+    } else if (a == "--stream" && v) {
+      const std::string t = argv[++i];
+      ok = t == "tracker" || t == "first-visible";
+      first_visible = t == "first-visible";
+    }
     else if (a == "--seed" && v) seed = std::strtoull(argv[++i], nullptr, 10);
     else ok = false;
     if (!ok) {
@@ -128,13 +160,20 @@ int main(int argc, char** argv) {
     return 1;
   }
 
-  const auto traj = sim::square_flight();
+  const auto traj = walk ? sim::walking_loop() : sim::square_flight();
   const estimation::ImuNoise<double> noise{};  // EuRoC-class defaults, as E5
-  const double imu_rate_hz = 500.0, cam_rate_hz = 30.0;
+  const double cam_rate_hz = 30.0;
+  sim::StereoSimParams cam_params;
+  cam_params.max_features = static_cast<int>(features);
+  if (first_visible) {
+    cam_params.selection = sim::FeatureSelection::kFirstVisible;
+    cam_params.ids = sim::FeatureIds::kPerLandmark;
+    cam_params.track_loss_prob = 0.0;
+  }
   const auto rig = estimation::StereoRig<double>::d455_like();
   auto field = std::make_unique<sim::LandmarkField<4096>>();
   field->generate(sim::LandmarkField<4096>::Options{}, seed);
-  auto camsim = std::make_unique<sim::StereoFeatureSimulator<4096, 512>>(rig, *field, sim::StereoSimParams{},
+  auto camsim = std::make_unique<sim::StereoFeatureSimulator<4096, 512>>(rig, *field, cam_params,
                                                                        seed * 31 + 5);
   auto frame = std::make_unique<sim::StereoFeatureSimulator<4096, 512>::Frame>();
   sim::Random rng(seed * 7919 + 17);
@@ -156,8 +195,15 @@ int main(int argc, char** argv) {
                        "b_a_RS_S_z [m s^-2]\n");
   std::fprintf(feat_f.f, "timestamp_ns,cam_id,feature_id,u,v\n");
 
-  const std::int64_t t0_ns = 1403636579758555392LL;
-  auto ns = [&](double t_s) { return t0_ns + std::llround(t_s * 1e9); };
+  // Rounded to the resolution on the stream's own clock (its stamps count from t0).
+  const std::int64_t t0_ns = std::llround(start_ns);
+  const std::int64_t q_ns = std::llround(stamp_q_ns);
+  auto ns = [&](double t_s) {
+    const std::int64_t t = t0_ns + std::llround(t_s * 1e9);
+    std::int64_t r = t % q_ns;
+    if (r < 0) r += q_ns;
+    return 2 * r >= q_ns ? t - r + q_ns : t - r;
+  };
   const long n_imu = std::lround(duration_s * imu_rate_hz);
   long n_frames = 0, n_obs = 0;
   long cam_index = 1;

@@ -4,7 +4,7 @@
 //   vio_replay --imu imu0/data.csv --features tracks.csv --calib camchain.yaml
 //              --imu-calib imu.yaml [--gt state_groundtruth_estimate0/data.csv]
 //              [--init-from-gt] [--online-calib] [--keyframe-m D]
-//              [--keyframe-rad R] [--landmarks] [--format csv]
+//              [--keyframe-rad R] [--landmarks] [--format csv] [--progress | --no-progress]
 //
 // IMU: EuRoC csv (timestamp ns, gyro xyz rad/s, accel xyz m/s^2).
 // Features: csv timestamp_ns,cam_id,feature_id,u,v (distorted pixels; the
@@ -30,6 +30,9 @@
 // sliding window, the default): a new keyframe per D metres or R radians.
 // --landmarks keeps SLAM landmarks in the state (tracks that outlive the
 // window; Msckf's MaxLandmarks): 40, as in E5.
+// Progress (stream seconds replayed) goes to stderr about once a second
+// when stderr is a terminal, or always with --progress; never with
+// --no-progress.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -42,6 +45,8 @@
 #include <sstream>
 #include <string>
 #include <vector>
+
+#include <unistd.h>  // isatty
 
 #include <yaml-cpp/yaml.h>
 
@@ -235,7 +240,7 @@ double percentile(std::vector<double> v, double p) {
 /// calibration, with or without E5's 40 SLAM landmarks).
 template <typename Config>
 int run(const std::vector<ImuRow>& imu, const std::vector<Frame>& frames, const std::vector<GtRow>& gt,
-        const estimation::MsckfOptions<double>& opt, bool init_from_gt, bool csv) {
+        const estimation::MsckfOptions<double>& opt, bool init_from_gt, bool csv, bool progress) {
   using Filter = FilterT<Config>;
   auto filter = std::make_unique<Filter>();
   if (filter->configure(opt) != Status::kOk) return std::fprintf(stderr, "invalid calibration\n"), 1;
@@ -297,7 +302,18 @@ int run(const std::vector<ImuRow>& imu, const std::vector<Frame>& frames, const 
   int rejected = 0;
   while (i_frame < frames.size() && frame_imu_s(frames[i_frame]) <= sec(imu[i_imu].t_ns)) ++i_frame;
   ++i_imu;
+  const double stream_s = sec(imu.back().t_ns);
+  auto last_report = std::chrono::steady_clock::now();
   for (; i_imu < imu.size(); ++i_imu) {
+    if (progress && i_imu % 256 == 0) {
+      const auto now = std::chrono::steady_clock::now();
+      if (now - last_report >= std::chrono::seconds(1)) {
+        last_report = now;
+        const double t = sec(imu[i_imu].t_ns);
+        std::fprintf(stderr, "\rvio_replay: %.1f / %.1f s of the stream (%.0f %%), %zu frames", t, stream_s,
+                     100.0 * t / std::max(stream_s, 1e-9), i_frame);
+      }
+    }
     // Strictly before this sample: a frame at a sample's time goes after it,
     // so that sample is not rejected as a duplicate of the frame time.
     while (i_frame < frames.size() && frame_imu_s(frames[i_frame]) < sec(imu[i_imu].t_ns)) {
@@ -325,6 +341,9 @@ int run(const std::vector<ImuRow>& imu, const std::vector<Frame>& frames, const 
     const auto c1 = std::chrono::steady_clock::now();
     if (s == Status::kOk) imu_us.push_back(std::chrono::duration<double, std::micro>(c1 - c0).count());
   }
+
+  if (progress) std::fprintf(stderr, "\rvio_replay: %.1f / %.1f s of the stream (100 %%), %zu frames\n", stream_s,
+                             stream_s, i_frame);
 
   // --- alignment (position + yaw) when not started from the ground truth
   Eigen::Matrix3d R_align = Eigen::Matrix3d::Identity();
@@ -416,6 +435,8 @@ int usage(std::FILE* to, int status) {
                "  --keyframe-m D, --keyframe-rad R  keyframe window: a new keyframe per D m or R rad (0: sliding)\n"
                "  --landmarks      keep up to 40 SLAM landmarks in the state (E5's filter)\n"
                "  --format csv     metrics as csv instead of text\n"
+               "  --progress       progress on stderr about once a second (default when stderr is a terminal)\n"
+               "  --no-progress    no progress output\n"
                "  --help           this text\n");
   return status;
 }
@@ -423,6 +444,7 @@ int usage(std::FILE* to, int status) {
 int main(int argc, char** argv) {
   std::string imu_path, feat_path, calib_path, imu_calib_path, gt_path;
   bool init_from_gt = false, csv = false, online_calib = false, landmarks = false;
+  bool progress = isatty(fileno(stderr)) != 0;
   double keyframe_m = 0.0, keyframe_rad = 0.0;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -436,6 +458,8 @@ int main(int argc, char** argv) {
     else if (a == "--init-from-gt") init_from_gt = true;
     else if (a == "--online-calib") online_calib = true;
     else if (a == "--landmarks") landmarks = true;
+    else if (a == "--progress") progress = true;
+    else if (a == "--no-progress") progress = false;
     else if (a == "--format") csv = next() == "csv";
     else if (a == "--keyframe-m" || a == "--keyframe-rad") {
       const std::string v = next();
@@ -459,6 +483,7 @@ int main(int argc, char** argv) {
   std::vector<Frame> frames;
   std::vector<GtRow> gt;
   estimation::MsckfOptions<double> opt;
+  if (progress) std::fprintf(stderr, "vio_replay: reading %s and %s\n", imu_path.c_str(), feat_path.c_str());
   if (!read_imu(imu_path, imu)) return std::fprintf(stderr, "cannot read IMU %s\n", imu_path.c_str()), 1;
   if (!read_features(feat_path, frames)) return std::fprintf(stderr, "cannot read features %s\n", feat_path.c_str()), 1;
   if (!read_calib(calib_path, imu_calib_path, opt)) return 1;
@@ -468,9 +493,9 @@ int main(int argc, char** argv) {
   if (init_from_gt && gt.empty()) return std::fprintf(stderr, "--init-from-gt needs --gt\n"), 1;
 
   if (landmarks) {
-    return online_calib ? run<estimation::CalibratingLandmarkMsckfConfig>(imu, frames, gt, opt, init_from_gt, csv)
-                        : run<estimation::LandmarkMsckfConfig>(imu, frames, gt, opt, init_from_gt, csv);
+    return online_calib ? run<estimation::CalibratingLandmarkMsckfConfig>(imu, frames, gt, opt, init_from_gt, csv, progress)
+                        : run<estimation::LandmarkMsckfConfig>(imu, frames, gt, opt, init_from_gt, csv, progress);
   }
-  return online_calib ? run<estimation::CalibratingMsckfConfig>(imu, frames, gt, opt, init_from_gt, csv)
-                      : run<estimation::DefaultMsckfConfig>(imu, frames, gt, opt, init_from_gt, csv);
+  return online_calib ? run<estimation::CalibratingMsckfConfig>(imu, frames, gt, opt, init_from_gt, csv, progress)
+                      : run<estimation::DefaultMsckfConfig>(imu, frames, gt, opt, init_from_gt, csv, progress);
 }

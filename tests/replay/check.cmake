@@ -20,6 +20,7 @@
 #   --landmarks) and landmarks with online calibration (the Full + 40
 #   landmark filter) on the same exports, to the same bounds; a flag value
 #   that is not a number >= 0 exits with status 2.
+# - a stream in another simulator's conventions (case 6 below).
 cmake_minimum_required(VERSION 3.25)
 
 function(metric out text name)
@@ -64,11 +65,15 @@ function(run_case dir export_args replay_args out_var)
 endfunction()
 
 function(check_accuracy text label)
+  check_accuracy_within("${text}" "${label}" 0.03)
+endfunction()
+
+function(check_accuracy_within text label pos_bound_m)
   metric(p "${text}" rmse_pos_m)
   metric(a "${text}" rmse_ori_deg)
   metric(np "${text}" nees_pos)
   metric(no "${text}" nees_ori)
-  less_than(${p} 0.03 "${label} rmse_pos_m")
+  less_than(${p} ${pos_bound_m} "${label} rmse_pos_m")
   less_than(${a} 0.5 "${label} rmse_ori_deg")
   less_than(${np} 15 "${label} nees_pos")
   less_than(${no} 15 "${label} nees_ori")
@@ -101,3 +106,13 @@ if(NOT rc EQUAL 2)
   message(FATAL_ERROR "vio_replay --keyframe-m -1 exited ${rc}, expected 2: ${e}")
 endif()
 message(STATUS "--keyframe-m -1 rejected: ${e}")
+# 6. a stream in another simulator's conventions (OpenVINS' simulator; see
+#    vio_export --help): each camera reports the first 250 visible map points,
+#    ids return after gaps, a 499.977 Hz IMU whose step is no whole number of
+#    ns, every stamp rounded to 1 us on a clock that starts at 0, ground truth
+#    at the IMU times. 30 s of a walk are 39 m against the square flight's
+#    12 m, so the position bound grows from 3 to 5 cm (0.13 % of the path).
+run_case(${WORK}/other_sim
+         "--seed;6;--trajectory;walk;--stream;first-visible;--imu-rate-hz;499.977;--stamp-resolution-ns;1000;--start-ns;0"
+         "" out)
+check_accuracy_within("${out}" "other simulator's conventions" 0.05)

@@ -101,4 +101,35 @@ inline SinusoidTrajectory<4> square_flight(double side_m = 3.0, double height_m 
   return tr;
 }
 
+/// A person walking laps of an ellipse with a handheld or head-worn rig:
+/// semi-axes `a_m` (x) and `b_m` (y) at `speed_m_s` (the mean speed of a lap),
+/// eye height `height_m`, the heading following the lap (yaw = phase + 90
+/// deg, exact on a circle), the gait's 2 Hz vertical bob of 3 cm peak to
+/// peak (the order of the head's excursion per step: Pozzo, Berthoz, Lefort,
+/// "Head stabilization during various locomotor tasks in humans", Exp. Brain
+/// Res. 82, 1990), a 1 Hz roll sway and a slow look-around in yaw. Laps of
+/// the default ellipse (about 25 m) stay 1.5 m inside the walls of the E5
+/// hall (LandmarkField::Options::room_half_m = 6 m).
+inline SinusoidTrajectory<4> walking_loop(double a_m = 4.5, double b_m = 3.5, double speed_m_s = 1.3,
+                                          double height_m = 1.6) {
+  constexpr double kPi = 3.141592653589793;
+  // Ramanujan's approximation of the ellipse's perimeter.
+  const double h = (a_m - b_m) * (a_m - b_m) / ((a_m + b_m) * (a_m + b_m));
+  const double perimeter = kPi * (a_m + b_m) * (1.0 + 3.0 * h / (10.0 + std::sqrt(4.0 - 3.0 * h)));
+  const double w = 2.0 * kPi * speed_m_s / perimeter;
+  SinusoidTrajectory<4> tr;
+  tr.ch[0].terms[0] = {a_m, w, kPi / 2.0};  // a cos(wt)
+  tr.ch[1].terms[0] = {b_m, w, 0.0};        // b sin(wt)
+  tr.ch[2].offset = height_m;
+  tr.ch[2].terms[0] = {0.015, 2.0 * kPi * 2.0, 0.0};  // step bob
+  tr.ch[2].terms[1] = {0.05, 0.3, 1.0};               // slow height changes
+  tr.ch[3].terms[0] = {0.03, 2.0 * kPi * 1.0, 0.3};   // sway, one period per two steps
+  tr.ch[4].terms[0] = {0.02, 2.0 * kPi * 2.0, 0.5};
+  tr.ch[4].terms[1] = {0.05, 0.4, 2.0};               // looking up and down
+  tr.ch[5].offset = kPi / 2.0;
+  tr.ch[5].rate = w;
+  tr.ch[5].terms[0] = {0.25, 0.9, 0.0};               // looking around
+  return tr;
+}
+
 }  // namespace pvcoat::sim

@@ -37,6 +37,7 @@ struct VioScenarioOptions {
   double filter_noise_inflation = 1.2;      // the filter's noise = true * this
   double true_sigma_bg_rad_s = 3e-3, true_sigma_ba_m_s2 = 0.03;  // initial biases drawn with these
   StereoSimParams camera{};
+  estimation::StereoRig<double> true_rig = estimation::StereoRig<double>::d455_like();  // the filter starts from it
   double calibration_error_px = 0.0;        // std of the filter's intrinsics error (px)
   double nees_start_s = 1.0;                // errors are scored after this time
   // Camera-IMU calibration errors (all 0 keeps the default runs unchanged):
@@ -71,7 +72,7 @@ VioScenarioResult run_vio_scenario(const VioScenarioOptions& o,
 
   auto field = std::make_unique<LandmarkField<4096>>();
   field->generate(typename LandmarkField<4096>::Options{}, o.seed);
-  const estimation::StereoRig<double> true_rig = estimation::StereoRig<double>::d455_like();
+  const estimation::StereoRig<double>& true_rig = o.true_rig;
   auto camsim = std::make_unique<StereoFeatureSimulator<4096, 512>>(true_rig, *field, o.camera,
                                                                    o.seed * 31 + 5);
   const Eigen::Vector3d bg0 = o.true_sigma_bg_rad_s * rng.normal_vector<3>();
