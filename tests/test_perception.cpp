@@ -415,6 +415,35 @@ TYPED_TEST(PerceptionTest, FusionRefusesResidualsThatMakeTheWeightZeroOrInfinite
   EXPECT_EQ(f.configure(opt), Status::kInvalidParameter);
 }
 
+// Found by tests/fuzz/fuzz_perception.cpp: a float view whose centre was
+// 3.4e38 m (finite, its corners a valid panel) was accepted, and the fused
+// plane's offset n . p overflowed to inf behind kOk. A centre off its own
+// corners is refused.
+TYPED_TEST(PerceptionTest, FusionRefusesAViewWhoseCentreIsOffItsCorners) {
+  using S = TypeParam;
+  pvcoat::sim::Random rng(4);
+  const Rect3 r = make_rect(Eigen::Vector3d(2, 1, 0.7), 2.3, 1.1, 0.5, 0.2);
+  PanelFusion<S> f;
+  ASSERT_EQ(f.configure({}), Status::kOk);
+  ASSERT_EQ(f.add(view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng), 100, S(0.01)), Status::kOk);
+  const auto before = f.corners_w();
+  const S offset_before = f.plane().offset_m;
+  const double diagonal_m = std::hypot(2.3, 1.1);
+  for (const double off_m : {1.01 * diagonal_m, 1e6, double(std::numeric_limits<S>::max())}) {
+    auto v = view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng);
+    v.centre_w = (v.centre_w.template cast<double>() + off_m * r.n).template cast<S>();
+    EXPECT_EQ(f.add(v, 100, S(0.01)), Status::kInvalidParameter) << off_m;
+  }
+  EXPECT_EQ(f.accepted_views(), 1);
+  EXPECT_EQ(f.plane().offset_m, offset_before);
+  for (int k = 0; k < 4; ++k) EXPECT_EQ(f.corners_w()[static_cast<std::size_t>(k)], before[static_cast<std::size_t>(k)]);
+  // A centre inside the bound (a detector's rectangle centre is on its corners) is fused.
+  auto v = view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng);
+  v.centre_w = (v.centre_w.template cast<double>() + 0.99 * diagonal_m * r.a).template cast<S>();
+  EXPECT_EQ(f.add(v, 100, S(0.01)), Status::kOk);
+  EXPECT_TRUE(std::isfinite(double(f.plane().offset_m)));
+}
+
 TYPED_TEST(PerceptionTest, FusionRejectsOutliersConvergesAndRestarts) {
   using S = TypeParam;
   pvcoat::sim::Random rng(2);

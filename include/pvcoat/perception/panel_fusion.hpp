@@ -102,8 +102,10 @@ class PanelFusion {
   }
 
   /// Fuses one view with inlier_count inliers of residual rms_m. kNonFinite /
-  /// kInvalidParameter (inlier_count < 3, rms < 0) / kOutOfRange (rms above
-  /// kMaxRms) leave the estimate as it was.
+  /// kInvalidParameter (inlier_count < 3, rms < 0, centre_w farther from the
+  /// corners' mean than their larger diagonal) / kOutOfRange (rms above
+  /// kMaxRms) / the corners' Panel::from_corners status leave the estimate
+  /// as it was.
   Status add(const PanelCorners<Scalar>& view, int inlier_count, Scalar rms_m,
              FusionOutcome* outcome = nullptr) {
     for (const auto& c : view.corners_w) {
@@ -120,6 +122,16 @@ class PanelFusion {
       geometry::Panel<Scalar> as_panel;
       const Status ps = as_panel.from_corners(view.corners_w);
       if (ps != Status::kOk) return ps;
+    }
+    // The view's plane point must lie on its panel: a centre off its own
+    // corners (by more than their larger diagonal) contradicts the view,
+    // and a finite but huge one overflowed the fused plane's offset.
+    {
+      const Vector3<Scalar> corner_mean =
+          Scalar(0.25) * (view.corners_w[0] + view.corners_w[1] + view.corners_w[2] + view.corners_w[3]);
+      const Scalar d02 = (view.corners_w[2] - view.corners_w[0]).norm();
+      const Scalar d13 = (view.corners_w[3] - view.corners_w[1]).norm();
+      if (!((view.centre_w - corner_mean).norm() <= (d02 > d13 ? d02 : d13))) return Status::kInvalidParameter;
     }
     const Scalar rms = rms_m > opt_.min_rms_m ? rms_m : opt_.min_rms_m;
     const Scalar w = static_cast<Scalar>(inlier_count) / square(rms);
