@@ -391,28 +391,46 @@ TYPED_TEST(PerceptionTest, FusionIsTheInformationWeightedMean) {
   }
 }
 
+/// A fusion holding one clean view of a tilted, yawed panel, to feed bad
+/// views to: unchanged() says whether the estimate is still that view's.
+template <typename S>
+struct OneViewFusion {
+  explicit OneViewFusion(std::uint64_t seed) : rng(seed), r(make_rect(Eigen::Vector3d(2, 1, 0.7), 2.3, 1.1, 0.5, 0.2)) {
+    configured = f.configure({}) == Status::kOk && f.add(view(), 100, S(0.01)) == Status::kOk;
+    before = f.corners_w();
+    offset_before_m = f.plane().offset_m;
+  }
+  PanelCorners<S> view() { return view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng); }
+  bool unchanged() const {
+    bool same = f.accepted_views() == 1 && f.plane().offset_m == offset_before_m;
+    for (int k = 0; k < 4; ++k) same = same && f.corners_w()[static_cast<std::size_t>(k)] == before[static_cast<std::size_t>(k)];
+    return same;
+  }
+  pvcoat::sim::Random rng;
+  Rect3 r;
+  PanelFusion<S> f;
+  std::array<Vector3<S>, 4> before{};
+  S offset_before_m = S(0);
+  bool configured = false;
+};
+
 // Found by tests/fuzz/fuzz_perception.cpp: a view reporting rms 3.4e38 m
 // was accepted with weight n / rms^2 = 0 in float; after it the fused plane
 // was 0 / 0 = NaN behind kOk. Such a view is now kOutOfRange, and a floor of
 // the rms that would overflow the weight is an invalid option.
 TYPED_TEST(PerceptionTest, FusionRefusesResidualsThatMakeTheWeightZeroOrInfinite) {
   using S = TypeParam;
-  pvcoat::sim::Random rng(3);
-  const Rect3 r = make_rect(Eigen::Vector3d(2, 1, 0.7), 2.3, 1.1, 0.5, 0.2);
-  PanelFusion<S> f;
-  ASSERT_EQ(f.configure({}), Status::kOk);
-  ASSERT_EQ(f.add(view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng), 100, S(0.01)), Status::kOk);
-  const auto before = f.corners_w();
+  OneViewFusion<S> one(3);
+  ASSERT_TRUE(one.configured);
   for (const S rms : {std::numeric_limits<S>::max() / S(2), S(1.5)}) {
-    EXPECT_EQ(f.add(view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng), 100, rms), Status::kOutOfRange);
+    EXPECT_EQ(one.f.add(one.view(), 100, rms), Status::kOutOfRange);
   }
-  EXPECT_EQ(f.accepted_views(), 1);
-  for (int k = 0; k < 4; ++k) EXPECT_EQ(f.corners_w()[static_cast<std::size_t>(k)], before[static_cast<std::size_t>(k)]);
-  ASSERT_EQ(f.add(view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng), 100, S(1)), Status::kOk);  // the limit itself
-  EXPECT_TRUE(f.plane().normal_w.allFinite());
+  EXPECT_TRUE(one.unchanged());
+  ASSERT_EQ(one.f.add(one.view(), 100, S(1)), Status::kOk);  // the limit itself
+  EXPECT_TRUE(one.f.plane().normal_w.allFinite());
   pvcoat::perception::PanelFusionOptions<S> opt;
   opt.min_rms_m = S(1e-30);  // 100 / 1e-60 is inf in float
-  EXPECT_EQ(f.configure(opt), Status::kInvalidParameter);
+  EXPECT_EQ(one.f.configure(opt), Status::kInvalidParameter);
 }
 
 // Found by tests/fuzz/fuzz_perception.cpp: a float view whose centre was
@@ -421,27 +439,20 @@ TYPED_TEST(PerceptionTest, FusionRefusesResidualsThatMakeTheWeightZeroOrInfinite
 // corners is refused.
 TYPED_TEST(PerceptionTest, FusionRefusesAViewWhoseCentreIsOffItsCorners) {
   using S = TypeParam;
-  pvcoat::sim::Random rng(4);
-  const Rect3 r = make_rect(Eigen::Vector3d(2, 1, 0.7), 2.3, 1.1, 0.5, 0.2);
-  PanelFusion<S> f;
-  ASSERT_EQ(f.configure({}), Status::kOk);
-  ASSERT_EQ(f.add(view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng), 100, S(0.01)), Status::kOk);
-  const auto before = f.corners_w();
-  const S offset_before = f.plane().offset_m;
+  OneViewFusion<S> one(4);
+  ASSERT_TRUE(one.configured);
   const double diagonal_m = std::hypot(2.3, 1.1);
   for (const double off_m : {1.01 * diagonal_m, 1e6, double(std::numeric_limits<S>::max())}) {
-    auto v = view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng);
-    v.centre_w = (v.centre_w.template cast<double>() + off_m * r.n).template cast<S>();
-    EXPECT_EQ(f.add(v, 100, S(0.01)), Status::kInvalidParameter) << off_m;
+    auto v = one.view();
+    v.centre_w = (v.centre_w.template cast<double>() + off_m * one.r.n).template cast<S>();
+    EXPECT_EQ(one.f.add(v, 100, S(0.01)), Status::kInvalidParameter) << off_m;
   }
-  EXPECT_EQ(f.accepted_views(), 1);
-  EXPECT_EQ(f.plane().offset_m, offset_before);
-  for (int k = 0; k < 4; ++k) EXPECT_EQ(f.corners_w()[static_cast<std::size_t>(k)], before[static_cast<std::size_t>(k)]);
+  EXPECT_TRUE(one.unchanged());
   // A centre inside the bound (a detector's rectangle centre is on its corners) is fused.
-  auto v = view_of<S>(r, Eigen::Vector3d::Zero(), 0, 0.0, rng);
-  v.centre_w = (v.centre_w.template cast<double>() + 0.99 * diagonal_m * r.a).template cast<S>();
-  EXPECT_EQ(f.add(v, 100, S(0.01)), Status::kOk);
-  EXPECT_TRUE(std::isfinite(double(f.plane().offset_m)));
+  auto v = one.view();
+  v.centre_w = (v.centre_w.template cast<double>() + 0.99 * diagonal_m * one.r.a).template cast<S>();
+  EXPECT_EQ(one.f.add(v, 100, S(0.01)), Status::kOk);
+  EXPECT_TRUE(std::isfinite(double(one.f.plane().offset_m)));
 }
 
 TYPED_TEST(PerceptionTest, FusionRejectsOutliersConvergesAndRestarts) {
