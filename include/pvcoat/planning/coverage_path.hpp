@@ -229,12 +229,9 @@ class CoveragePath {
 
     Vector3<Scalar> n, u, origin;
     if (n_panels == 1) {
-      // In-plane frame from the corners: the shorter pair of opposite edges is u.
       const auto& c = surface.panel(0).corners_w();
       n = surface.panel(0).plane().normal_w;
-      const Vector3<Scalar> ea = Scalar(0.5) * ((c[1] - c[0]) - (c[3] - c[2]));
-      const Vector3<Scalar> eb = Scalar(0.5) * ((c[2] - c[1]) - (c[0] - c[3]));
-      u = ea.norm() <= eb.norm() ? ea : eb;
+      u = short_side(c);
       origin = Scalar(0.25) * (c[0] + c[1] + c[2] + c[3]);
     } else {
       const Status rs = row_frame(surface, opt.row_flatness_m, n, u, origin);
@@ -548,20 +545,25 @@ class CoveragePath {
       syy += y * y;
       sxy += x * y;
     }
-    const auto& c0 = surface.panel(0).corners_w();
-    const Vector3<Scalar> ea = Scalar(0.5) * ((c0[1] - c0[0]) - (c0[3] - c0[2]));
-    const Vector3<Scalar> eb = Scalar(0.5) * ((c0[2] - c0[1]) - (c0[0] - c0[3]));
-    const Scalar short_side = ea.norm() <= eb.norm() ? ea.norm() : eb.norm();
+    const Vector3<Scalar> side0 = short_side(surface.panel(0).corners_w());
     const Scalar spread2 = (sxx + syy) / static_cast<Scalar>(np);
-    if (spread2 > Scalar(1e-4) * short_side * short_side) {
+    if (spread2 > Scalar(1e-4) * side0.squaredNorm()) {
       const Scalar th = Scalar(0.5) * std::atan2(Scalar(2) * sxy, sxx - syy);
       u = std::cos(th) * e1 + std::sin(th) * e2;
     } else {
-      u = ea.norm() <= eb.norm() ? ea : eb;
+      u = side0;
     }
     n = nn;
     origin = o;
     return Status::kOk;
+  }
+
+  /// The shorter of a quadrilateral's two mean opposite edges (the
+  /// direction the sweeps run on one panel, paper Sec. V-D), not normalised.
+  static Vector3<Scalar> short_side(const std::array<Vector3<Scalar>, 4>& c) {
+    const Vector3<Scalar> ea = Scalar(0.5) * ((c[1] - c[0]) - (c[3] - c[2]));
+    const Vector3<Scalar> eb = Scalar(0.5) * ((c[2] - c[1]) - (c[0] - c[3]));
+    return ea.norm() <= eb.norm() ? ea : eb;
   }
 
   /// u-interval of the quadrilateral q at v = vk (edges crossing the line).
