@@ -354,6 +354,52 @@ TEST(GroundEffectCompensationPolicy, BadInputGivesStatusAndLeavesRatio) {
   EXPECT_EQ(comp.params().model.rho, 5.71);
 }
 
+/// The entry for checked inputs (the cascade's) gives the checked entry's
+/// ratios bit for bit, still refuses an unconfigured policy and still obeys
+/// the runtime switch.
+template <typename S>
+void expect_checked_entry_is_the_same_function() {
+  PanelArray<S, 4> a;
+  for (int k = 0; k < 2; ++k) {
+    const Corners c = rect(-1.2 + 1.2 * k, -0.05 + 1.2 * k, -0.5, 0.6, 0.03 * k);
+    std::array<Vector3<S>, 4> cs;
+    for (std::size_t i = 0; i < 4; ++i) cs[i] = c[i].template cast<S>();
+    ASSERT_EQ(a.add_from_corners(cs), Status::kOk);
+  }
+  GroundEffectCompensation<PanelArray<S, 4>> comp(a);
+  Vector4<S> r0 = Vector4<S>::Zero();
+  EXPECT_EQ(comp.rotor_force_ratio_checked(Vector3<S>(S(0), S(0), S(0.3)), Quaternion<S>::Identity(),
+                                           Vector3<S>(S(0), S(0), S(0.3)), r0),
+            Status::kNotInitialized);
+  EXPECT_EQ(r0, Vector4<S>::Zero());
+  ASSERT_TRUE(configure_paper(comp));
+  SplitMix rng(29);
+  int compensated = 0;
+  for (int k = 0; k < 500; ++k) {
+    const Vector3<S> p(S(rng.uniform(-1.4, 1.4)), S(rng.uniform(-0.7, 0.8)), S(rng.uniform(0.05, 0.6)));
+    const Vector3<S> pd = p + Vector3<S>(S(rng.uniform(-0.05, 0.05)), S(0), S(rng.uniform(-0.1, 0.1)));
+    const Vector3<S> axis = Vector3<S>(S(rng.uniform(-1, 1)), S(rng.uniform(-1, 1)), S(1)).normalized();
+    Quaternion<S> q(Eigen::AngleAxis<S>(S(rng.uniform(-0.4, 0.4)), axis));
+    q.normalize();  // as control::Cascade::step passes it
+    Vector4<S> checked, prechecked;
+    ASSERT_EQ(comp.rotor_force_ratio(p, q, pd, checked), Status::kOk);
+    ASSERT_EQ(comp.rotor_force_ratio_checked(p, q, pd, prechecked), Status::kOk);
+    ASSERT_TRUE(checked == prechecked) << k;
+    if (checked.minCoeff() < S(1)) ++compensated;
+  }
+  EXPECT_GT(compensated, 100);  // the draws do reach the panels
+  comp.set_enabled(false);
+  Vector4<S> off = Vector4<S>::Zero();
+  const Vector3<S> p(S(0), S(0), S(0.2));
+  ASSERT_EQ(comp.rotor_force_ratio_checked(p, Quaternion<S>::Identity(), p, off), Status::kOk);
+  EXPECT_EQ(off, Vector4<S>::Ones());
+}
+
+TEST(GroundEffectCompensationPolicy, CheckedInputEntryMatchesTheCheckingOneBitForBit) {
+  expect_checked_entry_is_the_same_function<double>();
+  expect_checked_entry_is_the_same_function<float>();
+}
+
 TEST(GroundEffectCompensationPolicy, FloatAgreesWithDoubleAndDoesNotAllocate) {
   PanelArray<double, 4> ad;
   PanelArray<float, 4> af;

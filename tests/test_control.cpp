@@ -902,6 +902,92 @@ TYPED_TEST(ControlTest, BadInputHoldsLastValidCommandAndLeavesStateUnchanged) {
   EXPECT_EQ(bad, 12000);
 }
 
+/// A compensation policy whose ratio the test sets, test-local.
+template <typename S>
+struct SettableRatio {
+  S r = S(1);
+  Status rotor_force_ratio(const Vector3<S>&, const Quaternion<S>&, const Vector3<S>&,
+                           Vector4<S>& ratio) const {
+    ratio.setConstant(r);
+    return Status::kOk;
+  }
+};
+
+TYPED_TEST(ControlTest, NonFiniteIntermediateRestoresEveryStage) {
+  using S = TypeParam;
+  // With max_force_ratio at the largest finite value a policy's ratio of that
+  // value passes the clamp, the compensated forces are inf and the step fails
+  // after every stage has run (cascade.hpp: it must then restore them all).
+  const S huge = std::numeric_limits<S>::max();
+  control::CascadeConfig<S> cfg;
+  cfg.max_force_ratio = huge;
+  Cascade<S, SettableRatio<S>, payload::ConstantMass<S>> twin, victim;
+  ASSERT_EQ(twin.configure(vehicle<S>(1.56), cfg), Status::kOk);
+  ASSERT_EQ(victim.configure(vehicle<S>(1.56), cfg), Status::kOk);
+  int steps = 0, poisoned = 0;
+  fly<S>(twin, [&](const model::QuadrotorState<S>& x, const PositionSetpoint<S>& sp, S dt) {
+    // Every 7th step fails first: 7 and the position divider 5 are coprime, so
+    // the failures meet every phase of the position countdown.
+    if (steps++ % 7 == 3) {
+      const control::CascadeOutput<S> held = victim.last_output();
+      victim.compensation().r = huge;
+      control::CascadeOutput<S> o;
+      EXPECT_EQ(victim.step(x, sp, dt, o), Status::kOutOfRange);
+      EXPECT_TRUE(bit_equal(o, held));
+      EXPECT_TRUE(bit_equal(victim.last_output(), held));
+      victim.compensation().r = S(1);
+      ++poisoned;
+    }
+    control::CascadeOutput<S> o;
+    EXPECT_EQ(victim.step(x, sp, dt, o), Status::kOk);
+    // Nothing of the failed step remains: the victim tracks its twin exactly.
+    EXPECT_TRUE(bit_equal(o, twin.last_output()));
+    EXPECT_TRUE(victim.position().integral_m_s2() == twin.position().integral_m_s2());
+    EXPECT_TRUE(victim.rate().integral_rad_s2() == twin.rate().integral_rad_s2());
+    EXPECT_TRUE(victim.rate().last_command() == twin.rate().last_command());
+    EXPECT_TRUE(victim.attitude().last_command() == twin.attitude().last_command());
+    const control::PositionCommand<S>& a = victim.position().last_command();
+    const control::PositionCommand<S>& b = twin.position().last_command();
+    EXPECT_TRUE(a.thrust_w == b.thrust_w && a.q_des_wb.coeffs() == b.q_des_wb.coeffs() &&
+                a.a_cmd_w == b.a_cmd_w);
+    EXPECT_EQ(a.thrust_n, b.thrust_n);
+    EXPECT_EQ(a.saturation, b.saturation);
+  });
+  EXPECT_GT(poisoned, 100);
+  EXPECT_GT(twin.position().integral_m_s2().norm(), S(0));  // the integrators did move
+}
+
+/// A policy with both entries, told apart by their ratios, test-local.
+template <typename S>
+struct TwoEntries {
+  Status rotor_force_ratio(const Vector3<S>&, const Quaternion<S>&, const Vector3<S>&,
+                           Vector4<S>& ratio) const {
+    ratio.setConstant(S(0.9));
+    return Status::kOk;
+  }
+  Status rotor_force_ratio_checked(const Vector3<S>&, const Quaternion<S>&, const Vector3<S>&,
+                                   Vector4<S>& ratio) const {
+    ratio.setConstant(S(0.8));
+    return Status::kOk;
+  }
+};
+
+TYPED_TEST(ControlTest, CascadeCallsThePolicysEntryForCheckedInputsWhenItHasOne) {
+  using S = TypeParam;
+  static_assert(aero::has_checked_force_ratio_v<TwoEntries<S>, S>, "");
+  static_assert(!aero::has_checked_force_ratio_v<SettableRatio<S>, S>, "");
+  Cascade<S, TwoEntries<S>, payload::ConstantMass<S>> both;
+  Cascade<S, SettableRatio<S>, payload::ConstantMass<S>> one;
+  const model::QuadrotorState<S> x = hover_state<S>(vehicle<S>(1.56), Vector3<S>(S(0), S(0), S(0.25)));
+  PositionSetpoint<S> sp;
+  sp.p_w = x.p_w;
+  control::CascadeOutput<S> a, b;
+  ASSERT_EQ(both.step(x, sp, S(0.002), a), Status::kOk);
+  ASSERT_EQ(one.step(x, sp, S(0.002), b), Status::kOk);
+  EXPECT_EQ(a.force_ratio, Vector4<S>::Constant(S(0.8)));
+  EXPECT_EQ(b.force_ratio, Vector4<S>::Ones());
+}
+
 TYPED_TEST(ControlTest, StagesAloneHoldTheirLastValidOutput) {
   using S = TypeParam;
   const S nan = std::numeric_limits<S>::quiet_NaN();

@@ -202,13 +202,37 @@ class GroundEffectCompensation {
   /// `ratio` untouched then.
   Status rotor_force_ratio(const Vector3<Scalar>& p_w, const Quaternion<Scalar>& q_wb,
                            const Vector3<Scalar>& p_des_w, Vector4<Scalar>& ratio) const {
+    return force_ratio<true>(p_w, q_wb, p_des_w, ratio);
+  }
+
+  /// rotor_force_ratio() for inputs the caller checked: p_w, p_des_w finite and
+  /// within kMaxPosition per axis, q_wb finite with a norm within kUnitNormBand
+  /// of 1 (control::Cascade::check guarantees all three). Only kNotInitialized
+  /// is left to report.
+  Status rotor_force_ratio_checked(const Vector3<Scalar>& p_w, const Quaternion<Scalar>& q_wb,
+                                   const Vector3<Scalar>& p_des_w, Vector4<Scalar>& ratio) const {
+    return force_ratio<false>(p_w, q_wb, p_des_w, ratio);
+  }
+
+ private:
+  /// Both entries in one body (each instantiation compiles as one function).
+  template <bool kCheckInputs>
+  Status force_ratio(const Vector3<Scalar>& p_w, const Quaternion<Scalar>& q_wb,
+                     const Vector3<Scalar>& p_des_w, Vector4<Scalar>& ratio) const {
     if (!configured()) return Status::kNotInitialized;
-    // One pass over the 10 inputs (as control::Cascade::check): v * 0 is 0
-    // for finite v and NaN otherwise, so the sum is 0 exactly when all are.
-    const Scalar z = (p_w * Scalar(0)).sum() + (q_wb.coeffs() * Scalar(0)).sum() + (p_des_w * Scalar(0)).sum();
-    if (!exactly_equal(z, Scalar(0))) return Status::kNonFinite;
-    if (!(p_w.cwiseAbs().cwiseMax(p_des_w.cwiseAbs()).maxCoeff() <= kMaxPosition)) return Status::kOutOfRange;
-    if (!(std::abs(q_wb.norm() - Scalar(1)) <= ScalarTraits<Scalar>::kUnitNormBand)) return Status::kInvalidParameter;
+    if constexpr (kCheckInputs) {
+      // One pass over the 10 inputs (as control::Cascade::check): v * 0 is 0
+      // for finite v and NaN otherwise, so the sum is 0 exactly when all are.
+      const Scalar z =
+          (p_w * Scalar(0)).sum() + (q_wb.coeffs() * Scalar(0)).sum() + (p_des_w * Scalar(0)).sum();
+      if (!exactly_equal(z, Scalar(0))) return Status::kNonFinite;
+      if (!(p_w.cwiseAbs().cwiseMax(p_des_w.cwiseAbs()).maxCoeff() <= kMaxPosition)) {
+        return Status::kOutOfRange;
+      }
+      if (!(std::abs(q_wb.norm() - Scalar(1)) <= ScalarTraits<Scalar>::kUnitNormBand)) {
+        return Status::kInvalidParameter;
+      }
+    }
     if (!enabled_) {
       ratio.setOnes();
       return Status::kOk;
@@ -239,7 +263,6 @@ class GroundEffectCompensation {
     return Status::kOk;
   }
 
- private:
   static bool same_radius(Scalar a_m, Scalar b_m) {
     return std::abs(a_m - b_m) <= Scalar(1e-6) * b_m;
   }
@@ -264,5 +287,7 @@ static_assert(is_thrust_compensation_v<GroundEffectCompensation<geometry::Panel<
               "GroundEffectCompensation must satisfy the ThrustCompensation concept");
 static_assert(has_vehicle_setter_v<GroundEffectCompensation<geometry::Panel<float>>, float>,
               "the cascade must give GroundEffectCompensation its vehicle");
+static_assert(has_checked_force_ratio_v<GroundEffectCompensation<geometry::Panel<double>>, double>,
+              "the cascade must skip GroundEffectCompensation's input checks");
 
 }  // namespace pvcoat::aero

@@ -16,6 +16,13 @@
 // only when the whole configuration is valid), so a policy that needs the
 // airframe (rotor positions, rotor radius) always has the one the mixer uses.
 //
+// Optional member, detected by has_checked_force_ratio_v:
+//   Status rotor_force_ratio_checked(<the same arguments>) const;
+// the same result for inputs the caller has checked (p_w, p_des_w finite and
+// within 1e5 m per axis, q_wb finite and unit to rounding), without checking
+// them again. control::Cascade calls it when present (it checks the state and
+// setpoint once per step and normalises q_wb), rotor_force_ratio otherwise.
+//
 // believed_thrust_gain(): the inverse view of the same model, for estimators
 // that read mass from thrust (payload/thrust_corrected_mass_estimator.hpp).
 #pragma once
@@ -63,6 +70,24 @@ struct has_vehicle_setter<
 template <typename C, typename S>
 constexpr bool has_vehicle_setter_v = detail::has_vehicle_setter<C, S>::value;
 
+namespace detail {
+template <typename C, typename S, typename = void>
+struct has_checked_force_ratio : std::false_type {};
+template <typename C, typename S>
+struct has_checked_force_ratio<
+    C, S,
+    std::enable_if_t<
+        std::is_same<decltype(std::declval<const C&>().rotor_force_ratio_checked(
+                         std::declval<const Vector3<S>&>(), std::declval<const Quaternion<S>&>(),
+                         std::declval<const Vector3<S>&>(), std::declval<Vector4<S>&>())),
+                     Status>::value>> : std::true_type {};
+}  // namespace detail
+
+/// True when C has rotor_force_ratio_checked (header comment): the cascade,
+/// whose inputs are checked, calls it instead of rotor_force_ratio.
+template <typename C, typename S>
+constexpr bool has_checked_force_ratio_v = detail::has_checked_force_ratio<C, S>::value;
+
 /// Compensation off: every rotor keeps its force.
 template <typename Scalar>
 struct NoCompensation {
@@ -77,6 +102,8 @@ static_assert(is_thrust_compensation_v<NoCompensation<float>, float>, "");
 static_assert(is_thrust_compensation_v<NoCompensation<double>, double>, "");
 static_assert(!has_vehicle_setter_v<NoCompensation<double>, double>,
               "NoCompensation needs no vehicle");
+static_assert(!has_checked_force_ratio_v<NoCompensation<double>, double>,
+              "NoCompensation checks nothing: one entry is enough");
 
 /// What a compensation policy believes the rotors really give, T_out / T_in
 /// (paper eq. (5): ratio_i is its inverse, eq. (6)), weighted by the rotor

@@ -143,6 +143,13 @@ class AttitudeController {
   template <typename, typename, typename>
   friend class Cascade;
 
+  /// Every member update_checked() writes (see PositionController::Memory).
+  struct Memory {
+    Vector3<Scalar> last;
+  };
+  Memory memory() const { return Memory{last_}; }
+  void restore_memory(const Memory& m) { last_ = m.last; }
+
   /// The law for a unit error quaternion q_e = q_wb^-1 q_des_wb (inputs checked).
   void update_checked(const Quaternion<Scalar>& q_e, const Vector3<Scalar>& omega_ff_b) {
     const TiltYawSplit<Scalar> e = split_tilt_yaw(q_e);

@@ -10,7 +10,9 @@
 //   CompensationPolicy — aero/thrust_compensation.hpp: rotor_force_ratio(p_w,
 //     q_wb, p_des_w, ratio&) -> Status; the mixer's rotor forces are multiplied
 //     by ratio_i = F_comp_i / F_i (paper eq. (6)) before w_i = sqrt(F_i / k_f).
-//     None: aero::NoCompensation.
+//     A policy that also has rotor_force_ratio_checked (detected) gets that
+//     call instead: step() has checked the inputs already. None:
+//     aero::NoCompensation.
 //   MassPolicy — payload/mass_policy.hpp: Scalar mass_kg() const, the mass the
 //     position loop uses (paper eq. (7)). None: payload::ConstantMass.
 // One configuration path: configure(vehicle, config) hands the vehicle to every
@@ -285,7 +287,9 @@ class Cascade {
     }
     // Every stage as it was, to restore if an intermediate is not finite.
     const Snapshot saved = snapshot();
-    Output o;
+    // Built in place: a committed step writes every field, and a failed one
+    // overwrites them all with the held output.
+    Output& o = out;
     o.stages = kStageRate;
     Quaternion<Scalar> q_wb = x.q_wb;
     q_wb.normalize();
@@ -326,10 +330,12 @@ class Cascade {
     rate_.update_checked(x.omega_b, omega_des_b_, dt_s, sat_axes);
     torque_b_ = rate_.last_command();
 
+    // The 14 intermediates in one pass, as check() does for the inputs.
+    const Scalar z =
+        thrust_n_ * Scalar(0) + (torque_b_ * Scalar(0)).sum() + (omega_des_b_ * Scalar(0)).sum() +
+        (pos_cmd_.q_des_wb.coeffs() * Scalar(0)).sum() + (pos_cmd_.thrust_w * Scalar(0)).sum();
     allocation::MixerOutput<Scalar> m;
-    if (!is_finite(thrust_n_) || !all_finite(torque_b_) || !all_finite(omega_des_b_) ||
-        !all_finite(pos_cmd_.q_des_wb) || !all_finite(pos_cmd_.thrust_w) ||
-        mixer_.mix(thrust_n_, torque_b_, m) != Status::kOk) {
+    if (!exactly_equal(z, Scalar(0)) || mixer_.mix(thrust_n_, torque_b_, m) != Status::kOk) {
       restore(saved);
       out = last_;
       return Status::kOutOfRange;
@@ -341,7 +347,13 @@ class Cascade {
     o.compensation_status = Status::kOk;
     if (compensation_enabled_) {
       Vector4<Scalar> r = Vector4<Scalar>::Ones();
-      const Status cs = comp_.rotor_force_ratio(x.p_w, q_wb, sp.p_w, r);
+      Status cs;
+      if constexpr (aero::has_checked_force_ratio_v<CompensationPolicy, Scalar>) {
+        // check() covered p_w and sp.p_w, and q_wb is normalised.
+        cs = comp_.rotor_force_ratio_checked(x.p_w, q_wb, sp.p_w, r);
+      } else {
+        cs = comp_.rotor_force_ratio(x.p_w, q_wb, sp.p_w, r);
+      }
       if (cs != Status::kOk) {
         o.compensation_status = cs;
       } else if (!all_finite(r)) {
@@ -367,7 +379,6 @@ class Cascade {
     attitude_countdown_ = run_att ? attitude_divider_ - 1u : attitude_countdown_ - 1u;
     position_countdown_ = run_pos ? position_divider_ - 1u : position_countdown_ - 1u;
     last_ = o;
-    out = o;
     return Status::kOk;
   }
 
@@ -408,11 +419,12 @@ class Cascade {
     return Status::kOk;
   }
 
-  /// What step() may change, for restoring it when an intermediate is not finite.
+  /// What step() may change, for restoring it when an intermediate is not
+  /// finite: the stages' memories (their gains and limits stay as they are).
   struct Snapshot {
-    PositionController<Scalar> position;
-    AttitudeController<Scalar> attitude;
-    RateController<Scalar> rate;
+    typename PositionController<Scalar>::Memory position;
+    typename AttitudeController<Scalar>::Memory attitude;
+    typename RateController<Scalar>::Memory rate;
     PositionCommand<Scalar> pos_cmd;
     Vector3<Scalar> omega_des_b;
     Scalar thrust_n;
@@ -421,13 +433,14 @@ class Cascade {
     Scalar dt_since_position;
   };
   Snapshot snapshot() const {
-    return Snapshot{position_, attitude_,   rate_,     pos_cmd_,          omega_des_b_,
-                    thrust_n_, torque_b_, mixer_saturation_, dt_since_position_};
+    return Snapshot{position_.memory(), attitude_.memory(), rate_.memory(),
+                    pos_cmd_,           omega_des_b_,       thrust_n_,
+                    torque_b_,          mixer_saturation_,  dt_since_position_};
   }
   void restore(const Snapshot& s) {
-    position_ = s.position;
-    attitude_ = s.attitude;
-    rate_ = s.rate;
+    position_.restore_memory(s.position);
+    attitude_.restore_memory(s.attitude);
+    rate_.restore_memory(s.rate);
     pos_cmd_ = s.pos_cmd;
     omega_des_b_ = s.omega_des_b;
     thrust_n_ = s.thrust_n;

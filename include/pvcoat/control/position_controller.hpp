@@ -271,6 +271,24 @@ class PositionController {
   template <typename, typename, typename>
   friend class Cascade;
 
+  /// Every member update_checked() writes: the cascade saves only this before
+  /// a step, to put it back when an intermediate turns out non-finite.
+  struct Memory {
+    Vector3<Scalar> integral;
+    PositionCommand<Scalar> last;
+    Scalar cached_yaw_rad, cos_half_yaw, sin_half_yaw;
+  };
+  Memory memory() const {
+    return Memory{integral_, last_, cached_yaw_rad_, cos_half_yaw_, sin_half_yaw_};
+  }
+  void restore_memory(const Memory& m) {
+    integral_ = m.integral;
+    last_ = m.last;
+    cached_yaw_rad_ = m.cached_yaw_rad;
+    cos_half_yaw_ = m.cos_half_yaw;
+    sin_half_yaw_ = m.sin_half_yaw;
+  }
+
   /// update() after its checks passed (the cascade checks once for all stages).
   void update_checked(const State& x, const PositionSetpoint<Scalar>& sp, Scalar mass_kg,
                       Scalar dt_s) {

@@ -174,6 +174,26 @@ class RateController {
   template <typename, typename, typename>
   friend class Cascade;
 
+  /// Every member update_checked() writes (see PositionController::Memory).
+  struct Memory {
+    Vector3<Scalar> integral, d_filtered, omega_prev;
+    bool has_prev;
+    Scalar filter_dt_s, filter_k;
+    Vector3<Scalar> last;
+  };
+  Memory memory() const {
+    return Memory{integral_, d_filtered_, omega_prev_, has_prev_, filter_dt_s_, filter_k_, last_};
+  }
+  void restore_memory(const Memory& m) {
+    integral_ = m.integral;
+    d_filtered_ = m.d_filtered;
+    omega_prev_ = m.omega_prev;
+    has_prev_ = m.has_prev;
+    filter_dt_s_ = m.filter_dt_s;
+    filter_k_ = m.filter_k;
+    last_ = m.last;
+  }
+
   bool state_finite() const {
     return all_finite(last_) && all_finite(integral_) && all_finite(d_filtered_) &&
            is_finite(filter_k_);
