@@ -6,7 +6,9 @@
 
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <memory>
+#include <type_traits>
 #include <vector>
 
 #include "pvcoat/mission/coating_mission.hpp"
@@ -555,6 +557,318 @@ TEST(CoatingMission, FloatMissionFliesTheLiquidAwarePlanKeyedToTheEstimate) {
   EXPECT_GT(f.valve_s, 0.0);
   EXPECT_LT(f.valve_s_off_panel, m->path().sweep_count() * (double(o.coverage.open_lead_s) + 2 * dt));
   EXPECT_EQ(f.valve_s_outside_coat, 0.0);
+}
+
+// --- a job in several sorties: a tank that feeds part of the panel -----------
+
+/// One sortie's valve openings: how long each lasted, the mean estimate and
+/// the estimate's extent along the sweep axis while open (the hand
+/// vehicle is where the estimate says).
+struct Opening {
+  double s = 0.0, extent_m = 0.0;
+  V3 mean = V3::Zero();
+};
+struct Sortie {
+  std::vector<Stage> stages{Stage::kIdle};
+  std::vector<Opening> openings;
+  double released_m3 = 0.0;
+  std::size_t allocations = 0;
+  long refill_refused_airborne = 0, valve_outside_coat = 0, armed_steps = 0;
+};
+
+/// One sortie from the pad (the operator carries the vehicle back to it):
+/// start at the 10th step, fly by hand (fly_by_hand's perfect vehicle),
+/// until back in Idle. abort_in_opening >= 0 aborts one second into that
+/// valve opening of the sortie. t is the caller's clock, carried on.
+template <typename S>
+Sortie fly_sortie(HandMissionT<S>& m, const pvcoat::geometry::Panel<double>& panel,
+                  const mission::CoatingMissionOptions<S>& o, double dt, double& t, int abort_in_opening = -1,
+                  int max_steps = 400000) {
+  using V3S = pvcoat::Vector3<S>;
+  Sortie f;
+  mission::NavigationEstimate<S> e;
+  e.p_w = V3S(S(0), S(0), S(0.1));
+  e.healthy = true;
+  auto cam = std::make_unique<HandCamera>();
+  auto cloud = std::make_unique<std::array<V3S, HandCamera::kW * HandCamera::kH>>();
+  mission::MissionOutput<S> out;
+  const double before_m3 = double(m.mass_estimator().remaining_liquid_m3());
+  bool open = false;
+  Opening cur;
+  long n_open = 0;
+  double u_lo = 0.0, u_hi = 0.0;
+  for (int k = 0; k < max_steps; ++k) {
+    t += dt;
+    e.t_s = t;
+    EXPECT_EQ(m.navigation().set(e), Status::kOk);
+    mission::MissionCommands cmd;
+    cmd.start = k == 10;
+    cmd.abort = abort_in_opening >= 0 && open && int(f.openings.size()) == abort_in_opening && cur.s >= 1.0;
+    Status st = Status::kOk;
+    f.allocations += pvcoat::testing::allocations_in([&] { st = m.step(t, cmd, out); });
+    EXPECT_EQ(st, Status::kOk);
+    if (out.stage.changed) f.stages.push_back(out.stage.stage);
+    if (out.armed) ++f.armed_steps;
+    if (out.valve_open && out.stage.stage != Stage::kCoat) ++f.valve_outside_coat;
+    const V3 p = e.p_w.template cast<double>();  // the estimate this step flew on
+    const double u = p.dot(m.path().sweep_axis_w().template cast<double>());
+    if (out.valve_open) {
+      if (!open) {
+        cur = Opening{};
+        n_open = 0;
+        u_lo = u_hi = u;
+      }
+      open = true;
+      cur.s += dt;
+      cur.mean += p;
+      ++n_open;
+      u_lo = std::min(u_lo, u);
+      u_hi = std::max(u_hi, u);
+    } else if (open) {
+      open = false;
+      cur.mean /= double(n_open);
+      cur.extent_m = u_hi - u_lo;
+      f.openings.push_back(cur);
+    }
+    // A refill while the sortie is flown is refused and changes nothing.
+    if (out.stage.stage == Stage::kCoat && k % 1000 == 0) {
+      const S v = m.mass_estimator().remaining_liquid_m3();
+      if (m.refill(t, S(150e-6)) == Status::kNotInitialized && m.mass_estimator().remaining_liquid_m3() == v) {
+        ++f.refill_refused_airborne;
+      }
+    }
+    e.p_w = out.stage.stage == Stage::kIdle ? e.p_w : out.setpoint.p_w;
+    e.v_w = out.stage.stage == Stage::kIdle ? V3S::Zero() : out.setpoint.v_w;
+    if (k % 250 == 0 && out.stage.stage == Stage::kSearch) {
+      const Eigen::Matrix3d R_wc = o.R_bc.template cast<double>();
+      if (cam->render(panel, R_wc, (e.p_w + o.p_bc).template cast<double>())) {
+        for (std::size_t i = 0; i < cloud->size(); ++i) (*cloud)[i] = cam->cloud[i].template cast<S>();
+        pvcoat::perception::DetectionReport<S> rep;
+        (void)m.detect(cloud->data(), HandCamera::kW, HandCamera::kH, cam->box, rep);
+      }
+    }
+    if (k > 20 && out.stage.stage == Stage::kIdle) break;
+  }
+  EXPECT_FALSE(open);
+  f.released_m3 = before_m3 - double(m.mass_estimator().remaining_liquid_m3());
+  return f;
+}
+
+/// A tank that cannot feed the whole panel even at the fastest sweep
+/// (kFitTank flies the sweeps one load feeds): sweeps no faster than
+/// 0.12 m/s release about 17 ml each over the panel's 0.6 m, 150 ml feed
+/// about half of the panel's sweeps.
+template <typename S>
+mission::CoatingMissionOptions<S> short_tank_options() {
+  auto o = hand_options<S>();
+  o.liquid_aware = true;
+  o.application.policy = pvcoat::planning::LiquidPolicy::kFitTank;
+  o.application.film_um = S(140);
+  o.application.max_sweep_speed_m_s = S(0.12);
+  return o;
+}
+
+/// Which of the panel's sweeps each opening sprayed, from the geometry of a
+/// path the test plans itself over the mission's planned panel (the sweep
+/// line within half a spacing of the opening's mean position), and whether
+/// it crossed the panel to its far edge (its extent along the sweep at
+/// least the panel's length on that line less 5 cm). complete[k] and
+/// partial[k] count per sweep.
+template <typename S>
+void sweeps_of(const HandMissionT<S>& m, const std::vector<Sortie>& sorties, std::vector<int>& complete,
+               std::vector<int>& partial, int& unmatched) {
+  pvcoat::geometry::Panel<S> planned;
+  ASSERT_EQ(m.planned_panel(planned), Status::kOk);
+  pvcoat::planning::CoveragePath<S, 256> whole;
+  auto c = m.options().coverage;
+  c.first_sweep = 0;
+  c.sweep_limit = 0;
+  ASSERT_EQ(whole.plan(planned, pvcoat::Vector3<S>(S(0), S(0), S(0.1)), c), Status::kOk);
+  complete.assign(static_cast<std::size_t>(whole.sweep_count()), 0);
+  partial = complete;
+  unmatched = 0;
+  const double half = 0.5 * double(whole.sweep_spacing_m());
+  for (const Sortie& f : sorties) {
+    for (const Opening& op : f.openings) {
+      int best = -1;
+      double best_d = 1e9;
+      for (int i = 0; i < whole.leg_count(); ++i) {
+        const auto& leg = whole.leg(i);
+        if (leg.kind != pvcoat::planning::LegKind::kSweep) continue;
+        const V3 r = op.mean - leg.start_w.template cast<double>();
+        const V3 dir = leg.dir_w.template cast<double>();
+        const double d = (r - r.dot(dir) * dir).norm();
+        if (d < best_d) best_d = d, best = leg.sweep;
+      }
+      if (best < 0 || !(best_d < half)) {
+        ++unmatched;
+        continue;
+      }
+      const double L = double(whole.sweep_span(best).on_panel_m);
+      ++(op.extent_m >= L - 0.05 ? complete : partial)[static_cast<std::size_t>(best)];
+    }
+  }
+}
+
+template <typename S>
+void short_tank_job_sprays_every_sweep_once() {
+  constexpr bool kFloat = std::is_same_v<S, float>;
+  const auto panel = panel_at(V3(2.0, 0.0, 0.6), 1.0, 0.6, 0.2);
+  const auto o = short_tank_options<S>();
+  auto m = hand_mission<S>(o);
+  const double dt = 0.002, fill = double(pvcoat::payload::TankSpec<S>{}.initial_liquid_m3);
+  EXPECT_EQ(m->sweeps_total(), 0);
+  EXPECT_EQ(m->resume_sweep(), 0);
+  EXPECT_FALSE(m->panel_done());
+  double t = 100.0;
+  std::vector<Sortie> sorties;
+  std::vector<int> flown_per_sortie;
+  double planned_release_m3 = 0.0;
+  for (int n = 0; n < 5 && !m->panel_done(); ++n) {
+    if (n > 0) {
+      // On the ground between sorties: bad refills change nothing, then a full one.
+      const S left = m->mass_estimator().remaining_liquid_m3();
+      const int resume = m->resume_sweep();
+      EXPECT_EQ(m->refill(t, std::numeric_limits<S>::quiet_NaN()), Status::kNonFinite);
+      EXPECT_EQ(m->refill(std::nan(""), S(fill)), Status::kNonFinite);
+      EXPECT_EQ(m->refill(t, S(-1e-6)), Status::kOutOfRange);
+      EXPECT_EQ(m->refill(t, S(2 * fill)), Status::kOutOfRange);
+      EXPECT_EQ(m->refill(t - 1.0, S(fill)), Status::kOutOfOrder);  // before the last step
+      EXPECT_EQ(m->mass_estimator().remaining_liquid_m3(), left);
+      EXPECT_EQ(m->resume_sweep(), resume);
+      EXPECT_EQ(m->stages().stage(), Stage::kIdle);
+      t += 60.0;  // the refill takes a minute; the mission is not stepped meanwhile
+      ASSERT_EQ(m->refill(t, S(fill)), Status::kOk);
+      EXPECT_NEAR(double(m->mass_estimator().remaining_liquid_m3()), fill, kFloat ? 1e-10 : 1e-12);
+    }
+    const int resume_before = m->resume_sweep();
+    sorties.push_back(fly_sortie(*m, panel, o, dt, t));
+    const Sortie& f = sorties.back();
+    EXPECT_EQ(f.stages, kWholeMission) << "sortie " << n;
+    EXPECT_EQ(f.allocations, 0u);
+    EXPECT_EQ(f.valve_outside_coat, 0);
+    EXPECT_GT(f.refill_refused_airborne, 0);
+    // Each sortie flies the sweeps its load feeds, from the resume point on.
+    EXPECT_EQ(m->path().first_sweep(), resume_before);
+    EXPECT_EQ(m->liquid_plan().first_sweep, resume_before);
+    EXPECT_EQ(m->path().flown_sweep_count(), m->liquid_plan().sweeps_fed);
+    EXPECT_EQ(m->resume_sweep(), resume_before + m->liquid_plan().sweeps_fed);
+    flown_per_sortie.push_back(m->path().flown_sweep_count());
+    planned_release_m3 += double(m->liquid_plan().release_m3);
+  }
+  ASSERT_TRUE(m->panel_done());
+  const int n_sweeps = m->sweeps_total();
+  ASSERT_GT(n_sweeps, 0);
+  EXPECT_EQ(m->resume_sweep(), n_sweeps);
+  // The tank is short: more than one sortie, the first a proper part.
+  ASSERT_GE(sorties.size(), 2u);
+  EXPECT_LT(flown_per_sortie[0], n_sweeps);
+
+  // Every sweep sprayed exactly once, across the panel, none missed.
+  std::vector<int> complete, partial;
+  int unmatched = 0;
+  sweeps_of(*m, sorties, complete, partial, unmatched);
+  EXPECT_EQ(unmatched, 0);
+  ASSERT_EQ(int(complete.size()), n_sweeps);
+  for (int k = 0; k < n_sweeps; ++k) {
+    EXPECT_EQ(complete[static_cast<std::size_t>(k)], 1) << "sweep " << k;
+    EXPECT_EQ(partial[static_cast<std::size_t>(k)], 0) << "sweep " << k;
+  }
+
+  // The liquid: plan_liquid over the whole panel, load by load with a full
+  // tank from where the previous load stops (planning/liquid_budget.hpp,
+  // "Budget"), independently of the mission's plans.
+  pvcoat::geometry::Panel<S> planned;
+  ASSERT_EQ(m->planned_panel(planned), Status::kOk);
+  pvcoat::planning::CoveragePath<S, 256> whole;
+  auto c = o.coverage;
+  ASSERT_EQ(whole.plan(planned, pvcoat::Vector3<S>(S(0), S(0), S(0.1)), c), Status::kOk);
+  typename HandMissionT<S>::LiquidPlan lp;
+  double predicted_m3 = 0.0;
+  std::vector<int> predicted_loads;
+  for (int first = 0; first < n_sweeps && predicted_loads.size() < 10;) {
+    c.first_sweep = first;
+    const Status ls = pvcoat::planning::plan_liquid(whole, c, m->mass_estimator().model(), S(fill), S(1),
+                                                    o.application, lp);
+    ASSERT_TRUE(ls == Status::kOk || ls == Status::kCapacityFull);
+    ASSERT_GT(lp.sweeps_fed, 0);
+    predicted_m3 += double(lp.release_m3);
+    predicted_loads.push_back(lp.sweeps_fed);
+    first += lp.sweeps_fed;
+  }
+  EXPECT_EQ(flown_per_sortie, predicted_loads);
+  EXPECT_NEAR(planned_release_m3, predicted_m3, (kFloat ? 1e-5 : 1e-9) * predicted_m3);
+  // What the mission's estimator counted as released: the valve's opening
+  // delay (10 ms) lengthens each sweep's flow by the close-open difference
+  // of the latencies, and the step quantises each command to dt at either
+  // end (as LiquidAwarePlanReleasesTheTargetFilmFromTheEstimatorsTank).
+  double released_m3 = 0.0;
+  for (const Sortie& f : sorties) released_m3 += f.released_m3;
+  const pvcoat::payload::BlowdownModel<double> bm;
+  const double q0 = bm.flow_m3_s(bm.initial_state());
+  EXPECT_NEAR(released_m3, predicted_m3, n_sweeps * q0 * (0.01 + 2 * dt));
+  std::printf("%s: %zu sorties over %d sweeps (first %d), released %.2f ml, planned %.2f ml\n",
+              kFloat ? "float" : "double", sorties.size(), n_sweeps, flown_per_sortie[0], 1e6 * released_m3,
+              1e6 * predicted_m3);
+
+  // Nothing left to coat: a start command keeps the vehicle on the ground,
+  // the valve closed.
+  const Sortie done = fly_sortie(*m, panel, o, dt, t, -1, 5000);
+  EXPECT_EQ(done.stages, std::vector<Stage>{Stage::kIdle});
+  EXPECT_EQ(done.armed_steps, 0);
+  EXPECT_TRUE(done.openings.empty());
+  EXPECT_EQ(done.released_m3, 0.0);
+  // reset() begins a new job.
+  m->reset();
+  EXPECT_FALSE(m->panel_done());
+  EXPECT_EQ(m->resume_sweep(), 0);
+}
+
+TEST(CoatingMission, ShortTankCoatsThePanelInSortiesWithRefillsEverySweepOnce) {
+  short_tank_job_sprays_every_sweep_once<double>();
+}
+
+TEST(CoatingMission, FloatShortTankCoatsThePanelInSortiesWithRefillsEverySweepOnce) {
+  short_tank_job_sprays_every_sweep_once<float>();
+}
+
+TEST(CoatingMission, SortieCutShortResumesAtTheSweepItWasSpraying) {
+  // The second sortie is aborted one second into its second sweep: that
+  // sweep is sprayed in part, so the next sortie must begin with it (a
+  // resume point advanced when a sweep's valve opens would skip it, one
+  // advanced only at a plan's end would repeat the first).
+  const auto panel = panel_at(V3(2.0, 0.0, 0.6), 1.0, 0.6, 0.2);
+  const auto o = short_tank_options<double>();
+  auto m = hand_mission(o);
+  const double dt = 0.002, fill = 150e-6;
+  double t = 100.0;
+  std::vector<Sortie> sorties;
+  sorties.push_back(fly_sortie(*m, panel, o, dt, t));
+  const int after_first = m->resume_sweep();
+  ASSERT_GT(after_first, 0);
+  ASSERT_EQ(m->refill(t, fill), Status::kOk);
+  sorties.push_back(fly_sortie(*m, panel, o, dt, t, 1));
+  const std::vector<Stage> aborted = {Stage::kIdle, Stage::kTakeoff, Stage::kSearch, Stage::kApproach,
+                                      Stage::kCoat, Stage::kAbort,   Stage::kIdle};
+  EXPECT_EQ(sorties.back().stages, aborted);
+  ASSERT_EQ(sorties.back().openings.size(), 2u);
+  EXPECT_EQ(m->resume_sweep(), after_first + 1);  // the first sweep of the sortie done, the second not
+  for (int n = 0; n < 5 && !m->panel_done(); ++n) {
+    ASSERT_EQ(m->refill(t, fill), Status::kOk);
+    sorties.push_back(fly_sortie(*m, panel, o, dt, t));
+    EXPECT_EQ(sorties.back().stages, kWholeMission);
+  }
+  ASSERT_TRUE(m->panel_done());
+  std::vector<int> complete, partial;
+  int unmatched = 0;
+  sweeps_of(*m, sorties, complete, partial, unmatched);
+  EXPECT_EQ(unmatched, 0);
+  ASSERT_EQ(int(complete.size()), m->sweeps_total());
+  for (std::size_t k = 0; k < complete.size(); ++k) {
+    EXPECT_EQ(complete[k], 1) << "sweep " << k;
+    // The aborted sweep has one partial opening besides.
+    EXPECT_EQ(partial[k], int(k) == after_first + 1 ? 1 : 0) << "sweep " << k;
+  }
 }
 
 TEST(CoatingMission, LiquidAwareNeedsAMassEstimatorWithATankModel) {

@@ -226,6 +226,85 @@ TYPED_TEST(PayloadTest, ClockJumpToUnixTimeEndsAtTheStallVolume) {
   EXPECT_NEAR(double(est.mass_kg()), m_stall, kIsFloat<S> ? 1e-4 : 1e-9);
 }
 
+// A refill between sorties restarts each estimator's tank at the refilled
+// liquid; the same 10 s of open valve then release what they released from
+// the first fill (the model is autonomous in the tank state, B2-B3), and bad
+// input changes nothing.
+template <typename Est>
+void check_refill(Est& est, double fill_m3) {
+  using S = decltype(est.remaining_liquid_m3());
+  const double v0 = double(est.remaining_liquid_m3());
+  ASSERT_EQ(est.command_valve(1.0, true), Status::kOk);
+  ASSERT_EQ(est.command_valve(11.0, false), Status::kOk);
+  if constexpr (std::is_same_v<Est, payload::ThrustCorrectedMassEstimator<S>>) {
+    ASSERT_EQ(est.predict(12.0), Status::kOk);
+  } else {
+    ASSERT_EQ(est.update(12.0), Status::kOk);
+  }
+  const double first_release = v0 - double(est.remaining_liquid_m3());
+  ASSERT_GT(first_release, 1e-6);
+  const double left = double(est.remaining_liquid_m3());
+  // Bad input: nothing changes.
+  EXPECT_EQ(est.refill(13.0, std::numeric_limits<S>::quiet_NaN()), Status::kNonFinite);
+  EXPECT_EQ(est.refill(std::nan(""), S(fill_m3)), Status::kNonFinite);
+  EXPECT_EQ(est.refill(13.0, S(0)), Status::kOutOfRange);
+  EXPECT_EQ(est.refill(13.0, S(-1e-6)), Status::kOutOfRange);
+  EXPECT_EQ(est.refill(13.0, S(1.01 * fill_m3)), Status::kOutOfRange);
+  EXPECT_EQ(est.refill(11.5, S(fill_m3)), Status::kOutOfOrder);  // before the last input (12 s)
+  EXPECT_EQ(double(est.remaining_liquid_m3()), left);
+  EXPECT_EQ(est.time_s(), 12.0);
+  ASSERT_EQ(est.refill(13.0, S(fill_m3)), Status::kOk);
+  EXPECT_NEAR(double(est.remaining_liquid_m3()), v0, 1e-12);
+  EXPECT_EQ(est.time_s(), 13.0);
+  ASSERT_EQ(est.command_valve(14.0, true), Status::kOk);
+  // While the valve passes liquid a refill is refused.
+  EXPECT_EQ(est.refill(14.5, S(fill_m3)), Status::kNotInitialized);
+  ASSERT_EQ(est.command_valve(24.0, false), Status::kOk);
+  if constexpr (std::is_same_v<Est, payload::ThrustCorrectedMassEstimator<S>>) {
+    ASSERT_EQ(est.predict(25.0), Status::kOk);
+  } else {
+    ASSERT_EQ(est.update(25.0), Status::kOk);
+  }
+  const double second_release = v0 - double(est.remaining_liquid_m3());
+  const double tol = (kIsFloat<S> ? 1e-4 : 1e-10) * first_release;
+  EXPECT_NEAR(second_release, first_release, tol);
+}
+
+TYPED_TEST(PayloadTest, RefillRestartsEachEstimatorsTankAndRefusesBadInput) {
+  using S = TypeParam;
+  const payload::TankSpec<S> tank;
+  const payload::ValveLatency<S> lat{S(0.01), S(0.02)};
+  const double fill = double(tank.initial_liquid_m3);
+  {
+    payload::BlowdownMassEstimator<S> est;
+    ASSERT_EQ(est.configure(tank, payload::BlowdownParams<S>{}, lat), Status::kOk);
+    check_refill(est, fill);
+  }
+  {
+    payload::ConstantFlowMassEstimator<S> est;
+    ASSERT_EQ(est.configure(tank, payload::kDefaultFlowRateM3PerS<S>, lat), Status::kOk);
+    check_refill(est, fill);
+    // Eq. (7) from the refill: f times the 10 s open (the latencies cancel
+    // but for their difference, 10 ms).
+    EXPECT_NEAR(fill - double(est.remaining_liquid_m3()), double(est.flow_rate_m3_s()) * 10.01,
+                kIsFloat<S> ? 1e-9 : 1e-15);
+  }
+  {
+    payload::ThrustCorrectedMassEstimator<S> est;
+    payload::ThrustCorrectionOptions<S> p;
+    ASSERT_EQ(est.configure(tank, payload::BlowdownParams<S>{}, lat, p), Status::kOk);
+    const double k_flow = double(est.flow_scale());
+    check_refill(est, fill);
+    // The nozzle's flow scale is kept; the mass is weighed again.
+    EXPECT_EQ(double(est.flow_scale()), k_flow);
+    ASSERT_EQ(est.refill(26.0, S(0.5 * fill)), Status::kOk);
+    EXPECT_NEAR(double(est.mass_kg()), double(tank.dry_mass_kg) + double(tank.fluid_density_kg_m3) * 0.5 * fill,
+                kIsFloat<S> ? 1e-6 : 1e-12);
+    EXPECT_NEAR(double(est.sigma_mass_kg()), double(p.sigma_mass_kg), 1e-7);
+    for (int i = 1; i < 4; ++i) EXPECT_EQ(double(est.covariance()(0, i)), 0.0);
+  }
+}
+
 // Issue 20, item 14: the constant-flow fit never returns kOk with f = inf.
 TYPED_TEST(PayloadTest, ConstantFlowFitRefusesSamplesBeyondPhysicalRanges) {
   using S = TypeParam;

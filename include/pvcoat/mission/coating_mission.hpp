@@ -28,9 +28,32 @@
 // everything else. Nothing here
 // knows whether the world is simulated (tests drive it with hand-fed states).
 //
+// Sorties: one job is the panel's sweeps [coverage.first_sweep,
+// first_sweep + sweep_limit) (to the last sweep without a limit), flown in
+// as many sorties as the tank needs. The mission keeps resume_sweep(), the
+// first sweep of the job not yet sprayed: a sweep counts once the path clock
+// has passed the end of its last valve window while coating (keyed to the
+// estimate: and the valve has closed for it), so a sortie cut short (tank
+// empty, abort, a timeout, the estimator's fault) resumes at the sweep it
+// cut. A liquid-aware plan flies the sweeps one load feeds
+// (kFitTank: planning/liquid_budget.hpp) and returns. Between sorties, on
+// the ground in Idle, the caller refills the tank (refill(t_s, liquid_m3):
+// the step clock, m^3; it resets the mass estimator's tank) and gives the
+// next start command: the
+// vehicle takes off, keeps the panel estimate of the first sortie (Search
+// lasts one step: the estimate has converged), plans over the panel the
+// first sortie planned over from resume_sweep() with what the tank holds
+// now (so the sweep lines continue the first sortie's), coats, returns and
+// lands. A start without a refill flies what the tank still feeds (a path
+// failure and a return when it feeds no sweep). Once panel_done(), a start
+// command is ignored (the mission stays Idle, motors off); reset() or
+// configure() begins a new job. The navigation frame must be the same in
+// every sortie of a job (do not re-initialise the VIO between them): the
+// kept panel estimate is in it.
+//
 // Frames: the navigation frame (mission/navigation.hpp), z up; `home` is the
-// estimated position at the start command. The depth camera's optical frame
-// in the body is R_bc, p_bc.
+// estimated position at each sortie's start command. The depth camera's
+// optical frame in the body is R_bc, p_bc.
 //
 // Clock: t_s is double seconds on the caller's clock (may be Unix time). The
 // mission's clocks are double for every Scalar: the mass estimator and the
@@ -98,7 +121,8 @@ struct CoatingMissionOptions {
   /// and liquid when the path is planned. Under kTargetFilm a plan the tank
   /// cannot feed is refused (path_failed -> Return); under kFitTank the film
   /// is thinned to fit, and if even that cannot feed every sweep, the fed
-  /// ones are flown. Off: every sweep at coverage.sweep_speed_m_s.
+  /// ones are flown and the rest after a refill (header: Sorties). Off:
+  /// every sweep at coverage.sweep_speed_m_s.
   bool liquid_aware = false;
   planning::ApplicationOptions<Scalar> application{};
   /// kPlanTime opens the valve in the path's windows, wherever the vehicle
@@ -296,6 +320,13 @@ struct has_liquid_model<
                      std::is_same_v<decltype(std::declval<const M&>().remaining_liquid_m3()), Scalar>>>
     : std::true_type {};
 template <typename M, typename Scalar, typename = void>
+struct has_refill : std::false_type {};
+template <typename M, typename Scalar>
+struct has_refill<M, Scalar,
+                  std::enable_if_t<std::is_same_v<decltype(std::declval<M&>().refill(std::declval<double>(),
+                                                                                     std::declval<Scalar>())),
+                                                  Status>>> : std::true_type {};
+template <typename M, typename Scalar, typename = void>
 struct has_flow_scale : std::false_type {};
 template <typename M, typename Scalar>
 struct has_flow_scale<M, Scalar,
@@ -404,7 +435,8 @@ class CoatingMission {
     return Status::kOk;
   }
 
-  /// Back to Idle on the ground: no panel, no path, valve closed.
+  /// Back to Idle on the ground: no panel, no path, valve closed, a new job
+  /// from coverage.first_sweep.
   void reset() {
     stages_.reset();
     cascade_.reset();
@@ -419,6 +451,10 @@ class CoatingMission {
     range_t_s_ = depth_t_s_ = edge_t_s_ = -1.0;
     sweep_leg_ = valve_leg_ = -1;
     liquid_status_ = Status::kNotInitialized;
+    resume_sweep_ = opt_.coverage.first_sweep;
+    sweeps_total_ = 0;
+    job_end_ = 0;
+    sweeps_done_ = 0;
     path_time_s_ = -1.0;
     moves_.hold(Vector3<Scalar>::Zero());
     valve_ = false;
@@ -484,7 +520,8 @@ class CoatingMission {
     in.approach_finished = path_time_s_ >= 0.0 && path_.valid() && path_time_s_ >= double(path_.approach_end_s());
     in.path_finished = path_time_s_ >= 0.0 && path_.valid() && path_time_s_ >= double(path_.duration_s());
     in.tank_empty = cascade_.mass_policy().empty();
-    in.start_command = cmd.start;
+    // Nothing left of the job: the plan must not be flown again.
+    in.start_command = cmd.start && !panel_done();
     in.hold_command = cmd.hold;
     in.resume_command = cmd.resume;
     in.abort_command = cmd.abort;
@@ -535,6 +572,7 @@ class CoatingMission {
       valve_ = valve;
     }
     o.valve_open = valve_;
+    if (so.stage == Stage::kCoat && path_time_s_ >= 0.0) count_completed_sweeps();
 
     // Cascade (motors off on the ground in Idle).
     if (so.stage == Stage::kIdle) {
@@ -669,6 +707,42 @@ class CoatingMission {
     std::nth_element(depth_residual_.begin(), mid, depth_residual_.begin() + n);
     return pull_surface(t_s, depth_t_s_, kDepthMaxGapS, surface_dz_ + *mid);
   }
+
+  /// The tank refilled on the ground between sorties: liquid_m3 (m^3) at t_s
+  /// (the step clock, not before the last step; the next step must come
+  /// after it), passed to the mass estimator's refill (its range: (0, the
+  /// TankSpec's fill], at the gas the spec's fill holds). Only in Idle:
+  /// kNotInitialized before configure() or while a sortie is flown (from the
+  /// start command to the landing); kNonFinite for a NaN/Inf time or volume,
+  /// kOutOfOrder for a time before the last step, the estimator's Status
+  /// otherwise (kOutOfRange for a volume outside its range);
+  /// kInvalidParameter for a mass estimator without refill(). Nothing
+  /// changes unless kOk.
+  Status refill(double t_s, Scalar liquid_m3) {
+    if constexpr (!detail::has_refill<MassEstimator, Scalar>::value) {
+      (void)t_s;
+      (void)liquid_m3;
+      return Status::kInvalidParameter;
+    } else {
+      if (!configured_) return Status::kNotInitialized;
+      if (!is_finite(t_s) || !is_finite(liquid_m3)) return Status::kNonFinite;
+      if (stages_.stage() != Stage::kIdle) return Status::kNotInitialized;
+      if (started_ && t_s < t_prev_s_) return Status::kOutOfOrder;
+      // The estimator's clock is the mission's time since its first step
+      // (0 before it).
+      const Status s = cascade_.mass_policy().refill(started_ ? t_s - t0_s_ : 0.0, liquid_m3);
+      if (s != Status::kOk) return s;
+      if (started_) t_prev_s_ = t_s;
+      return Status::kOk;
+    }
+  }
+
+  /// The job's progress: the first sweep (index among the panel's) not yet
+  /// sprayed, the panel's sweeps (0 before the job's first plan) and
+  /// whether every sweep of the job has been sprayed.
+  int resume_sweep() const { return resume_sweep_; }
+  int sweeps_total() const { return sweeps_total_; }
+  bool panel_done() const { return sweeps_total_ > 0 && resume_sweep_ >= job_end_; }
 
   Navigation& navigation() { return nav_; }
   const Navigation& navigation() const { return nav_; }
@@ -821,6 +895,35 @@ class CoatingMission {
     return u_lo < u_hi;
   }
 
+  // The resume point passes every flown sweep, in order, whose last valve
+  // window the path clock has passed in Coat; keyed to the estimate, a sweep
+  // whose valve is still open (the vehicle lags the clock) is not done yet.
+  void count_completed_sweeps() {
+    while (sweeps_done_ < path_.flown_sweep_count()) {
+      const planning::SweepSpan<Scalar>& sp = path_.sweep_span(sweeps_done_);
+      if (sp.window_count > 0) {
+        const planning::ValveWindow<Scalar>& w = path_.valve_window(sp.first_window + sp.window_count - 1);
+        if (!(path_time_s_ >= double(w.close_cmd_s))) return;
+        if (opt_.valve_trigger == ValveTrigger::kEstimatedPosition && valve_phase_ == kValveOpen &&
+            valve_leg_ >= 0 && path_.leg(valve_leg_).sweep == sp.sweep) {
+          return;
+        }
+      }
+      ++sweeps_done_;
+      resume_sweep_ = std::max(resume_sweep_, sp.sweep + 1);
+    }
+  }
+
+  // The sweeps this sortie may fly: from the resume point to the job's end.
+  planning::CoverageOptions<Scalar> sortie_coverage() const {
+    planning::CoverageOptions<Scalar> c = opt_.coverage;
+    c.first_sweep = resume_sweep_;
+    if (opt_.coverage.sweep_limit > 0) {
+      c.sweep_limit = opt_.coverage.first_sweep + opt_.coverage.sweep_limit - resume_sweep_;
+    }
+    return c;
+  }
+
   void feed_mass(double t, bool use_thrust, Scalar ge_ratio) {
     MassEstimator& m = cascade_.mass_policy();
     if constexpr (detail::has_thrust_update<MassEstimator, Scalar>::value) {
@@ -885,7 +988,8 @@ class CoatingMission {
         path_failed_ = false;
         planned_ = false;
         path_time_s_ = -1.0;
-        perception_.reset();
+        // A job under way keeps its panel estimate for the later sorties.
+        if (sweeps_total_ == 0) perception_.reset();
         moves_.hold(est_.p_w);
         (void)moves_.add(so.home_w + Vector3<Scalar>(Scalar(0), Scalar(0), opt_.stages.takeoff_height_m), vv, a);
         break;
@@ -965,13 +1069,24 @@ class CoatingMission {
   }
 
   void plan_from(const Vector3<Scalar>& start) {
-    Panel est;
-    if (perception_.panel(est) != Status::kOk || plan_path(est, start) != Status::kOk) {
+    // A later sortie plans over the panel of the job's first plan: its
+    // sweep lines continue those already sprayed.
+    const bool resuming = sweeps_total_ > 0;
+    Panel est = job_panel_;
+    if ((!resuming && perception_.panel(est) != Status::kOk) || plan_path(est, start) != Status::kOk) {
       path_failed_ = true;
       path_time_s_ = -1.0;
       moves_.hold(start);
       return;
     }
+    if (!resuming) {
+      job_panel_ = est;
+      sweeps_total_ = path_.sweep_count();
+      const int c_end = opt_.coverage.sweep_limit > 0 ? opt_.coverage.first_sweep + opt_.coverage.sweep_limit
+                                                      : sweeps_total_;
+      job_end_ = std::min(c_end, sweeps_total_);
+    }
+    sweeps_done_ = 0;
     planned_panel_ = est;
     planned_ = true;
     surface_dz_ = surface_du_ = Scalar(0);
@@ -995,17 +1110,17 @@ class CoatingMission {
         const MassEstimator& m = cascade_.mass_policy();
         Scalar scale = Scalar(1);
         if constexpr (detail::has_flow_scale<MassEstimator, Scalar>::value) scale = m.flow_scale();
-        liquid_status_ = planning::plan_liquid(path_, opt_.coverage, m.model(), m.remaining_liquid_m3(), scale,
+        planning::CoverageOptions<Scalar> c = sortie_coverage();
+        liquid_status_ = planning::plan_liquid(path_, c, m.model(), m.remaining_liquid_m3(), scale,
                                                opt_.application, liquid_);
         const bool fly_fed = liquid_status_ == Status::kCapacityFull &&
                              opt_.application.policy == planning::LiquidPolicy::kFitTank && liquid_.sweeps_fed > 0;
         if (liquid_status_ != Status::kOk && !fly_fed) return liquid_status_;
-        planning::CoverageOptions<Scalar> c = opt_.coverage;
         if (fly_fed && (c.sweep_limit == 0 || c.sweep_limit > liquid_.sweeps_fed)) c.sweep_limit = liquid_.sweeps_fed;
         return path_.plan(est, start, c, liquid_.speed_m_s.data(), liquid_.sweeps);
       }
     }
-    return path_.plan(est, start, opt_.coverage);
+    return path_.plan(est, start, sortie_coverage());
   }
 
   Navigation nav_;
@@ -1016,6 +1131,11 @@ class CoatingMission {
   LiquidPlan liquid_{};
   Status liquid_status_ = Status::kNotInitialized;
   Panel planned_panel_{};
+  // The job: the panel of its first plan, the panel's sweeps (0:
+  // no plan yet), the end of the job's sweeps, the first not yet sprayed and
+  // how many of the current plan's flown sweeps are done.
+  Panel job_panel_{};
+  int sweeps_total_ = 0, job_end_ = 0, resume_sweep_ = 0, sweeps_done_ = 0;
   StageManager<Scalar> stages_{};
   Options opt_{};
   model::QuadrotorParams<Scalar> vehicle_{};

@@ -65,12 +65,35 @@ class BlowdownMassEstimator {
     return Status::kOk;
   }
 
+  /// The tank refilled at t (>= the last input time) to liquid_m3 in
+  /// (0, the TankSpec's fill], pumped to the gas the spec's fill holds: the
+  /// state (B2) gives for that liquid, so a full refill is the spec's fill at
+  /// its pump pressure (a partial fill pumped to the full pressure lies on
+  /// another blowdown curve: another TankSpec, configure()). The valve's log
+  /// is kept and its open time so far counts as spent before the refill.
+  /// The clock's Status for a bad time, kNonFinite / kOutOfRange for the
+  /// volume, kNotInitialized while the valve passes liquid at t (the liquid
+  /// in the line would be counted from the new fill). Unchanged on failure.
+  Status refill(Point t, Scalar liquid_m3) {
+    typename Clock::Duration open;
+    const Status s = clock_.open_time_at(t, open);
+    if (s != Status::kOk) return s;
+    if (!std::isfinite(liquid_m3)) return Status::kNonFinite;
+    if (!(liquid_m3 > Scalar(0)) || !(liquid_m3 <= model_.tank().initial_liquid_m3)) return Status::kOutOfRange;
+    if (clock_.timer().flowing(t)) return Status::kNotInitialized;
+    x_ = model_.state_at_liquid(liquid_m3);
+    clock_.advance(t, open);
+    return Status::kOk;
+  }
+
   /// A floating-point time for integer stamps (MicrosecondTime) is refused
   /// at compile time, not truncated (time_base.hpp).
   template <typename T, if_float_for_integer_time_t<T, Point> = 0>
   Status command_valve(T, bool) = delete;
   template <typename T, if_float_for_integer_time_t<T, Point> = 0>
   Status update(T) = delete;
+  template <typename T, if_float_for_integer_time_t<T, Point> = 0>
+  Status refill(T, Scalar) = delete;
 
   Scalar mass_kg() const { return model_.tank().mass_with_liquid_kg(model_.liquid_m3(x_)); }
   Scalar remaining_liquid_m3() const { return model_.liquid_m3(x_); }

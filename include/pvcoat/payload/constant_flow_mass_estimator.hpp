@@ -57,6 +57,8 @@ class ConstantFlowMassEstimator {
     tank_ = tank;
     flow_m3_s_ = flow_rate_m3_s;
     clock_ = clock;
+    fill_m3_ = tank.initial_liquid_m3;
+    open_at_fill_s_ = Scalar(0);
     return Status::kOk;
   }
 
@@ -66,12 +68,33 @@ class ConstantFlowMassEstimator {
   /// Brings the estimate to time t >= the last input time.
   Status update(Point t) { return clock_.update(t); }
 
+  /// The tank refilled at t (>= the last input time) to liquid_m3 in
+  /// (0, the TankSpec's fill]: eq. (7) restarts from m_0 = the dry mass plus
+  /// that liquid, counting the open time from t (the bench flow f assumes
+  /// the pump pressure restored). The clock's Status for a bad time,
+  /// kNonFinite / kOutOfRange for the volume, kNotInitialized while the valve
+  /// passes liquid at t. Unchanged on failure.
+  Status refill(Point t, Scalar liquid_m3) {
+    typename Clock::Duration open;
+    const Status s = clock_.open_time_at(t, open);
+    if (s != Status::kOk) return s;
+    if (!std::isfinite(liquid_m3)) return Status::kNonFinite;
+    if (!(liquid_m3 > Scalar(0)) || !(liquid_m3 <= tank_.initial_liquid_m3)) return Status::kOutOfRange;
+    if (clock_.timer().flowing(t)) return Status::kNotInitialized;
+    clock_.advance(t, open);
+    fill_m3_ = liquid_m3;
+    open_at_fill_s_ = clock_.open_time_s();
+    return Status::kOk;
+  }
+
   /// A floating-point time for integer stamps (MicrosecondTime) is refused
   /// at compile time, not truncated (time_base.hpp).
   template <typename T, if_float_for_integer_time_t<T, Point> = 0>
   Status command_valve(T, bool) = delete;
   template <typename T, if_float_for_integer_time_t<T, Point> = 0>
   Status update(T) = delete;
+  template <typename T, if_float_for_integer_time_t<T, Point> = 0>
+  Status refill(T, Scalar) = delete;
 
   /// Paper eq. (7), clamped at the dry mass.
   Scalar mass_kg() const { return tank_.mass_with_liquid_kg(remaining_liquid_m3()); }
@@ -89,12 +112,14 @@ class ConstantFlowMassEstimator {
   const ValveTimer<Scalar, TimePolicy>& valve() const { return clock_.timer(); }
 
  private:
+  // Eq. (7) from the last fill: the open time since it.
   Scalar unclamped_liquid_m3() const {
-    return tank_.initial_liquid_m3 - flow_m3_s_ * clock_.open_time_s();
+    return fill_m3_ - flow_m3_s_ * (clock_.open_time_s() - open_at_fill_s_);
   }
 
   TankSpec<Scalar> tank_{};
   Scalar flow_m3_s_ = Scalar(0);
+  Scalar fill_m3_ = Scalar(0), open_at_fill_s_ = Scalar(0);
   Clock clock_{};
 };
 

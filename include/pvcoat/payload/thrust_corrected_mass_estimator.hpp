@@ -319,6 +319,44 @@ class ThrustCorrectedMassEstimator {
     return Status::kOk;
   }
 
+  /// The tank refilled at t (>= the last input time) to liquid_m3 in
+  /// (0, the TankSpec's fill], pumped to the gas the spec's fill holds
+  /// (blowdown_mass_estimator.hpp, refill). The mass restarts at the dry mass
+  /// plus that liquid with the initial sigma_mass_kg (weighed as at take-off)
+  /// and no correlation with the rest; the flow scale, thrust scale and
+  /// ground-effect error and their covariance are kept: they belong to the
+  /// nozzle, the rotors and the model, which a refill does not change. The
+  /// thrust lag filter restarts (a pause on the ground is a gap). The
+  /// clock's Status for a bad time, kNonFinite / kOutOfRange for the volume,
+  /// kNotInitialized while the valve passes liquid at t. Unchanged on failure.
+  Status refill(Point t, Scalar liquid_m3) {
+    if (!TimePolicy::finite(t)) return Status::kNonFinite;
+    if (t < clock_.time()) return Status::kOutOfOrder;
+    // Model-only to t first, so the flow scale's covariance carries the
+    // time before the refill.
+    Duration open;
+    Vec x;
+    Mat P;
+    GasState<Scalar> g;
+    const Status s = predicted(t, open, x, P, g);
+    if (s != Status::kOk) return s;
+    if (!std::isfinite(liquid_m3)) return Status::kNonFinite;
+    if (!(liquid_m3 > Scalar(0)) || !(liquid_m3 <= model_.tank().initial_liquid_m3)) return Status::kOutOfRange;
+    if (clock_.timer().flowing(t)) return Status::kNotInitialized;
+    if (!finite(x, P)) return Status::kNonFinite;
+    x(kMass) = m_dry_ + model_.tank().fluid_density_kg_m3 * liquid_m3;
+    for (int i = 0; i < 4; ++i) {
+      P.coeffRef(kMass, i) = Scalar(0);
+      P.coeffRef(i, kMass) = Scalar(0);
+    }
+    P.coeffRef(kMass, kMass) = square(params_.sigma_mass_kg);
+    x_ = x;
+    P_ = P;
+    clock_.advance(t, open);
+    have_thrust_ = false;
+    return Status::kOk;
+  }
+
   /// A floating-point time for integer stamps (MicrosecondTime) is refused
   /// at compile time, not truncated (time_base.hpp).
   template <typename T, if_float_for_integer_time_t<T, Point> = 0>
@@ -327,6 +365,8 @@ class ThrustCorrectedMassEstimator {
   Status update(T, const ThrustMeasurement<Scalar>&) = delete;
   template <typename T, if_float_for_integer_time_t<T, Point> = 0>
   Status predict(T) = delete;
+  template <typename T, if_float_for_integer_time_t<T, Point> = 0>
+  Status refill(T, Scalar) = delete;
 
   Scalar mass_kg() const { return x_(kMass); }
   Scalar sigma_mass_kg() const { return std::sqrt(P_(kMass, kMass)); }
