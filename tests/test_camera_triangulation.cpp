@@ -138,6 +138,30 @@ TYPED_TEST(CameraTyped, UndistortInvertsDistort) {
   EXPECT_EQ(out.x(), S(7));
 }
 
+TEST(Camera, PixelJacobianMatchesNumericalDerivativeOnAStronglyDistortedLens) {
+  // The MSCKF whitens each view with it (msckf/feature_update.hpp); EuRoC's
+  // lens (k1 = -0.28) makes it far from K. Central differences, h = 1e-6:
+  // truncation ~h^2 |d3 pixel| ~ 1e-9 px per unit, rounding ~1e-16 * 500 / h.
+  const auto cam = StereoRig<double>::euroc_lenses().cam[0];
+  sim::Random rng(5);
+  double stretch_max = 0.0;
+  for (int k = 0; k < 200; ++k) {
+    const Eigen::Vector2d xn(rng.uniform(-0.7, 0.7), rng.uniform(-0.5, 0.5));
+    const Eigen::Matrix2d J = cam.pixel_jacobian(xn);
+    Eigen::Matrix2d Jn;
+    const double h = 1e-6;
+    for (int i = 0; i < 2; ++i) {
+      Eigen::Vector2d d = Eigen::Vector2d::Zero();
+      d(i) = h;
+      Jn.col(i) = (cam.to_pixel(xn + d) - cam.to_pixel(xn - d)) / (2 * h);
+    }
+    EXPECT_TRUE(near(J, Jn, 1e-4)) << xn.transpose();
+    // How much undistortion stretches 1 px of noise there, against the centre's 1 / f.
+    stretch_max = std::max(stretch_max, cam.fx / J.jacobiSvd().singularValues().minCoeff());
+  }
+  EXPECT_GT(stretch_max, 1.3);  // the lens matters: a constant 1 / f model is off by 30 % or more
+}
+
 // ---------------------------------------------------------------- triangulation
 
 /// RMS depth error of a stereo pair at depth z over Monte Carlo pixel noise.

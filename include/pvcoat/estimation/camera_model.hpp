@@ -56,6 +56,14 @@ struct PinholeRadtan {
     return J;
   }
 
+  /// d(pixel) / d(normalised point) at xn: K times distort_jacobian().
+  Eigen::Matrix<Scalar, 2, 2> pixel_jacobian(const Vector2<Scalar>& xn) const {
+    Eigen::Matrix<Scalar, 2, 2> J = distort_jacobian(xn);
+    J.row(0) *= fx;
+    J.row(1) *= fy;
+    return J;
+  }
+
   /// Normalised point -> distorted pixel.
   Vector2<Scalar> to_pixel(const Vector2<Scalar>& xn) const {
     const Vector2<Scalar> d = distort(xn);
@@ -120,6 +128,39 @@ struct StereoRig {
       }
     }
     return Status::kOk;
+  }
+
+  /// The D455 mount of d455_like() with EuRoC's lenses: MT9V034 cameras
+  /// at 752 x 480 with the intrinsics and strong radtan distortion of the
+  /// EuRoC MAV dataset's Kalibr calibration (Burri et al., "The EuRoC micro
+  /// aerial vehicle datasets", IJRR 2016; cam0 k1 = -0.283), 110 mm apart.
+  /// Noise added to such distorted pixels is stretched by undistortion
+  /// towards the image border, unlike d455_like()'s mild lens.
+  static StereoRig euroc_lenses(Scalar pitch_down_rad = Scalar(0.35)) {
+    StereoRig rig = d455_like(pitch_down_rad);
+    const Scalar k[2][8] = {{Scalar(458.654), Scalar(457.296), Scalar(367.215), Scalar(248.375), Scalar(-0.28340811),
+                             Scalar(0.07395907), Scalar(0.00019359), Scalar(1.76187114e-05)},
+                            {Scalar(457.587), Scalar(456.134), Scalar(379.999), Scalar(255.238), Scalar(-0.28368365),
+                             Scalar(0.07451284), Scalar(-0.00010473), Scalar(-3.55590700e-05)}};
+    for (int c = 0; c < 2; ++c) {
+      PinholeRadtan<Scalar>& cam = rig.cam[c];
+      cam.fx = k[c][0];
+      cam.fy = k[c][1];
+      cam.cx = k[c][2];
+      cam.cy = k[c][3];
+      cam.k1 = k[c][4];
+      cam.k2 = k[c][5];
+      cam.p1 = k[c][6];
+      cam.p2 = k[c][7];
+      cam.width = Scalar(752);
+      cam.height = Scalar(480);
+    }
+    // Camera 1 110 mm to the right of camera 0 (body -y), as EuRoC's pair.
+    const Matrix3<Scalar> R_bc = rig.R_ci[0].transpose();
+    const Vector3<Scalar> p_b_cam0 = -R_bc * rig.t_ci[0];
+    const Vector3<Scalar> p_b_cam1 = p_b_cam0 - Vector3<Scalar>(Scalar(0), Scalar(0.110), Scalar(0));
+    rig.t_ci[1] = -R_bc.transpose() * p_b_cam1;
+    return rig;
   }
 
   /// A RealSense D455-class rig (95 mm baseline, ~640x480 at 87 deg HFOV
